@@ -1,0 +1,14 @@
+//! Density fields: where the heterogeneity τ(x) comes from.
+//!
+//! τ(x) = scale · v(x) where v is a constant or a voxel grid read with nearest or trilinear
+//! lookup. The field also answers the question every majorant structure asks: what is the
+//! largest τ any lookup can return inside a given box? Bounds are exact for the lookup mode —
+//! trilinear interpolation is bounded by the corner voxels it reads, so those are included.
+
+pub mod field;
+pub mod grid;
+pub mod noise;
+
+pub use field::{ConstantTau, DensityField, Lookup, NearestTau, TauField, TrilinearTau};
+pub use grid::{GridError, VoxelGrid};
+pub use noise::OctaveNoise;

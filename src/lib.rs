@@ -1,0 +1,11 @@
+//! Kiri (霧, "mist"): a fast, unbiased renderer for non-exponential participating media.
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+
+pub mod density;
+pub mod stats;
+pub mod free_path;
+pub mod geometry;
+pub mod majorant;
+pub mod sampler;
+pub mod tracking;

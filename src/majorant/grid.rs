@@ -1,0 +1,286 @@
+//! The uniform-grid structures: method A, method B (tabulated) and method B (direct).
+//!
+//! All three share one [`MajorantGrid`] of per-cell max τ and one DDA traversal; they differ
+//! only in how a cell's τ_max and the segment's age range become a bound ([`CellBound`]).
+
+use rayon::prelude::*;
+
+use crate::density::DensityField;
+use crate::free_path::law::ROUNDING_GUARD;
+use crate::free_path::{ExtinctionLaw, Law, Monotonicity};
+use crate::geometry::{Aabb, Ray, Vec3};
+
+use super::{Dda, MajorantSegment, MajorantStructure};
+
+/// Per-cell maxima of τ on a uniform grid over the medium's box, independent of the density
+/// grid's resolution. Each cell's value bounds every lookup inside the cell (trilinear corner
+/// voxels included; see [`DensityField::tau_max_in`]).
+#[derive(Clone, Debug)]
+pub struct MajorantGrid {
+    bounds: Aabb,
+    res: [usize; 3],
+    tau_max: Vec<f32>,
+}
+
+impl MajorantGrid {
+    /// Builds the cell maxima of `field` (cells in parallel over z-slabs).
+    pub fn new(field: &DensityField, res: [usize; 3]) -> Self {
+        let inv = Vec3::new(1.0 / res[0] as f32, 1.0 / res[1] as f32, 1.0 / res[2] as f32);
+        let slab = res[0] * res[1];
+        let mut tau_max = vec![0.0f32; slab * res[2]];
+        tau_max.par_chunks_mut(slab).enumerate().for_each(|(z, out)| {
+            for (i, v) in out.iter_mut().enumerate() {
+                let c = Vec3::new((i % res[0]) as f32, (i / res[0]) as f32, z as f32);
+                *v = field.tau_max_in(c * inv, (c + Vec3::ONE) * inv);
+            }
+        });
+        Self { bounds: field.bounds(), res, tau_max }
+    }
+
+    /// Cells per axis.
+    pub fn res(&self) -> [usize; 3] {
+        self.res
+    }
+
+    /// The box the grid covers.
+    pub fn bounds(&self) -> Aabb {
+        self.bounds
+    }
+
+    /// Per-cell max τ, x fastest.
+    pub fn tau_max(&self) -> &[f32] {
+        &self.tau_max
+    }
+
+    /// W: the diagonal of one cell, the longest distance a ray can travel inside it.
+    pub fn cell_diagonal(&self) -> f32 {
+        let r = Vec3::new(self.res[0] as f32, self.res[1] as f32, self.res[2] as f32);
+        (self.bounds.extent() / r).length()
+    }
+
+    fn bytes(&self) -> usize {
+        self.tau_max.len() * std::mem::size_of::<f32>()
+    }
+
+    fn segments<'a, L: ExtinctionLaw, B: CellBound>(
+        &'a self,
+        bound: &'a B,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        law: L,
+        s_offset: f32,
+    ) -> GridSegments<'a, L, B> {
+        GridSegments {
+            dda: Dda::new(&self.bounds, self.res, ray, t_min, t_max),
+            tau_max: &self.tau_max,
+            bound,
+            table: bound.table_for(law.as_law()),
+            law,
+            s_offset,
+        }
+    }
+}
+
+/// How one grid structure bounds σ in a cell over the age range `[s_near, s_far]`.
+pub trait CellBound: Sync {
+    /// Per-law data prepared at build time (method B's table), looked up once per flight.
+    fn table_for(&self, _law: Law) -> Option<&[f32]> {
+        None
+    }
+
+    /// The bound of cell `cell` with max τ `tau_max`.
+    fn bound<L: ExtinctionLaw>(&self, law: &L, table: Option<&[f32]>, cell: usize, tau_max: f32, s_near: f32, s_far: f32) -> f32;
+}
+
+/// The traversal of one flight through a grid structure.
+pub struct GridSegments<'a, L: ExtinctionLaw, B: CellBound> {
+    dda: Dda,
+    tau_max: &'a [f32],
+    bound: &'a B,
+    table: Option<&'a [f32]>,
+    law: L,
+    s_offset: f32,
+}
+
+impl<L: ExtinctionLaw, B: CellBound> Iterator for GridSegments<'_, L, B> {
+    type Item = MajorantSegment;
+
+    #[inline]
+    fn next(&mut self) -> Option<MajorantSegment> {
+        let (t_min, t_max, cell) = self.dda.next()?;
+        let tau_max = self.tau_max[cell];
+        let (s_near, s_far) = (self.s_offset + t_min, self.s_offset + t_max);
+        let sigma_maj = if tau_max > 0.0 {
+            self.bound.bound(&self.law, self.table, cell, tau_max, s_near, s_far)
+        } else {
+            0.0
+        };
+        Some(MajorantSegment { t_min, t_max, sigma_maj, tau_max })
+    }
+}
+
+macro_rules! grid_structure {
+    ($name:ident) => {
+        impl MajorantStructure for $name {
+            type Segments<'a, L: ExtinctionLaw + 'a> = GridSegments<'a, L, $name>;
+
+            fn segments<'a, L: ExtinctionLaw + 'a>(
+                &'a self,
+                ray: &Ray,
+                t_min: f32,
+                t_max: f32,
+                law: L,
+                s_offset: f32,
+            ) -> Self::Segments<'a, L> {
+                self.grid.segments(self, ray, t_min, t_max, law, s_offset)
+            }
+
+            fn bytes(&self) -> usize {
+                self.grid.bytes() + self.extra_bytes()
+            }
+        }
+    };
+}
+
+/// `grid-a`, the seed's method A: a cell's bound is sup_s σ(τ_cell, s) (= τ_cell for `gamma2`),
+/// whatever the age.
+#[derive(Clone, Debug)]
+pub struct GridA {
+    grid: MajorantGrid,
+}
+
+impl GridA {
+    /// Method A over `grid`.
+    pub fn new(grid: MajorantGrid) -> Self {
+        Self { grid }
+    }
+
+    /// The underlying grid.
+    pub fn grid(&self) -> &MajorantGrid {
+        &self.grid
+    }
+
+    fn extra_bytes(&self) -> usize {
+        0
+    }
+}
+
+impl CellBound for GridA {
+    #[inline(always)]
+    fn bound<L: ExtinctionLaw>(&self, law: &L, _: Option<&[f32]>, _: usize, tau_max: f32, _: f32, _: f32) -> f32 {
+        law.sigma_sup(tau_max) * ROUNDING_GUARD
+    }
+}
+grid_structure!(GridA);
+
+/// `grid-b-direct`: method B's s-dependent bound computed from the segment's age range — the
+/// far end for laws increasing in s, the near end for decreasing ones (Eq. (23)) — without a
+/// table, so it is as tight as a per-segment constant can be.
+#[derive(Clone, Debug)]
+pub struct GridBDirect {
+    grid: MajorantGrid,
+}
+
+impl GridBDirect {
+    /// Direct method B over `grid`.
+    pub fn new(grid: MajorantGrid) -> Self {
+        Self { grid }
+    }
+
+    fn extra_bytes(&self) -> usize {
+        0
+    }
+}
+
+impl CellBound for GridBDirect {
+    #[inline(always)]
+    fn bound<L: ExtinctionLaw>(&self, law: &L, _: Option<&[f32]>, _: usize, tau_max: f32, s_near: f32, s_far: f32) -> f32 {
+        law.bound(tau_max, s_near, s_far)
+    }
+}
+grid_structure!(GridBDirect);
+
+/// `grid-b`, the seed's method B as published: with W the cell diagonal, every cell stores
+/// σ̃(τ_cell, kW) for k = 0 … n, n = ⌈box diagonal / W⌉, and a segment uses the bin of its
+/// **far** end's age (the smallest k with s_far ≤ kW; the near end would under-bound and bias
+/// the result). For a law decreasing in s the bin is the largest kW ≤ s_near. Ages beyond the
+/// last bin (possible on first flights that start outside the box) use sup_s σ.
+#[derive(Clone, Debug)]
+pub struct GridB {
+    grid: MajorantGrid,
+    bin_width: f32,
+    inv_bin_width: f32,
+    bins: usize,
+    tables: Vec<(Law, Vec<f32>)>,
+}
+
+impl GridB {
+    /// Method B over `grid`, tabulated for each s-dependent law in `laws`.
+    pub fn new(grid: MajorantGrid, laws: &[Law]) -> Self {
+        let bin_width = grid.cell_diagonal();
+        let bins = (grid.bounds().diagonal() / bin_width).ceil() as usize;
+        let mut tables: Vec<(Law, Vec<f32>)> = Vec::new();
+        for &law in laws {
+            if law.monotonicity() == Monotonicity::Constant || tables.iter().any(|(l, _)| *l == law) {
+                continue;
+            }
+            let table = grid
+                .tau_max()
+                .iter()
+                .flat_map(|&tau| (0..=bins).map(move |k| law.sigma(tau, k as f32 * bin_width) * ROUNDING_GUARD))
+                .collect();
+            tables.push((law, table));
+        }
+        Self { grid, bin_width, inv_bin_width: 1.0 / bin_width, bins, tables }
+    }
+
+    /// W, the width of one age bin (the cell diagonal).
+    pub fn bin_width(&self) -> f32 {
+        self.bin_width
+    }
+
+    /// n: bins per cell are k = 0 … n.
+    pub fn bins(&self) -> usize {
+        self.bins
+    }
+
+    fn extra_bytes(&self) -> usize {
+        self.tables.iter().map(|(_, t)| t.len() * std::mem::size_of::<f32>()).sum()
+    }
+}
+
+impl CellBound for GridB {
+    fn table_for(&self, law: Law) -> Option<&[f32]> {
+        self.tables.iter().find(|(l, _)| *l == law).map(|(_, t)| t.as_slice())
+    }
+
+    #[inline(always)]
+    fn bound<L: ExtinctionLaw>(&self, law: &L, table: Option<&[f32]>, cell: usize, tau_max: f32, s_near: f32, s_far: f32) -> f32 {
+        let Some(table) = table else {
+            // An s-independent law (or one the structure was not built for): no bins to use.
+            return law.sigma_sup(tau_max) * ROUNDING_GUARD;
+        };
+        let row = &table[cell * (self.bins + 1)..(cell + 1) * (self.bins + 1)];
+        match L::MONOTONICITY {
+            Monotonicity::Increasing => {
+                // Smallest k with s_far ≤ kW. The bin edge is recomputed in the table's own
+                // arithmetic so a rounding of the division can never pick a bin below s_far.
+                let mut k = (s_far * self.inv_bin_width).ceil() as usize;
+                if k <= self.bins && (k as f32) * self.bin_width < s_far {
+                    k += 1;
+                }
+                row.get(k).copied().unwrap_or_else(|| law.sigma_sup(tau_max) * ROUNDING_GUARD)
+            }
+            Monotonicity::Decreasing => {
+                let mut k = ((s_near * self.inv_bin_width).floor() as usize).min(self.bins);
+                if k > 0 && (k as f32) * self.bin_width > s_near {
+                    k -= 1;
+                }
+                row[k]
+            }
+            Monotonicity::Constant => law.sigma_sup(tau_max) * ROUNDING_GUARD,
+        }
+    }
+}
+grid_structure!(GridB);

@@ -1,0 +1,207 @@
+//! Majorant structures: piecewise bounds σ̄ ≥ σ along a ray, for delta and ratio tracking.
+//!
+//! A structure turns a ray interval into consecutive [`MajorantSegment`]s. Trackers are generic
+//! over [`MajorantStructure`] and dispatch once per flight (see [`dispatch_majorant!`](crate::dispatch_majorant)), so
+//! benchmarks compare data structures, not dispatch cost. Implemented:
+//!
+//! | name            | structure                         | bound on a segment                  |
+//! |-----------------|-----------------------------------|-------------------------------------|
+//! | `global`        | one bound for the whole medium    | sup_s σ(τ_max, s)                   |
+//! | `grid-a`        | uniform grid of per-cell max τ    | sup_s σ(τ_cell, s)  (seed, method A) |
+//! | `grid-b`        | per cell, per age bin k: σ(τ_cell, kW) | smallest kW ≥ s_far (seed, method B) |
+//! | `grid-b-direct` | per-cell max τ                    | σ(τ_cell, s_far) (s_near if decreasing) |
+//!
+//! Bounds are conservative for the lookup mode (see
+//! [`DensityField::tau_max_in`](crate::density::DensityField::tau_max_in)) and carry only the
+//! rounding guard [`ROUNDING_GUARD`](crate::free_path::law::ROUNDING_GUARD).
+
+pub mod dda;
+pub mod global;
+pub mod grid;
+
+use thiserror::Error;
+
+use crate::density::DensityField;
+use crate::free_path::{ExtinctionLaw, Law};
+use crate::geometry::Ray;
+
+pub use dda::Dda;
+pub use global::GlobalMajorant;
+pub use grid::{CellBound, GridA, GridB, GridBDirect, MajorantGrid};
+
+/// One piece of a piecewise majorant along a ray: on `t_min ≤ t < t_max`, σ ≤ `sigma_maj`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MajorantSegment {
+    /// Start of the segment (ray parameter, world units).
+    pub t_min: f32,
+    /// End of the segment.
+    pub t_max: f32,
+    /// A constant bound on σ over the segment (1/length); 0 means the segment is empty and
+    /// trackers skip it (the age still advances, since it is computed from t).
+    pub sigma_maj: f32,
+    /// The largest τ on the segment. With it a tracker can use the s-continuous bound
+    /// σ(τ_max, s) inside the segment instead of the constant `sigma_maj`.
+    pub tau_max: f32,
+}
+
+/// A structure that bounds σ piecewise along rays. `segments` is called once per flight; the
+/// returned iterator is the structure-specific traversal state and allocates nothing.
+pub trait MajorantStructure: Sync {
+    /// The traversal state for one flight under law `L`.
+    type Segments<'a, L: ExtinctionLaw + 'a>: Iterator<Item = MajorantSegment>
+    where
+        Self: 'a;
+
+    /// Segments covering `[t_min, t_max]` of `ray` (already clipped to the medium's box),
+    /// contiguous and in order, for a flight whose age is `s_offset + t` at parameter t.
+    fn segments<'a, L: ExtinctionLaw + 'a>(
+        &'a self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        law: L,
+        s_offset: f32,
+    ) -> Self::Segments<'a, L>;
+
+    /// Bytes of storage the structure holds (the density grid excluded).
+    fn bytes(&self) -> usize;
+}
+
+/// The structure names the CLI, scene files and reports use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum MajorantKind {
+    /// `global`: plain delta tracking, the baseline.
+    Global,
+    /// `grid-a`: the seed's method A.
+    GridA,
+    /// `grid-b`: the seed's method B with its table of kW bins.
+    GridB,
+    /// `grid-b-direct`: method B's bound computed directly from the segment's age range.
+    GridBDirect,
+}
+
+impl MajorantKind {
+    /// All kinds, baseline first.
+    pub const ALL: [MajorantKind; 4] =
+        [MajorantKind::Global, MajorantKind::GridA, MajorantKind::GridB, MajorantKind::GridBDirect];
+
+    /// Name used in the CLI and scene files.
+    pub fn name(self) -> &'static str {
+        match self {
+            MajorantKind::Global => "global",
+            MajorantKind::GridA => "grid-a",
+            MajorantKind::GridB => "grid-b",
+            MajorantKind::GridBDirect => "grid-b-direct",
+        }
+    }
+}
+
+impl std::fmt::Display for MajorantKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for MajorantKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL.into_iter().find(|k| k.name() == s).ok_or_else(|| {
+            format!("unknown majorant structure '{s}' (expected global, grid-a, grid-b or grid-b-direct)")
+        })
+    }
+}
+
+/// Default grid resolution per axis for the grid structures. Chosen by the resolution sweep
+/// of the experiments on the seed's medium; at a 128³ density grid every structure stays
+/// under 10% of the grid's bytes (method B's table included).
+pub const DEFAULT_GRID_RES: [usize; 3] = [16, 16, 16];
+
+/// Which structure to build, and at what resolution (ignored by `global`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MajorantSpec {
+    /// The structure.
+    pub kind: MajorantKind,
+    /// Cells per axis for the grid structures.
+    pub res: [usize; 3],
+}
+
+impl MajorantSpec {
+    /// `kind` at the default resolution.
+    pub fn new(kind: MajorantKind) -> Self {
+        Self { kind, res: DEFAULT_GRID_RES }
+    }
+}
+
+/// What was wrong with a majorant request.
+#[derive(Debug, Error, PartialEq, Eq)]
+pub enum MajorantError {
+    /// Zero or absurd grid resolution.
+    #[error("majorant grid resolution {0:?} is invalid: each axis needs 1 to 1024 cells")]
+    BadResolution([usize; 3]),
+}
+
+/// A built structure of any kind (the enum the renderer stores).
+#[derive(Clone, Debug)]
+pub enum Majorant {
+    /// See [`GlobalMajorant`].
+    Global(GlobalMajorant),
+    /// See [`GridA`].
+    GridA(GridA),
+    /// See [`GridB`].
+    GridB(GridB),
+    /// See [`GridBDirect`].
+    GridBDirect(GridBDirect),
+}
+
+impl Majorant {
+    /// Builds `spec` over `field` for flights under the given `laws` (method B tabulates its
+    /// bins per law; the others ignore them).
+    pub fn build(spec: MajorantSpec, field: &DensityField, laws: &[Law]) -> Result<Self, MajorantError> {
+        if spec.kind == MajorantKind::Global {
+            return Ok(Majorant::Global(GlobalMajorant::new(field)));
+        }
+        if spec.res.iter().any(|&r| r == 0 || r > 1024) {
+            return Err(MajorantError::BadResolution(spec.res));
+        }
+        let grid = MajorantGrid::new(field, spec.res);
+        Ok(match spec.kind {
+            MajorantKind::Global => unreachable!("handled above"),
+            MajorantKind::GridA => Majorant::GridA(GridA::new(grid)),
+            MajorantKind::GridB => Majorant::GridB(GridB::new(grid, laws)),
+            MajorantKind::GridBDirect => Majorant::GridBDirect(GridBDirect::new(grid)),
+        })
+    }
+
+    /// The structure's kind.
+    pub fn kind(&self) -> MajorantKind {
+        match self {
+            Majorant::Global(_) => MajorantKind::Global,
+            Majorant::GridA(_) => MajorantKind::GridA,
+            Majorant::GridB(_) => MajorantKind::GridB,
+            Majorant::GridBDirect(_) => MajorantKind::GridBDirect,
+        }
+    }
+
+    /// Bytes of storage.
+    pub fn bytes(&self) -> usize {
+        crate::dispatch_majorant!(self, m => m.bytes())
+    }
+
+    /// The segments along a ray, collected (for tests and tools; trackers iterate instead).
+    pub fn collect_segments(&self, ray: &Ray, t_min: f32, t_max: f32, law: Law, s_offset: f32) -> Vec<MajorantSegment> {
+        crate::dispatch_law!(law, l => crate::dispatch_majorant!(self, m => m.segments(ray, t_min, t_max, l, s_offset).collect()))
+    }
+}
+
+/// Runs `$body` with `$m` bound to the concrete structure inside `$majorant` (a `&Majorant`).
+#[macro_export]
+macro_rules! dispatch_majorant {
+    ($majorant:expr, $m:ident => $body:expr) => {
+        match $majorant {
+            $crate::majorant::Majorant::Global($m) => $body,
+            $crate::majorant::Majorant::GridA($m) => $body,
+            $crate::majorant::Majorant::GridB($m) => $body,
+            $crate::majorant::Majorant::GridBDirect($m) => $body,
+        }
+    };
+}

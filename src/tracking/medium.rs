@@ -1,0 +1,126 @@
+//! A medium ready to track through: density, free-path model, first-flight convention and a
+//! built majorant structure.
+
+use crate::density::DensityField;
+use crate::free_path::{FirstFlight, FreePathModel, Law};
+use crate::geometry::Ray;
+use crate::majorant::{Majorant, MajorantError, MajorantSpec};
+use crate::sampler::Sampler;
+use crate::{dispatch_field, dispatch_law, dispatch_majorant};
+
+use super::{FlightEvent, TrackStats, delta_track, ratio_track};
+
+/// Where a flight starts, which decides its law and how its age is measured.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FlightStart {
+    /// At a real scattering event (or any point of known age): the model's law with
+    /// s = `s0` + t. After a scattering `s0` is 0, for the continuation and for shadow rays.
+    Scattered {
+        /// Age at the ray origin.
+        s0: f32,
+    },
+    /// From the camera or anything else uncorrelated with the particles: the medium's
+    /// [`FirstFlight`] convention decides the law and where s is 0; `s0` is added to the age at
+    /// that reference point (0 for the renderer).
+    Uncorrelated {
+        /// Age at the convention's reference point.
+        s0: f32,
+    },
+}
+
+/// A non-exponential medium filling its density field's box. Flights leaving the box never
+/// re-enter it (a box is convex), so whether s carries on outside does not arise.
+#[derive(Clone, Debug)]
+pub struct Medium {
+    field: DensityField,
+    model: FreePathModel,
+    first_flight: FirstFlight,
+    majorant: Majorant,
+}
+
+impl Medium {
+    /// Builds the majorant structure `spec` for `field` and the laws that `model` and
+    /// `first_flight` use.
+    pub fn new(
+        field: DensityField,
+        model: FreePathModel,
+        first_flight: FirstFlight,
+        spec: MajorantSpec,
+    ) -> Result<Self, String> {
+        model.validate(first_flight)?;
+        let laws = [model.scatter_law(), model.first_flight_law(first_flight)];
+        let majorant = Majorant::build(spec, &field, &laws).map_err(|e: MajorantError| e.to_string())?;
+        Ok(Self { field, model, first_flight, majorant })
+    }
+
+    /// The density field.
+    pub fn field(&self) -> &DensityField {
+        &self.field
+    }
+
+    /// The free-path model.
+    pub fn model(&self) -> FreePathModel {
+        self.model
+    }
+
+    /// The first-flight convention.
+    pub fn first_flight(&self) -> FirstFlight {
+        self.first_flight
+    }
+
+    /// The majorant structure.
+    pub fn majorant(&self) -> &Majorant {
+        &self.majorant
+    }
+
+    /// The law and age offset (age = offset + t) of a flight along `ray` that starts as
+    /// `start` and enters the box at parameter `t_entry` (0 if it starts inside).
+    pub fn flight_law(&self, start: FlightStart, t_entry: f32) -> (Law, f32) {
+        match start {
+            FlightStart::Scattered { s0 } => (self.model.scatter_law(), s0),
+            FlightStart::Uncorrelated { s0 } => {
+                let law = self.model.first_flight_law(self.first_flight);
+                match self.first_flight {
+                    FirstFlight::Reciprocal | FirstFlight::Entry => (law, s0 - t_entry),
+                    FirstFlight::Origin => (law, s0),
+                }
+            }
+        }
+    }
+
+    /// Samples the next real collision along `ray` before `t_max` (ray parameters from 0).
+    pub fn sample_flight(
+        &self,
+        ray: &Ray,
+        t_max: f32,
+        start: FlightStart,
+        sampler: &mut Sampler,
+        stats: &mut TrackStats,
+    ) -> FlightEvent {
+        let Some((t0, t1)) = self.field.bounds().intersect(ray, 0.0, t_max) else {
+            stats.flights += 1;
+            return FlightEvent::Escaped;
+        };
+        let (law, s_offset) = self.flight_law(start, t0);
+        dispatch_law!(law, l => dispatch_field!(&self.field, f => dispatch_majorant!(&self.majorant, m =>
+            delta_track(l, &f, m, ray, t0, t1, s_offset, sampler, stats))))
+    }
+
+    /// Estimates by ratio tracking the transmittance along `ray` up to `t_max`.
+    pub fn transmittance(
+        &self,
+        ray: &Ray,
+        t_max: f32,
+        start: FlightStart,
+        sampler: &mut Sampler,
+        stats: &mut TrackStats,
+    ) -> f32 {
+        let Some((t0, t1)) = self.field.bounds().intersect(ray, 0.0, t_max) else {
+            stats.transmittance_calls += 1;
+            return 1.0;
+        };
+        let (law, s_offset) = self.flight_law(start, t0);
+        dispatch_law!(law, l => dispatch_field!(&self.field, f => dispatch_majorant!(&self.majorant, m =>
+            ratio_track(l, &f, m, ray, t0, t1, s_offset, sampler, stats))))
+    }
+}

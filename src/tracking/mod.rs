@@ -1,0 +1,17 @@
+//! Tracking: sampling free flights (delta tracking) and estimating transmittance (ratio
+//! tracking) through any majorant structure, for any extinction law.
+//!
+//! The generic routines in [`delta`] and [`ratio`] are the hot path: monomorphized over the
+//! law, the density view and the structure, allocation-free. [`Medium`] is the front door: it
+//! resolves the free-path model and first-flight convention into a law and an age offset and
+//! dispatches once per flight.
+
+pub mod delta;
+pub mod medium;
+pub mod ratio;
+pub mod stats;
+
+pub use delta::{FlightEvent, delta_track};
+pub use medium::{FlightStart, Medium};
+pub use ratio::ratio_track;
+pub use stats::TrackStats;
