@@ -2,10 +2,11 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+pub mod color;
 pub mod density;
-pub mod stats;
 pub mod free_path;
 pub mod geometry;
 pub mod majorant;
 pub mod sampler;
+pub mod stats;
 pub mod tracking;

@@ -72,10 +72,10 @@ impl DensityField {
         if !(scale.is_finite() && scale >= 0.0) {
             return Err(format!("density scale must be finite and non-negative, got {scale}"));
         }
-        if let DensitySource::Constant(v) = source {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("constant density must be finite and non-negative, got {v}"));
-            }
+        if let DensitySource::Constant(v) = source
+            && !(v.is_finite() && v >= 0.0)
+        {
+            return Err(format!("constant density must be finite and non-negative, got {v}"));
         }
         Ok(Self { bounds, scale, source })
     }

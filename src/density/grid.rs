@@ -10,7 +10,9 @@ pub const MAX_VOXELS: usize = 1 << 31;
 #[derive(Debug, Error, PartialEq)]
 pub enum GridError {
     /// A zero or absurd resolution.
-    #[error("grid resolution {0:?} is invalid: every axis needs 1 or more voxels and at most {MAX_VOXELS} voxels in all")]
+    #[error(
+        "grid resolution {0:?} is invalid: every axis needs 1 or more voxels and at most {MAX_VOXELS} voxels in all"
+    )]
     BadResolution([usize; 3]),
     /// The data does not have res.x · res.y · res.z values.
     #[error("grid of resolution {res:?} needs {expected} values, got {got}")]
@@ -123,7 +125,10 @@ mod tests {
             VoxelGrid::new([1 << 20, 1 << 20, 1 << 20], vec![]).unwrap_err(),
             GridError::BadResolution([1 << 20, 1 << 20, 1 << 20])
         );
-        assert!(matches!(VoxelGrid::new([2, 2, 2], vec![0.0; 7]), Err(GridError::SizeMismatch { expected: 8, got: 7, .. })));
+        assert!(matches!(
+            VoxelGrid::new([2, 2, 2], vec![0.0; 7]),
+            Err(GridError::SizeMismatch { expected: 8, got: 7, .. })
+        ));
         let mut data = vec![0.5; 8];
         data[5] = f32::NAN;
         match VoxelGrid::new([2, 2, 2], data).unwrap_err() {

@@ -8,7 +8,9 @@
 pub mod field;
 pub mod grid;
 pub mod noise;
+pub mod octave_medium;
 
 pub use field::{ConstantTau, DensityField, Lookup, NearestTau, TauField, TrilinearTau};
 pub use grid::{GridError, VoxelGrid};
 pub use noise::OctaveNoise;
+pub use octave_medium::OctaveMedium;

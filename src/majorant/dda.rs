@@ -64,7 +64,8 @@ impl Dda {
     /// Linear index of the current cell (x fastest).
     #[inline(always)]
     fn index(&self) -> usize {
-        (self.cell[0] * self.stride[0] + self.cell[1] * self.stride[1] + self.cell[2] * self.stride[2]) as usize
+        (self.cell[0] * self.stride[0] + self.cell[1] * self.stride[1] + self.cell[2] * self.stride[2])
+            as usize
     }
 }
 
@@ -73,7 +74,7 @@ impl Iterator for Dda {
 
     #[inline]
     fn next(&mut self) -> Option<Self::Item> {
-        if !(self.t < self.t_end) {
+        if self.t >= self.t_end {
             return None;
         }
         // The axis whose cell face is crossed first.

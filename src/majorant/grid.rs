@@ -90,7 +90,15 @@ pub trait CellBound: Sync {
     }
 
     /// The bound of cell `cell` with max τ `tau_max`.
-    fn bound<L: ExtinctionLaw>(&self, law: &L, table: Option<&[f32]>, cell: usize, tau_max: f32, s_near: f32, s_far: f32) -> f32;
+    fn bound<L: ExtinctionLaw>(
+        &self,
+        law: &L,
+        table: Option<&[f32]>,
+        cell: usize,
+        tau_max: f32,
+        s_near: f32,
+        s_far: f32,
+    ) -> f32;
 }
 
 /// The traversal of one flight through a grid structure.
@@ -168,7 +176,15 @@ impl GridA {
 
 impl CellBound for GridA {
     #[inline(always)]
-    fn bound<L: ExtinctionLaw>(&self, law: &L, _: Option<&[f32]>, _: usize, tau_max: f32, _: f32, _: f32) -> f32 {
+    fn bound<L: ExtinctionLaw>(
+        &self,
+        law: &L,
+        _: Option<&[f32]>,
+        _: usize,
+        tau_max: f32,
+        _: f32,
+        _: f32,
+    ) -> f32 {
         law.sigma_sup(tau_max) * ROUNDING_GUARD
     }
 }
@@ -195,7 +211,15 @@ impl GridBDirect {
 
 impl CellBound for GridBDirect {
     #[inline(always)]
-    fn bound<L: ExtinctionLaw>(&self, law: &L, _: Option<&[f32]>, _: usize, tau_max: f32, s_near: f32, s_far: f32) -> f32 {
+    fn bound<L: ExtinctionLaw>(
+        &self,
+        law: &L,
+        _: Option<&[f32]>,
+        _: usize,
+        tau_max: f32,
+        s_near: f32,
+        s_far: f32,
+    ) -> f32 {
         law.bound(tau_max, s_near, s_far)
     }
 }
@@ -228,7 +252,9 @@ impl GridB {
             let table = grid
                 .tau_max()
                 .iter()
-                .flat_map(|&tau| (0..=bins).map(move |k| law.sigma(tau, k as f32 * bin_width) * ROUNDING_GUARD))
+                .flat_map(|&tau| {
+                    (0..=bins).map(move |k| law.sigma(tau, k as f32 * bin_width) * ROUNDING_GUARD)
+                })
                 .collect();
             tables.push((law, table));
         }
@@ -256,7 +282,15 @@ impl CellBound for GridB {
     }
 
     #[inline(always)]
-    fn bound<L: ExtinctionLaw>(&self, law: &L, table: Option<&[f32]>, cell: usize, tau_max: f32, s_near: f32, s_far: f32) -> f32 {
+    fn bound<L: ExtinctionLaw>(
+        &self,
+        law: &L,
+        table: Option<&[f32]>,
+        cell: usize,
+        tau_max: f32,
+        s_near: f32,
+        s_far: f32,
+    ) -> f32 {
         let Some(table) = table else {
             // An s-independent law (or one the structure was not built for): no bins to use.
             return law.sigma_sup(tau_max) * ROUNDING_GUARD;

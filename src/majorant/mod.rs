@@ -188,7 +188,14 @@ impl Majorant {
     }
 
     /// The segments along a ray, collected (for tests and tools; trackers iterate instead).
-    pub fn collect_segments(&self, ray: &Ray, t_min: f32, t_max: f32, law: Law, s_offset: f32) -> Vec<MajorantSegment> {
+    pub fn collect_segments(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        law: Law,
+        s_offset: f32,
+    ) -> Vec<MajorantSegment> {
         crate::dispatch_law!(law, l => crate::dispatch_majorant!(self, m => m.segments(ray, t_min, t_max, l, s_offset).collect()))
     }
 }

@@ -54,7 +54,7 @@ pub fn delta_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
         loop {
             // Sample the next tentative collision; 1 − u ∈ (0, 1] keeps the log finite.
             t -= (1.0 - sampler.next_f32()).ln() * inv_maj;
-            if !(t < seg.t_max) {
+            if t >= seg.t_max {
                 break;
             }
             stats.tentative_collisions += 1;

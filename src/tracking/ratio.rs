@@ -36,7 +36,7 @@ pub fn ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
         let mut t = seg.t_min;
         loop {
             t -= (1.0 - sampler.next_f32()).ln() * inv_maj;
-            if !(t < seg.t_max) {
+            if t >= seg.t_max {
                 break;
             }
             stats.tentative_collisions += 1;
