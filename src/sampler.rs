@@ -46,9 +46,24 @@ mod tests {
 
     #[test]
     fn streams_are_reproducible_and_distinct() {
-        let a: Vec<f32> = (0..4).map({ let mut s = Sampler::new(7, 3, 1); move |_| s.next_f32() }).collect();
-        let b: Vec<f32> = (0..4).map({ let mut s = Sampler::new(7, 3, 1); move |_| s.next_f32() }).collect();
-        let c: Vec<f32> = (0..4).map({ let mut s = Sampler::new(7, 3, 2); move |_| s.next_f32() }).collect();
+        let a: Vec<f32> = (0..4)
+            .map({
+                let mut s = Sampler::new(7, 3, 1);
+                move |_| s.next_f32()
+            })
+            .collect();
+        let b: Vec<f32> = (0..4)
+            .map({
+                let mut s = Sampler::new(7, 3, 1);
+                move |_| s.next_f32()
+            })
+            .collect();
+        let c: Vec<f32> = (0..4)
+            .map({
+                let mut s = Sampler::new(7, 3, 2);
+                move |_| s.next_f32()
+            })
+            .collect();
         assert_eq!(a, b);
         assert_ne!(a, c);
         assert!(a.iter().all(|u| (0.0..1.0).contains(u)));

@@ -278,13 +278,8 @@ impl ExtinctionLaw for DavisReciprocal {
 mod tests {
     use super::*;
 
-    const LAWS: [Law; 5] = [
-        Law::Exponential,
-        Law::Gamma2,
-        Law::Gamma2Reciprocal,
-        Law::Davis(2.5),
-        Law::DavisReciprocal(2.5),
-    ];
+    const LAWS: [Law; 5] =
+        [Law::Exponential, Law::Gamma2, Law::Gamma2Reciprocal, Law::Davis(2.5), Law::DavisReciprocal(2.5)];
 
     /// σ must be the derivative of Λ: checked by central differences at many (τ, s).
     #[test]
@@ -311,7 +306,9 @@ mod tests {
     #[test]
     fn reciprocal_laws_are_mfp_weighted_survivals() {
         let tau = 1.7f64;
-        for (model, first) in [(Law::Gamma2, Law::Gamma2Reciprocal), (Law::Davis(3.0), Law::DavisReciprocal(3.0))] {
+        for (model, first) in
+            [(Law::Gamma2, Law::Gamma2Reciprocal), (Law::Davis(3.0), Law::DavisReciprocal(3.0))]
+        {
             let t = |s: f64| (-model.optical_depth(tau, s)).exp();
             // Substitution t = s + x/(1−x) maps [s, ∞) to [0, 1); midpoint rule, fine grid.
             let tail = |s: f64| {

@@ -15,7 +15,6 @@ pub mod law;
 pub mod model;
 
 pub use law::{
-    Davis, DavisReciprocal, Exponential, ExtinctionLaw, Gamma2, Gamma2Reciprocal, Law,
-    Monotonicity,
+    Davis, DavisReciprocal, Exponential, ExtinctionLaw, Gamma2, Gamma2Reciprocal, Law, Monotonicity,
 };
 pub use model::{FirstFlight, FreePathModel};

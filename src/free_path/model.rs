@@ -52,10 +52,9 @@ impl FirstFlight {
 impl std::str::FromStr for FirstFlight {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        Self::ALL
-            .into_iter()
-            .find(|c| c.name() == s)
-            .ok_or_else(|| format!("unknown first-flight convention '{s}' (expected reciprocal, entry or origin)"))
+        Self::ALL.into_iter().find(|c| c.name() == s).ok_or_else(|| {
+            format!("unknown first-flight convention '{s}' (expected reciprocal, entry or origin)")
+        })
     }
 }
 
@@ -117,7 +116,9 @@ impl std::str::FromStr for FreePathModel {
                     .parse::<f32>()
                     .map(|a| FreePathModel::Davis { a })
                     .map_err(|_| format!("davis shape in '{s}' is not a number")),
-                None => Err(format!("unknown free-path model '{s}' (expected exponential, gamma2, davis or davis:A)")),
+                None => Err(format!(
+                    "unknown free-path model '{s}' (expected exponential, gamma2, davis or davis:A)"
+                )),
             },
         }
     }
