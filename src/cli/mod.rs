@@ -1,0 +1,40 @@
+//! The `kiri` command line: clap-derived raw arguments, each subcommand converting them into
+//! validated settings before any work starts, so bad input fails fast with a clear message.
+
+pub mod args;
+pub mod sample_free_paths;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Kiri (霧): fast, unbiased rendering of non-exponential participating media.
+#[derive(Debug, Parser)]
+#[command(name = "kiri", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Sample free-path distances through a medium and write them to CSV, one per line.
+    SampleFreePaths(sample_free_paths::SampleFreePathsArgs),
+}
+
+/// Parses the process arguments and runs the subcommand; errors are printed, never panicked.
+pub fn run() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::SampleFreePaths(args) => sample_free_paths::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
