@@ -10,7 +10,7 @@ use clap::{Parser, Subcommand};
 
 /// Kiri (霧): fast, unbiased rendering of non-exponential participating media.
 #[derive(Debug, Parser)]
-#[command(name = "kiri", version, about, long_about = None)]
+#[command(name = "kiri", version, about, long_about = None, args_override_self = true)]
 pub struct Cli {
     /// What to do.
     #[command(subcommand)]

@@ -1,0 +1,15 @@
+//! Kiri's integration tests, one binary. What belongs where:
+//!
+//! - `common`: the independent references (optical depth along a ray by closed form per
+//!   voxel or by adaptive quadrature) and the flight-checking helpers.
+//! - `free_paths`: sampled free-path distributions against analytic CDFs (constant τ) and
+//!   against the references (heterogeneous grids), every model × start × structure (KS).
+//! - `transmittance`: ratio tracking against the same references (z-tests).
+//! - `majorant_properties`: property tests of conservativeness and DDA covers.
+//! - `cli`: the real `kiri` binary, on good and bad input.
+
+mod cli;
+mod common;
+mod free_paths;
+mod majorant_properties;
+mod transmittance;
