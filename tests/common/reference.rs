@@ -37,6 +37,7 @@ impl OpticalDepth {
         // (trilinear): between two such t the lookup is constant or a cubic in t.
         let b = field.bounds();
         let mut cuts = vec![t0, t1];
+        #[allow(clippy::needless_range_loop)] // a indexes four parallel per-axis arrays
         for a in 0..3 {
             let d = ray.d[a] as f64;
             if d == 0.0 {
