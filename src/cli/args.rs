@@ -80,6 +80,23 @@ pub struct MediumArgs {
 }
 
 impl MediumArgs {
+    /// A one-line description of the density for reports.
+    pub fn describe(&self) -> String {
+        if self.density == "noise" {
+            format!(
+                "octave noise K={} E={} res={:?} octaves={} seed={} {}",
+                self.k,
+                self.e,
+                self.noise_res,
+                self.octaves,
+                self.noise_seed,
+                self.lookup.name()
+            )
+        } else {
+            format!("{} ", self.density)
+        }
+    }
+
     /// Builds the density field and the medium.
     pub fn build(&self) -> Result<Medium> {
         let bounds = Aabb::new(self.box_min, self.box_max);

@@ -2,6 +2,7 @@
 //! validated settings before any work starts, so bad input fails fast with a clear message.
 
 pub mod args;
+pub mod bench_flights;
 pub mod sample_free_paths;
 
 use std::process::ExitCode;
@@ -22,6 +23,8 @@ pub struct Cli {
 pub enum Command {
     /// Sample free-path distances through a medium and write them to CSV, one per line.
     SampleFreePaths(sample_free_paths::SampleFreePathsArgs),
+    /// Measure free-flight throughput of every majorant structure side by side.
+    BenchFlights(bench_flights::BenchFlightsArgs),
 }
 
 /// Parses the process arguments and runs the subcommand; errors are printed, never panicked.
@@ -29,6 +32,7 @@ pub fn run() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::SampleFreePaths(args) => sample_free_paths::run(args),
+        Command::BenchFlights(args) => bench_flights::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

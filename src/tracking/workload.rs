@@ -1,0 +1,46 @@
+//! A reproducible set of flights for benchmarks and reports: rays from uniformly random points
+//! of the medium's box in isotropic directions (flights after a scattering event, s₀ = 0), and
+//! camera-like first flights from a sphere around the box towards random points inside it.
+
+use crate::geometry::{Ray, Vec3};
+use crate::sampler::Sampler;
+
+use super::FlightStart;
+
+/// One flight of a workload.
+#[derive(Clone, Copy, Debug)]
+pub struct WorkloadFlight {
+    /// The ray.
+    pub ray: Ray,
+    /// How it starts.
+    pub start: FlightStart,
+}
+
+/// `n` flights over `bounds`, half from inside (scattered) and half from outside (first
+/// flights), deterministic in `seed`.
+pub fn flight_workload(bounds: crate::geometry::Aabb, n: usize, seed: u64) -> Vec<WorkloadFlight> {
+    (0..n)
+        .map(|i| {
+            let mut s = Sampler::new(seed, i as u64, 0);
+            let mut inside =
+                || bounds.min + bounds.extent() * Vec3::new(s.next_f32(), s.next_f32(), s.next_f32());
+            let target = inside();
+            if i % 2 == 0 {
+                let o = inside();
+                WorkloadFlight {
+                    ray: Ray::new(o, target - o + Vec3::splat(1e-6)),
+                    start: FlightStart::Scattered { s0: 0.0 },
+                }
+            } else {
+                let mut s = Sampler::new(seed, i as u64, 1);
+                let z = 1.0 - 2.0 * s.next_f32();
+                let phi = std::f32::consts::TAU * s.next_f32();
+                let r = (1.0 - z * z).max(0.0).sqrt();
+                let dir = Vec3::new(r * phi.cos(), z, r * phi.sin());
+                let centre = 0.5 * (bounds.min + bounds.max);
+                let o = centre + dir * bounds.diagonal() * 1.5;
+                WorkloadFlight { ray: Ray::new(o, target - o), start: FlightStart::Uncorrelated { s0: 0.0 } }
+            }
+        })
+        .collect()
+}
