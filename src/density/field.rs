@@ -272,9 +272,10 @@ impl TauField for TrilinearTau<'_> {
         // Voxel centres sit at integer coordinates after the −½ shift; clamping to
         // [0, n − 1] implements Mitsuba's clamp-at-the-faces.
         let u = ((p - m.min) * m.to_voxel - Vec3::splat(0.5)).clamp(Vec3::ZERO, m.last);
-        let i0 = u.floor();
+        // u ≥ 0 after the clamp, so truncation is floor (and avoids a libm call on x86-64).
+        let (x, y, z) = (u.x as usize, u.y as usize, u.z as usize);
+        let i0 = Vec3::new(x as f32, y as f32, z as f32);
         let f = u - i0;
-        let (x, y, z) = (i0.x as usize, i0.y as usize, i0.z as usize);
         // Neighbour offsets are 0 on an axis whose lower index is already the last voxel.
         let dx = usize::from(i0.x < m.last.x);
         let dy = if i0.y < m.last.y { m.nx } else { 0 };

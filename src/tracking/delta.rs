@@ -27,8 +27,8 @@ pub enum FlightEvent {
 ///
 /// Conditional on the ray and the offset, the hazard h(t) = σ(τ(x(t)), s_offset + t) is a fixed
 /// function of t, so the first collision is the first arrival of an inhomogeneous Poisson
-/// process and thinning a majorant process σ̄(t) ≥ h(t) is exact. Segments restart the
-/// exponential at their start: the majorant process is memoryless.
+/// process and thinning a majorant process σ̄(t) ≥ h(t) is exact, whatever σ̄ looks like as
+/// long as it is fixed before sampling (it may depend on the offset and the cell layout).
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub fn delta_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
@@ -43,20 +43,24 @@ pub fn delta_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
     stats: &mut TrackStats,
 ) -> FlightEvent {
     stats.flights += 1;
+    // Majorant optical depth left before the next tentative collision. Sampled once and spent
+    // across segments (the majorant process is memoryless), so crossing an empty or thin cell
+    // costs no logarithm.
+    let mut depth = sample_exp1(sampler);
     for seg in majorant.segments(ray, t_min, t_max, law, s_offset) {
         stats.segments += 1;
         // Empty segments are skipped; their length still ages the flight (s comes from t).
         if seg.sigma_maj <= 0.0 {
             continue;
         }
-        let inv_maj = 1.0 / seg.sigma_maj;
         let mut t = seg.t_min;
         loop {
-            // Sample the next tentative collision; 1 − u ∈ (0, 1] keeps the log finite.
-            t -= (1.0 - sampler.next_f32()).ln() * inv_maj;
-            if t >= seg.t_max {
+            let dt = depth / seg.sigma_maj;
+            if t + dt >= seg.t_max {
+                depth -= (seg.t_max - t) * seg.sigma_maj;
                 break;
             }
+            t += dt;
             stats.tentative_collisions += 1;
             stats.lookups += 1;
             let s = s_offset + t;
@@ -70,7 +74,14 @@ pub fn delta_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
                 return FlightEvent::Collision { t, s };
             }
             stats.null_collisions += 1;
+            depth = sample_exp1(sampler);
         }
     }
     FlightEvent::Escaped
+}
+
+/// A standard exponential variate, −ln(1 − u); 1 − u ∈ (0, 1] keeps it finite.
+#[inline(always)]
+pub fn sample_exp1(sampler: &mut Sampler) -> f32 {
+    -(1.0 - sampler.next_f32()).ln()
 }

@@ -7,6 +7,7 @@ use crate::majorant::MajorantStructure;
 use crate::sampler::Sampler;
 
 use super::TrackStats;
+use super::delta::sample_exp1;
 
 /// Estimates the transmittance over `[t_min, t_max]` for a flight whose age at t is
 /// `s_offset + t`: T̂ = Π (1 − σ(xᵢ, sᵢ)/σ̄ᵢ) over the tentative collisions of the majorant
@@ -27,18 +28,21 @@ pub fn ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
 ) -> f32 {
     stats.transmittance_calls += 1;
     let mut weight = 1.0f32;
+    // As in delta tracking: one exponential spent across segments.
+    let mut depth = sample_exp1(sampler);
     for seg in majorant.segments(ray, t_min, t_max, law, s_offset) {
         stats.segments += 1;
         if seg.sigma_maj <= 0.0 {
             continue;
         }
-        let inv_maj = 1.0 / seg.sigma_maj;
         let mut t = seg.t_min;
         loop {
-            t -= (1.0 - sampler.next_f32()).ln() * inv_maj;
-            if t >= seg.t_max {
+            let dt = depth / seg.sigma_maj;
+            if t + dt >= seg.t_max {
+                depth -= (seg.t_max - t) * seg.sigma_maj;
                 break;
             }
+            t += dt;
             stats.tentative_collisions += 1;
             stats.null_collisions += 1;
             stats.lookups += 1;
@@ -46,7 +50,8 @@ pub fn ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
             if sigma > seg.sigma_maj {
                 stats.majorant_violations += 1;
             }
-            weight *= 1.0 - sigma * inv_maj;
+            weight *= 1.0 - sigma / seg.sigma_maj;
+            depth = sample_exp1(sampler);
         }
         if weight == 0.0 {
             break;
