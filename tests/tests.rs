@@ -6,10 +6,14 @@
 //!   against the references (heterogeneous grids), every model × start × structure (KS).
 //! - `transmittance`: ratio tracking against the same references (z-tests).
 //! - `majorant_properties`: property tests of conservativeness and DDA covers.
+//! - `hot_path`: the tracking hot path allocates nothing (counting allocator).
+//! - `memory`: structure storage against the density grid's, and large grids.
 //! - `cli`: the real `kiri` binary, on good and bad input.
 
 mod cli;
 mod common;
 mod free_paths;
+mod hot_path;
 mod majorant_properties;
+mod memory;
 mod transmittance;
