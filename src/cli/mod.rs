@@ -3,6 +3,7 @@
 
 pub mod args;
 pub mod bench_flights;
+pub mod render;
 pub mod sample_free_paths;
 
 use std::process::ExitCode;
@@ -21,6 +22,8 @@ pub struct Cli {
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Render a scene file, or the built-in default scene: writes an EXR and a PNG.
+    Render(render::RenderArgs),
     /// Sample free-path distances through a medium and write them to CSV, one per line.
     SampleFreePaths(sample_free_paths::SampleFreePathsArgs),
     /// Measure free-flight throughput of every majorant structure side by side.
@@ -31,6 +34,7 @@ pub enum Command {
 pub fn run() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Render(args) => render::run(args),
         Command::SampleFreePaths(args) => sample_free_paths::run(args),
         Command::BenchFlights(args) => bench_flights::run(args),
     };

@@ -9,8 +9,10 @@ pub mod field;
 pub mod grid;
 pub mod noise;
 pub mod octave_medium;
+pub mod vol;
 
 pub use field::{ConstantTau, DensityField, Lookup, NearestTau, TauField, TrilinearTau};
 pub use grid::{GridError, VoxelGrid};
 pub use noise::OctaveNoise;
 pub use octave_medium::OctaveMedium;
+pub use vol::{VolError, read_vol, write_vol};

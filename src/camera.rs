@@ -1,0 +1,166 @@
+//! Cameras: look-at pinhole (perspective, horizontal field of view) and orthographic, both
+//! with Mitsuba 3's conventions so scenes render the same in both renderers: the image's +x
+//! is the camera's right, cross(forward, up), and its +y runs downwards.
+
+use crate::geometry::{Ray, Vec3};
+
+/// Largest image side Kiri accepts: beyond it a request is a typo, not a render.
+pub const MAX_IMAGE_SIDE: u32 = 16_384;
+
+/// The projection.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Projection {
+    /// Pinhole with horizontal field of view `fov_deg` in (0°, 180°).
+    Perspective {
+        /// Horizontal field of view, degrees.
+        fov_deg: f32,
+    },
+    /// Parallel projection showing `view_width` world units horizontally.
+    Orthographic {
+        /// Width of the view, world units.
+        view_width: f32,
+    },
+}
+
+/// A camera with its image size, ready to generate rays.
+#[derive(Clone, Copy, Debug)]
+pub struct Camera {
+    origin: Vec3,
+    forward: Vec3,
+    right: Vec3,
+    up: Vec3,
+    projection: Projection,
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    half_w: f32,
+    half_h: f32,
+}
+
+impl Camera {
+    /// A look-at camera; returns a message naming what is degenerate.
+    pub fn look_at(
+        origin: Vec3,
+        target: Vec3,
+        up: Vec3,
+        projection: Projection,
+        width: u32,
+        height: u32,
+    ) -> Result<Self, String> {
+        if !(origin.is_finite() && target.is_finite() && up.is_finite()) {
+            return Err("camera origin, target and up must be finite".into());
+        }
+        if !(1..=MAX_IMAGE_SIDE).contains(&width) || !(1..=MAX_IMAGE_SIDE).contains(&height) {
+            return Err(format!(
+                "image size {width}x{height} is invalid: each side must be 1 to {MAX_IMAGE_SIDE}"
+            ));
+        }
+        let dir = target - origin;
+        if dir.length_squared() <= 1e-20 {
+            return Err(format!("camera origin and target coincide at {origin}"));
+        }
+        let forward = dir.normalize();
+        let right = forward.cross(up);
+        if right.length_squared() <= 1e-12 * up.length_squared().max(1e-30) || up.length_squared() == 0.0 {
+            return Err(format!("camera up {up} is zero or parallel to the view direction {forward}"));
+        }
+        let right = right.normalize();
+        let true_up = right.cross(forward);
+        let aspect = height as f32 / width as f32;
+        let half_w = match projection {
+            Projection::Perspective { fov_deg } => {
+                if !(fov_deg > 0.0 && fov_deg < 180.0) {
+                    return Err(format!("camera fov must be in (0, 180) degrees, got {fov_deg}"));
+                }
+                (0.5 * fov_deg.to_radians()).tan()
+            }
+            Projection::Orthographic { view_width } => {
+                if !(view_width.is_finite() && view_width > 0.0) {
+                    return Err(format!("orthographic view width must be finite and > 0, got {view_width}"));
+                }
+                0.5 * view_width
+            }
+        };
+        Ok(Self {
+            origin,
+            forward,
+            right,
+            up: true_up,
+            projection,
+            width,
+            height,
+            half_w,
+            half_h: half_w * aspect,
+        })
+    }
+
+    /// The primary ray through image position (`x`, `y`) in pixels (continuous: pixel (i, j)
+    /// covers [i, i + 1) × [j, j + 1)).
+    pub fn ray(&self, x: f32, y: f32) -> Ray {
+        let sx = (2.0 * x / self.width as f32 - 1.0) * self.half_w;
+        let sy = (1.0 - 2.0 * y / self.height as f32) * self.half_h;
+        match self.projection {
+            Projection::Perspective { .. } => {
+                Ray::new(self.origin, self.forward + sx * self.right + sy * self.up)
+            }
+            Projection::Orthographic { .. } => {
+                Ray { o: self.origin + sx * self.right + sy * self.up, d: self.forward }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn centre_ray_looks_at_target_and_right_is_right() {
+        let c = Camera::look_at(
+            Vec3::new(0.0, 0.0, 5.0),
+            Vec3::ZERO,
+            Vec3::Y,
+            Projection::Perspective { fov_deg: 90.0 },
+            200,
+            100,
+        )
+        .unwrap();
+        let centre = c.ray(100.0, 50.0);
+        assert!((centre.d - Vec3::new(0.0, 0.0, -1.0)).length() < 1e-6);
+        // Right edge at 45° to the right (+x), top edge towards +y at half the angle's tangent.
+        let right = c.ray(200.0, 50.0);
+        assert!((right.d - Vec3::new(1.0, 0.0, -1.0).normalize()).length() < 1e-6);
+        let top = c.ray(100.0, 0.0);
+        assert!((top.d - Vec3::new(0.0, 0.5, -1.0).normalize()).length() < 1e-6);
+    }
+
+    #[test]
+    fn orthographic_rays_are_parallel() {
+        let c = Camera::look_at(
+            Vec3::Z,
+            Vec3::ZERO,
+            Vec3::Y,
+            Projection::Orthographic { view_width: 2.0 },
+            10,
+            10,
+        )
+        .unwrap();
+        let a = c.ray(0.0, 0.0);
+        let b = c.ray(10.0, 10.0);
+        assert_eq!(a.d, b.d);
+        assert!((a.o - Vec3::new(-1.0, 1.0, 1.0)).length() < 1e-6);
+        assert!((b.o - Vec3::new(1.0, -1.0, 1.0)).length() < 1e-6);
+    }
+
+    #[test]
+    fn degenerate_cameras_are_rejected() {
+        let p = Projection::Perspective { fov_deg: 40.0 };
+        assert!(Camera::look_at(Vec3::ONE, Vec3::ONE, Vec3::Y, p, 8, 8).unwrap_err().contains("coincide"));
+        assert!(Camera::look_at(Vec3::Y, Vec3::ZERO, Vec3::Y, p, 8, 8).unwrap_err().contains("parallel"));
+        assert!(Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::ZERO, p, 8, 8).unwrap_err().contains("parallel"));
+        assert!(Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, p, 0, 8).unwrap_err().contains("image size"));
+        let bad_fov = Projection::Perspective { fov_deg: 180.0 };
+        assert!(Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, bad_fov, 8, 8).unwrap_err().contains("fov"));
+    }
+}

@@ -1,0 +1,150 @@
+//! The film: per-pixel mean and variance accumulated in f64, and the images written from it —
+//! linear float OpenEXR (the result; optionally its per-pixel variance) and a tone-mapped sRGB
+//! PNG for a quick look.
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+
+use crate::color::Rgb;
+
+/// Sums of one pixel's samples.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PixelStats {
+    sum: [f64; 3],
+    sum_sq: [f64; 3],
+    n: u64,
+}
+
+impl PixelStats {
+    /// Adds one sample.
+    #[inline]
+    pub fn add(&mut self, c: Rgb) {
+        for k in 0..3 {
+            let v = c[k] as f64;
+            self.sum[k] += v;
+            self.sum_sq[k] += v * v;
+        }
+        self.n += 1;
+    }
+
+    /// Samples taken.
+    pub fn count(&self) -> u64 {
+        self.n
+    }
+
+    /// The pixel estimate (mean of its samples).
+    pub fn mean(&self) -> [f64; 3] {
+        let n = self.n.max(1) as f64;
+        self.sum.map(|s| s / n)
+    }
+
+    /// Variance of the pixel estimate, i.e. the sample variance divided by the sample count:
+    /// what a z-test of this pixel against another image needs.
+    pub fn variance_of_mean(&self) -> [f64; 3] {
+        if self.n < 2 {
+            return [f64::INFINITY; 3];
+        }
+        let n = self.n as f64;
+        std::array::from_fn(|k| {
+            let mean = self.sum[k] / n;
+            ((self.sum_sq[k] / n - mean * mean).max(0.0) * n / (n - 1.0)) / n
+        })
+    }
+}
+
+/// An image being accumulated, row-major from the top-left pixel.
+#[derive(Clone, Debug)]
+pub struct Film {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// One entry per pixel, row-major.
+    pub pixels: Vec<PixelStats>,
+}
+
+impl Film {
+    /// An empty film.
+    pub fn new(width: u32, height: u32) -> Self {
+        Self { width, height, pixels: vec![PixelStats::default(); width as usize * height as usize] }
+    }
+
+    /// The pixel at (x, y).
+    pub fn pixel(&self, x: u32, y: u32) -> &PixelStats {
+        &self.pixels[(y * self.width + x) as usize]
+    }
+
+    /// Mean of every pixel, as f32 RGB, row-major.
+    pub fn means(&self) -> Vec<Rgb> {
+        self.pixels.iter().map(|p| Rgb::from(p.mean().map(|v| v as f32))).collect()
+    }
+
+    /// Writes the linear image as float OpenEXR.
+    pub fn write_exr(&self, path: &Path) -> Result<()> {
+        let means = self.means();
+        write_rgb_exr(path, self.width, self.height, &means)
+    }
+
+    /// Writes the per-pixel variance of the estimate as float OpenEXR.
+    pub fn write_variance_exr(&self, path: &Path) -> Result<()> {
+        let var: Vec<Rgb> = self
+            .pixels
+            .iter()
+            .map(|p| Rgb::from(p.variance_of_mean().map(|v| v.min(f32::MAX as f64) as f32)))
+            .collect();
+        write_rgb_exr(path, self.width, self.height, &var)
+    }
+
+    /// Writes an 8-bit sRGB PNG: linear values clamped to [0, 1] after `exposure` stops, then
+    /// the sRGB transfer curve.
+    pub fn write_png(&self, path: &Path, exposure: f32) -> Result<()> {
+        let gain = exposure.exp2();
+        let mut img = image::RgbImage::new(self.width, self.height);
+        for (px, c) in img.pixels_mut().zip(self.means()) {
+            let c = c * gain;
+            *px = image::Rgb([srgb8(c.x), srgb8(c.y), srgb8(c.z)]);
+        }
+        img.save(path).with_context(|| format!("cannot write {}", path.display()))
+    }
+}
+
+/// Writes float RGB pixels (row-major) as an OpenEXR file.
+pub fn write_rgb_exr(path: &Path, width: u32, height: u32, pixels: &[Rgb]) -> Result<()> {
+    let w = width as usize;
+    exr::prelude::write_rgb_file(path, w, height as usize, |x, y| {
+        let c = pixels[y * w + x];
+        (c.x, c.y, c.z)
+    })
+    .with_context(|| format!("cannot write {}", path.display()))
+}
+
+fn srgb8(v: f32) -> u8 {
+    let v = if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
+    let s = if v <= 0.003_130_8 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
+    (s * 255.0 + 0.5) as u8
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mean_and_variance_of_mean() {
+        let mut p = PixelStats::default();
+        for v in [1.0f32, 2.0, 3.0, 4.0] {
+            p.add(Rgb::splat(v));
+        }
+        assert_eq!(p.mean(), [2.5; 3]);
+        // Sample variance 5/3, divided by n = 4.
+        assert!((p.variance_of_mean()[0] - 5.0 / 12.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn srgb_endpoints() {
+        assert_eq!(srgb8(0.0), 0);
+        assert_eq!(srgb8(1.0), 255);
+        assert_eq!(srgb8(f32::NAN), 0);
+        assert_eq!(srgb8(0.5), 188);
+    }
+}

@@ -1,0 +1,70 @@
+//! Integrators: the unidirectional volumetric path tracer with next-event estimation and MIS
+//! ([`volpath`]), the analog random walk kept as a reference ([`analog`]), and the parallel,
+//! deterministic render loop that drives either ([`render`]).
+
+pub mod analog;
+pub mod render;
+pub mod volpath;
+
+pub use render::{RenderResult, RenderSettings, StopCondition, render};
+
+/// Which estimator to run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum IntegratorKind {
+    /// `volpath`: delta-tracked free flights, NEE with ratio-tracked transmittance, MIS with
+    /// phase sampling, optional Russian roulette.
+    #[default]
+    VolPath,
+    /// `analog`: the reference — free flights and phase sampling only; radiance is picked up
+    /// when a path escapes.
+    Analog,
+}
+
+impl IntegratorKind {
+    /// Name used in the CLI and scene files.
+    pub fn name(self) -> &'static str {
+        match self {
+            IntegratorKind::VolPath => "volpath",
+            IntegratorKind::Analog => "analog",
+        }
+    }
+}
+
+impl std::str::FromStr for IntegratorKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "volpath" => Ok(IntegratorKind::VolPath),
+            "analog" => Ok(IntegratorKind::Analog),
+            _ => Err(format!("unknown integrator '{s}' (expected volpath or analog)")),
+        }
+    }
+}
+
+/// Per-path options shared by the integrators.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PathOptions {
+    /// Maximum number of real scattering events on a path (paths are cut after it).
+    pub max_depth: u32,
+    /// Russian roulette after a few bounces (volpath only). Unbiased either way.
+    pub russian_roulette: bool,
+}
+
+impl Default for PathOptions {
+    fn default() -> Self {
+        Self { max_depth: 1000, russian_roulette: true }
+    }
+}
+
+/// The power heuristic (β = 2) weight of a strategy with density `a` against one with `b`.
+#[inline]
+pub fn power_heuristic(a: f32, b: f32) -> f32 {
+    let (a2, b2) = (a * a, b * b);
+    if a2 + b2 == 0.0 {
+        0.0
+    } else if a2.is_infinite() {
+        1.0
+    } else {
+        a2 / (a2 + b2)
+    }
+}
