@@ -8,6 +8,7 @@
 //! - `majorant_properties`: property tests of conservativeness and DDA covers.
 //! - `hot_path`: the tracking hot path allocates nothing (counting allocator).
 //! - `memory`: structure storage against the density grid's, and large grids.
+//! - `render`: white furnace, integrator and structure agreement per pixel, determinism.
 //! - `cli`: the real `kiri` binary, on good and bad input.
 
 mod cli;
@@ -16,4 +17,5 @@ mod free_paths;
 mod hot_path;
 mod majorant_properties;
 mod memory;
+mod render;
 mod transmittance;

@@ -6,7 +6,7 @@ pub mod analog;
 pub mod render;
 pub mod volpath;
 
-pub use render::{RenderResult, RenderSettings, StopCondition, render};
+pub use render::{RenderResult, RenderSettings, Renderer, StopCondition, render};
 
 /// Which estimator to run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]

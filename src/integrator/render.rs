@@ -112,10 +112,8 @@ pub fn render(scene: &Scene, settings: &RenderSettings) -> anyhow::Result<Render
 }
 
 fn render_on_current_pool(scene: &Scene, settings: &RenderSettings) -> RenderResult {
-    let (w, h) = (scene.camera.width, scene.camera.height);
-    let pixels = w as u64 * h as u64;
-    let mut film = Film::new(w, h);
-    let mut stats = TrackStats::default();
+    let mut renderer = Renderer::new(scene, settings);
+    let pixels = renderer.pixels();
     let max_spp = match settings.stop {
         StopCondition::Spp(n) => n,
         StopCondition::TimeLimit { max_spp, .. } => max_spp,
@@ -123,28 +121,83 @@ fn render_on_current_pool(scene: &Scene, settings: &RenderSettings) -> RenderRes
     let bar = progress_bar(settings, pixels, max_spp);
     let started = Instant::now();
     let mut progress = Vec::new();
-    let mut spp = 0;
-    while spp < max_spp {
+    while renderer.spp() < max_spp {
         if let StopCondition::TimeLimit { seconds, .. } = settings.stop
-            && spp > 0
+            && renderer.spp() > 0
             && started.elapsed().as_secs_f64() >= seconds
         {
             break;
         }
-        stats += render_pass(scene, settings, &mut film, spp);
-        spp += 1;
-        progress.push((started.elapsed(), pixels * spp as u64));
+        renderer.pass();
+        let paths = renderer.paths();
+        progress.push((started.elapsed(), paths));
         match settings.stop {
-            StopCondition::Spp(_) => bar.set_position(pixels * spp as u64),
+            StopCondition::Spp(_) => bar.set_position(paths),
             StopCondition::TimeLimit { seconds, .. } => {
                 bar.set_position((started.elapsed().as_secs_f64() * 10.0).min(seconds * 10.0) as u64);
-                let rate = (pixels * spp as u64) as f64 / started.elapsed().as_secs_f64().max(1e-9);
-                bar.set_message(format!("{spp} spp, {rate:.0} paths/s"));
+                let rate = paths as f64 / started.elapsed().as_secs_f64().max(1e-9);
+                bar.set_message(format!("{} spp, {rate:.0} paths/s", renderer.spp()));
             }
         }
     }
     bar.finish_and_clear();
-    RenderResult { film, stats, spp, paths: pixels * spp as u64, wall: started.elapsed(), progress }
+    let wall = started.elapsed();
+    let (film, stats, spp) = renderer.finish();
+    RenderResult { film, stats, spp, paths: pixels * spp as u64, wall, progress }
+}
+
+/// A render in progress, advanced one pass (one sample per pixel) at a time: what the render
+/// loop drives, and what experiments interleave between methods so machine drift cancels.
+pub struct Renderer<'a> {
+    scene: &'a Scene,
+    settings: RenderSettings,
+    film: Film,
+    stats: TrackStats,
+    spp: u32,
+}
+
+impl<'a> Renderer<'a> {
+    /// An empty render of `scene` (runs on the current rayon pool).
+    pub fn new(scene: &'a Scene, settings: &RenderSettings) -> Self {
+        let film = Film::new(scene.camera.width, scene.camera.height);
+        Self { scene, settings: *settings, film, stats: TrackStats::default(), spp: 0 }
+    }
+
+    /// Pixels of the image.
+    pub fn pixels(&self) -> u64 {
+        self.film.pixels.len() as u64
+    }
+
+    /// Passes done so far.
+    pub fn spp(&self) -> u32 {
+        self.spp
+    }
+
+    /// Paths constructed so far.
+    pub fn paths(&self) -> u64 {
+        self.pixels() * self.spp as u64
+    }
+
+    /// The film so far.
+    pub fn film(&self) -> &Film {
+        &self.film
+    }
+
+    /// Counters so far.
+    pub fn stats(&self) -> &TrackStats {
+        &self.stats
+    }
+
+    /// Renders one more sample for every pixel.
+    pub fn pass(&mut self) {
+        self.stats += render_pass(self.scene, &self.settings, &mut self.film, self.spp);
+        self.spp += 1;
+    }
+
+    /// The film, counters and sample count.
+    pub fn finish(self) -> (Film, TrackStats, u32) {
+        (self.film, self.stats, self.spp)
+    }
 }
 
 /// One sample for every pixel, rows in parallel.

@@ -177,7 +177,7 @@ fn reciprocal() -> String {
 
 /// One number for all channels, or three.
 #[derive(Clone, Copy, Debug, Deserialize)]
-#[serde(untagged)]
+#[serde(untagged, expecting = "a number or an array of three numbers [r, g, b]")]
 pub enum ScalarOrRgb {
     /// Grey.
     Scalar(f32),
@@ -196,7 +196,7 @@ impl ScalarOrRgb {
 
 /// A resolution: one number for all axes, or three.
 #[derive(Clone, Copy, Debug, Deserialize)]
-#[serde(untagged)]
+#[serde(untagged, expecting = "a resolution: a whole number or an array of three [nx, ny, nz]")]
 pub enum Resolution {
     /// All axes.
     Cube(usize),

@@ -1,0 +1,1428 @@
+//! Image-based environment lights, importance-sampled by luminance × solid angle.
+//!
+//! | parameter      | meaning                                                     | default |
+//! |----------------|-------------------------------------------------------------|---------|
+//! | file           | `.exr` (first RGB(A) layer) or Radiance `.hdr`; case-insensitive extension | — |
+//! | `mapping`      | [`EnvMapping::Equirectangular`] or [`EnvMapping::Angular`]  | equirectangular |
+//! | `scale`        | multiplies every texel (unitless, ≥ 0)                      | 1 |
+//! | `rotation_deg` | rotation of the map about +Y, in degrees (see [`Envmap::new`]) | 0 |
+//!
+//! **Lookup** is nearest-texel: the map is piecewise constant over texels, and the sampling
+//! distribution is built over exactly the same texels, so [`Envmap::pdf`] is proportional to
+//! luminance inside every texel (up to the mapping's Jacobian) and [`Envmap::sample`] can return
+//! the radiance and pdf of precisely the texel its direction looks up.
+//!
+//! **Mappings.** Both are functions from a unit direction `d` in *map space* (towards the sky,
+//! +Y up) to normalised image coordinates `(s, t) ∈ [0, 1]²`, `s` to the right and `t` down,
+//! texel `(⌊s·W⌋, ⌊t·H⌋)`:
+//!
+//! * Equirectangular (latitude–longitude, Mitsuba 3's convention): `s = atan2(d.x, −d.z)/(2π)
+//!   mod 1`, `t = arccos(d.y)/π`. The left edge (`s = 0`) is −Z, `s = 1/4` is +X, the centre
+//!   column `s = 1/2` is +Z and `s = 3/4` is −X; the top row is +Y. The inverse is
+//!   `d = (sin φ sin θ, cos θ, −cos φ sin θ)` with `φ = 2πs`, `θ = πt`, and the solid angle of
+//!   an image element is `dω = 2π² sin θ ds dt`.
+//! * Angular map (Debevec's light probes): a square image whose inscribed disc shows the whole
+//!   sphere, the probe looking along −Z with +Y up. With `θ' = arccos(−d.z)` the angle from −Z,
+//!   `(u, v) = (d.x, d.y) · θ' / (π sin θ')` ∈ the unit disc (so `|(u, v)| = θ'/π`), and
+//!   `s = (u + 1)/2`, `t = (1 − v)/2`. −Z is the centre, +X the right, +Y the top, and +Z the
+//!   whole rim. In polar coordinates `(r, α)` of the disc, `d = (sin πr cos α, sin πr sin α,
+//!   −cos πr)`, so `dω = sin θ' dθ' dα = π sin(πr) dr dα = π sin(πr)/r du dv`, and with
+//!   `du dv = 4 ds dt`, **`dω = 4π sin(πr)/r ds dt`** (→ 4π² at the centre, 0 at the rim).
+//!
+//! **Sampling.** A [`Distribution2D`] over texels with weight luminance × the mapping's
+//! solid-angle factor (sin θ at the texel centre for equirectangular maps, `sin(πr)/r` at the
+//! centre for interior texels of angular maps) picks a texel and a point uniformly in it; the
+//! point is mapped to a direction, and the density per solid angle is `pdf_st / (dω/ds dt)`.
+//! Angular texels that straddle the rim of the disc are weighted by their solid angle inside
+//! the disc (by quadrature); a point drawn in their outside part is not a direction, and
+//! [`Envmap::sample`] then returns `pdf = 0` (a failed sample). The Jacobian vanishes at the
+//! rim, so these texels weigh little and failures shrink fast with resolution: 1.3 % of the
+//! samples of a black 8 × 8 map, 0.3 % for 16 × 16 noise, ~10⁻⁶ for a 512 × 512 probe (21 % for
+//! a 1 × 1 map, the disc's complement). So an angular map's pdf integrates to 1 minus the
+//! failure rate, and every estimator that skips failed samples stays unbiased. Texels entirely outside the disc are black and never sampled. A map
+//! that is black everywhere is sampled by solid angle alone (≈ uniformly over the sphere).
+
+use super::LightSample;
+use super::distribution::Distribution2D;
+use crate::color::{Rgb, luminance};
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+use std::f32::consts::PI;
+use std::io::Cursor;
+use std::path::{Path, PathBuf};
+
+/// How an image covers the sphere of directions (see the [module docs](self)).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EnvMapping {
+    /// Latitude–longitude map, `W = 2H` usually, +Y up, −Z at the left edge.
+    #[default]
+    Equirectangular,
+    /// Debevec's angular light probe: the disc inscribed in a square image, centre = −Z.
+    Angular,
+}
+
+/// What is wrong with an image given to [`Envmap::new`] (or with its parameters).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ImageProblem {
+    /// Width or height is 0.
+    #[error("the image is empty ({width} × {height} texels)")]
+    ZeroSize {
+        /// Width in texels.
+        width: usize,
+        /// Height in texels.
+        height: usize,
+    },
+    /// The texel buffer does not hold width × height texels.
+    #[error("{width} × {height} image has {len} texels")]
+    LengthMismatch {
+        /// Width in texels.
+        width: usize,
+        /// Height in texels.
+        height: usize,
+        /// Length of the texel buffer.
+        len: usize,
+    },
+    /// An angular map must be square.
+    #[error("an angular map must be square, got {width} × {height} texels")]
+    AngularNotSquare {
+        /// Width in texels.
+        width: usize,
+        /// Height in texels.
+        height: usize,
+    },
+    /// The image has more texels than Kiri will allocate for a map.
+    #[error("the image is too large ({width} × {height} texels; at most {MAX_TEXELS})")]
+    TooLarge {
+        /// Width in texels.
+        width: usize,
+        /// Height in texels.
+        height: usize,
+    },
+    /// The scale must be finite and non-negative.
+    #[error("scale must be finite and ≥ 0, got {0}")]
+    InvalidScale(f32),
+    /// The rotation must be finite.
+    #[error("rotation must be a finite number of degrees, got {0}")]
+    InvalidRotation(f32),
+}
+
+/// Why an environment map could not be read or written. Every variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum EnvmapError {
+    /// The file extension is neither `.exr` nor `.hdr`.
+    #[error("environment map {}: unsupported file type {ext:?} (expected .exr or .hdr)", path.display())]
+    UnsupportedFormat {
+        /// The file.
+        path: PathBuf,
+        /// Its extension ("" if none).
+        ext: String,
+    },
+    /// The file could not be read (missing, permissions…).
+    #[error("environment map {}: cannot read the file: {error}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        error: std::io::Error,
+    },
+    /// The file is not a valid image of its format.
+    #[error("environment map {}: not a valid {format} image: {message}", path.display())]
+    Decode {
+        /// The file.
+        path: PathBuf,
+        /// "OpenEXR" or "Radiance HDR".
+        format: &'static str,
+        /// The decoder's message.
+        message: String,
+    },
+    /// The image was decoded but cannot be used as a map.
+    #[error("environment map {}: {problem}", path.display())]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        problem: ImageProblem,
+    },
+    /// Writing an image failed.
+    #[error("cannot write image {}: {message}", path.display())]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong.
+        message: String,
+    },
+}
+
+/// Most texels an image may have (2²⁸, 3 GiB of f32 RGB): a guard against corrupt headers.
+pub const MAX_TEXELS: usize = 1 << 28;
+
+/// Image file formats an environment map can be read from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FileFormat {
+    /// OpenEXR: the first layer with R, G and B channels (any sample type, read as f32; alpha
+    /// is ignored, not multiplied in).
+    Exr,
+    /// Radiance RGBE (`.hdr`).
+    Hdr,
+}
+
+impl FileFormat {
+    /// The format named by the extension of `path` (case-insensitive).
+    pub fn from_path(path: &Path) -> Result<Self, EnvmapError> {
+        let ext = path.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_default();
+        match ext.to_ascii_lowercase().as_str() {
+            "exr" => Ok(FileFormat::Exr),
+            "hdr" => Ok(FileFormat::Hdr),
+            _ => Err(EnvmapError::UnsupportedFormat { path: path.to_owned(), ext }),
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            FileFormat::Exr => "OpenEXR",
+            FileFormat::Hdr => "Radiance HDR",
+        }
+    }
+}
+
+/// A linear RGB f32 image, row-major from the top-left texel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RgbImage {
+    /// Width in texels.
+    pub width: usize,
+    /// Height in texels.
+    pub height: usize,
+    /// `width × height` texels; texel `(x, y)` is `texels[y·width + x]`.
+    pub texels: Vec<Rgb>,
+}
+
+impl RgbImage {
+    /// Reads an image from `path`, the format chosen by the extension ([`FileFormat::from_path`]).
+    /// Errors (never panics) for an unknown extension, an unreadable, corrupt or empty file.
+    pub fn read(path: impl AsRef<Path>) -> Result<Self, EnvmapError> {
+        let path = path.as_ref();
+        let format = FileFormat::from_path(path)?;
+        let bytes = std::fs::read(path).map_err(|error| EnvmapError::Io { path: path.to_owned(), error })?;
+        Self::decode(&bytes, format, path)
+    }
+
+    /// Decodes an image held in memory (e.g. a map bundled with `include_bytes!`); `path` only
+    /// names it in errors.
+    pub fn decode(bytes: &[u8], format: FileFormat, path: &Path) -> Result<Self, EnvmapError> {
+        let decode_error =
+            |message: String| EnvmapError::Decode { path: path.to_owned(), format: format.name(), message };
+        // Decoders of untrusted files have had panicking bugs; a corrupt map must be an error,
+        // not a crash of the whole render.
+        let decoded = std::panic::catch_unwind(|| match format {
+            FileFormat::Exr => decode_exr(bytes),
+            FileFormat::Hdr => decode_hdr(bytes),
+        })
+        .map_err(|_| decode_error("the decoder panicked (corrupt file?)".to_owned()))?;
+        let image = decoded.map_err(|e| match e {
+            DecodeFailure::Message(m) => decode_error(m),
+            DecodeFailure::Problem(problem) => EnvmapError::Invalid { path: path.to_owned(), problem },
+        })?;
+        image.check().map_err(|problem| EnvmapError::Invalid { path: path.to_owned(), problem })?;
+        Ok(image)
+    }
+
+    /// Checks that the image is non-empty, not too large, and its buffer has the right length.
+    pub fn check(&self) -> Result<(), ImageProblem> {
+        let (width, height) = (self.width, self.height);
+        if width == 0 || height == 0 {
+            return Err(ImageProblem::ZeroSize { width, height });
+        }
+        if width.checked_mul(height).is_none_or(|n| n > MAX_TEXELS) {
+            return Err(ImageProblem::TooLarge { width, height });
+        }
+        if self.texels.len() != width * height {
+            return Err(ImageProblem::LengthMismatch { width, height, len: self.texels.len() });
+        }
+        Ok(())
+    }
+
+    /// Box-filters the image by an integer `factor`: each output texel is the plain mean of the
+    /// (up to) `factor × factor` input texels it covers, so the output is `⌈W/f⌉ × ⌈H/f⌉` and
+    /// partial boxes at the right and bottom edges average the texels they have. The mean is
+    /// unweighted: for an equirectangular map the rows of one box differ in solid angle, which
+    /// matters only in the rows next to the poles. `factor ≤ 1` returns a copy.
+    pub fn downsample(&self, factor: usize) -> RgbImage {
+        if factor <= 1 {
+            return self.clone();
+        }
+        let (w, h) = (self.width.div_ceil(factor), self.height.div_ceil(factor));
+        let mut texels = Vec::with_capacity(w * h);
+        for y in 0..h {
+            for x in 0..w {
+                let mut sum = glam::DVec3::ZERO;
+                let mut count = 0usize;
+                for yy in y * factor..((y + 1) * factor).min(self.height) {
+                    for xx in x * factor..((x + 1) * factor).min(self.width) {
+                        sum += self.texels[yy * self.width + xx].as_dvec3();
+                        count += 1;
+                    }
+                }
+                texels.push((sum / count as f64).as_vec3());
+            }
+        }
+        RgbImage { width: w, height: h, texels }
+    }
+}
+
+/// How decoding failed: a decoder message or a problem with a decoded size.
+enum DecodeFailure {
+    Message(String),
+    Problem(ImageProblem),
+}
+
+fn decode_exr(bytes: &[u8]) -> Result<RgbImage, DecodeFailure> {
+    use exr::prelude::*;
+    // The size comes from the file header, so refuse absurd sizes before allocating.
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .rgba_channels(
+            |size: Vec2<usize>, _: &RgbaChannels| {
+                let (width, height) = (size.width(), size.height());
+                let n = width.checked_mul(height).filter(|&n| n <= MAX_TEXELS);
+                (width, height, vec![Rgb::ZERO; n.unwrap_or(0)])
+            },
+            |(width, _, texels): &mut (usize, usize, Vec<Rgb>),
+             pos: Vec2<usize>,
+             (r, g, b, _a): (f32, f32, f32, f32)| {
+                if let Some(t) = texels.get_mut(pos.y() * *width + pos.x()) {
+                    *t = Rgb::new(r, g, b);
+                }
+            },
+        )
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(Cursor::new(bytes))
+        .map_err(|e| DecodeFailure::Message(e.to_string()))?;
+    let (width, height, texels) = image.layer_data.channel_data.pixels;
+    if texels.len() != width * height {
+        return Err(DecodeFailure::Problem(ImageProblem::TooLarge { width, height }));
+    }
+    Ok(RgbImage { width, height, texels })
+}
+
+fn decode_hdr(bytes: &[u8]) -> Result<RgbImage, DecodeFailure> {
+    let reader = image::ImageReader::with_format(Cursor::new(bytes), image::ImageFormat::Hdr);
+    let decoded = reader.decode().map_err(|e| DecodeFailure::Message(e.to_string()))?;
+    let rgb = decoded.into_rgb32f();
+    let (width, height) = (rgb.width() as usize, rgb.height() as usize);
+    let texels = rgb.pixels().map(|p| Rgb::new(p.0[0], p.0[1], p.0[2])).collect();
+    Ok(RgbImage { width, height, texels })
+}
+
+/// Writes a `width × height` RGB image (row-major from the top-left, as [`RgbImage`]) as a
+/// losslessly compressed f32 OpenEXR file: for bundling a downsampled map, and for tests.
+pub fn write_exr(
+    path: impl AsRef<Path>,
+    width: usize,
+    height: usize,
+    texels: &[Rgb],
+) -> Result<(), EnvmapError> {
+    let path = path.as_ref();
+    let image = RgbImage { width, height, texels: texels.to_vec() };
+    image.check().map_err(|problem| EnvmapError::Invalid { path: path.to_owned(), problem })?;
+    exr::prelude::write_rgb_file(path, width, height, |x, y| {
+        let c = texels[y * width + x];
+        (c.x, c.y, c.z)
+    })
+    .map_err(|e| EnvmapError::Write { path: path.to_owned(), message: e.to_string() })
+}
+
+/// An environment map: radiance from every direction looked up in an image, with a sampling
+/// distribution proportional to luminance × solid angle over its texels.
+#[derive(Clone, Debug)]
+pub struct Envmap {
+    mapping: EnvMapping,
+    width: usize,
+    height: usize,
+    /// Sanitised texels (invalid values and texels outside an angular disc set to 0), unscaled.
+    texels: Vec<Rgb>,
+    scale: f32,
+    rotation_deg: f32,
+    cos_rot: f32,
+    sin_rot: f32,
+    distribution: Distribution2D,
+    invalid_texels: usize,
+}
+
+impl Envmap {
+    /// A map from `image` covering the sphere with `mapping`, radiance multiplied by `scale`.
+    ///
+    /// `rotation_deg` rotates the map about +Y, right-handed (counter-clockwise seen from
+    /// above, +Z towards +X): what the unrotated map shows in map direction `m` is seen in
+    /// world direction `R_y(rotation)·m`. With 90°, the map's +Z appears at +X and its −Z (the
+    /// left edge of an equirectangular image) at −X.
+    ///
+    /// Texels with a NaN, infinite or negative channel have those channels set to 0; their
+    /// number is [`invalid_texels`](Self::invalid_texels), for the caller to warn about.
+    pub fn new(
+        image: RgbImage,
+        mapping: EnvMapping,
+        scale: f32,
+        rotation_deg: f32,
+    ) -> Result<Self, ImageProblem> {
+        image.check()?;
+        let RgbImage { width, height, mut texels } = image;
+        if mapping == EnvMapping::Angular && width != height {
+            return Err(ImageProblem::AngularNotSquare { width, height });
+        }
+        if !(scale.is_finite() && scale >= 0.0) {
+            return Err(ImageProblem::InvalidScale(scale));
+        }
+        if !rotation_deg.is_finite() {
+            return Err(ImageProblem::InvalidRotation(rotation_deg));
+        }
+
+        // Sanitise texels.
+        let mut invalid_texels = 0;
+        for t in &mut texels {
+            let valid = |c: f32| c.is_finite() && c >= 0.0;
+            if !(valid(t.x) && valid(t.y) && valid(t.z)) {
+                invalid_texels += 1;
+                *t = Rgb::from_array(t.to_array().map(|c| if valid(c) { c } else { 0.0 }));
+            }
+        }
+
+        // Solid-angle factor per texel; 0 marks angular texels outside the disc, made black.
+        let factor = solid_angle_factors(mapping, width, height);
+        for (t, &f) in texels.iter_mut().zip(&factor) {
+            if f == 0.0 {
+                *t = Rgb::ZERO;
+            }
+        }
+        let mut weights: Vec<f32> = texels.iter().zip(&factor).map(|(&t, &f)| luminance(t) * f).collect();
+        if weights.iter().all(|&w| w == 0.0) {
+            // Black map: sample by solid angle, not uniformly over texels (which would pick an
+            // angular map's outside texels).
+            weights = factor;
+        }
+        let distribution = Distribution2D::new(&weights, width, height);
+        let (sin_rot, cos_rot) = f64::from(rotation_deg).to_radians().sin_cos();
+        Ok(Self {
+            mapping,
+            width,
+            height,
+            texels,
+            scale,
+            rotation_deg,
+            cos_rot: cos_rot as f32,
+            sin_rot: sin_rot as f32,
+            distribution,
+            invalid_texels,
+        })
+    }
+
+    /// Reads the image at `path` ([`RgbImage::read`]) and builds the map ([`Envmap::new`]).
+    /// Check [`invalid_texels`](Self::invalid_texels) afterwards to warn about clamped texels.
+    pub fn load(
+        path: impl AsRef<Path>,
+        mapping: EnvMapping,
+        scale: f32,
+        rotation_deg: f32,
+    ) -> Result<Self, EnvmapError> {
+        let path = path.as_ref();
+        let image = RgbImage::read(path)?;
+        Self::new(image, mapping, scale, rotation_deg)
+            .map_err(|problem| EnvmapError::Invalid { path: path.to_owned(), problem })
+    }
+
+    /// Number of texels that had a NaN, infinite or negative channel and were clamped to 0.
+    pub fn invalid_texels(&self) -> usize {
+        self.invalid_texels
+    }
+
+    /// The mapping.
+    pub fn mapping(&self) -> EnvMapping {
+        self.mapping
+    }
+
+    /// Image size `[width, height]` in texels.
+    pub fn size(&self) -> [usize; 2] {
+        [self.width, self.height]
+    }
+
+    /// Radiance multiplier.
+    pub fn scale(&self) -> f32 {
+        self.scale
+    }
+
+    /// Rotation about +Y in degrees.
+    pub fn rotation_deg(&self) -> f32 {
+        self.rotation_deg
+    }
+
+    /// Unscaled, sanitised texel `(x, y)` (`(0, 0)` is the top-left).
+    pub fn texel(&self, x: usize, y: usize) -> Rgb {
+        self.texels[y * self.width + x]
+    }
+
+    /// World direction → map direction: R_y(−rotation).
+    #[inline]
+    fn to_map(&self, d: Vec3) -> Vec3 {
+        Vec3::new(d.x * self.cos_rot - d.z * self.sin_rot, d.y, d.x * self.sin_rot + d.z * self.cos_rot)
+    }
+
+    /// Map direction → world direction: R_y(rotation).
+    #[inline]
+    fn to_world(&self, m: Vec3) -> Vec3 {
+        Vec3::new(m.x * self.cos_rot + m.z * self.sin_rot, m.y, -m.x * self.sin_rot + m.z * self.cos_rot)
+    }
+
+    /// The texel `[x, y]` that [`eval`](Self::eval) reads for the world direction `dir`.
+    #[inline]
+    pub fn lookup(&self, dir: Vec3) -> [usize; 2] {
+        let st = self.mapping.direction_to_st(self.to_map(dir));
+        [texel_index(st[0], self.width), texel_index(st[1], self.height)]
+    }
+
+    /// Radiance arriving from world direction `dir` (unit, towards the sky): scale × the
+    /// nearest texel.
+    #[inline]
+    pub fn eval(&self, dir: Vec3) -> Rgb {
+        let [x, y] = self.lookup(dir);
+        self.texels[y * self.width + x] * self.scale
+    }
+
+    /// Density per solid angle (1/sr) with which [`sample`](Self::sample) returns `dir`.
+    pub fn pdf(&self, dir: Vec3) -> f32 {
+        let m = self.to_map(dir);
+        self.solid_angle_pdf(self.distribution.pdf(self.mapping.direction_to_st(m)), m)
+    }
+
+    /// pdf per solid angle from the image-space pdf at map direction `m`: pdf_st / (dω/ds dt).
+    #[inline]
+    fn solid_angle_pdf(&self, pdf_st: f32, m: Vec3) -> f32 {
+        if pdf_st == 0.0 {
+            return 0.0;
+        }
+        let jacobian = self.mapping.jacobian(m);
+        let pdf = pdf_st / jacobian;
+        // At the poles (equirectangular) or the rim (angular) the Jacobian vanishes: a
+        // measure-zero set of directions, reported as "cannot be sampled".
+        if jacobian > 0.0 && pdf.is_finite() { pdf } else { 0.0 }
+    }
+
+    /// Samples a direction with density ∝ luminance (per solid angle, up to the nearest-texel
+    /// structure) from `u ∈ [0, 1)²`. `radiance` and `pdf` are bit for bit those of
+    /// [`eval`](Self::eval) and [`pdf`](Self::pdf) at the returned `wi`; `pdf == 0` marks a
+    /// failed sample (see the module docs), whose `wi` is an arbitrary unit vector and
+    /// `radiance` 0.
+    pub fn sample(&self, u: [f32; 2]) -> LightSample {
+        let sample = self.distribution.sample(u);
+        let [x, y] = sample.index;
+        let centre = [(x as f32 + 0.5) / self.width as f32, (y as f32 + 0.5) / self.height as f32];
+        // Rounding in the mapping can carry a point drawn next to a texel edge into the
+        // neighbouring texel, whose radiance and pdf differ (it may be black, with pdf 0). Then
+        // nudge the point towards its texel's centre until the returned direction looks up the
+        // texel that was drawn. This is needed for about one sample in a million and moves it
+        // by at most 5 % of a texel, within its texel: the distribution is unchanged.
+        for nudge in [0.0, 1e-3, 1e-2, 0.1] {
+            let st = [0, 1].map(|k| sample.p[k] + (centre[k] - sample.p[k]) * nudge);
+            let Some(m) = self.mapping.st_to_direction(st) else {
+                return LightSample { wi: Vec3::Y, radiance: Rgb::ZERO, pdf: 0.0 };
+            };
+            let wi = self.to_world(m).normalize();
+            // What `eval(wi)` and `pdf(wi)` compute, reusing the drawn texel's image-space pdf
+            // (the same expression as `Distribution2D::pdf` for that texel).
+            let m_back = self.to_map(wi);
+            let st_back = self.mapping.direction_to_st(m_back);
+            if [texel_index(st_back[0], self.width), texel_index(st_back[1], self.height)] == sample.index {
+                let pdf = self.solid_angle_pdf(sample.pdf, m_back);
+                let radiance =
+                    if pdf > 0.0 { self.texels[y * self.width + x] * self.scale } else { Rgb::ZERO };
+                return LightSample { wi, radiance, pdf };
+            }
+        }
+        // Not reached in practice; stay consistent with eval/pdf anyway.
+        let wi = self.mapping.st_to_direction(sample.p).map_or(Vec3::Y, |m| self.to_world(m).normalize());
+        let pdf = self.pdf(wi);
+        LightSample { wi, radiance: if pdf > 0.0 { self.eval(wi) } else { Rgb::ZERO }, pdf }
+    }
+
+    /// The uniforms `u` for which [`sample`](Self::sample) returns `dir` (for a direction of
+    /// non-zero pdf; up to float rounding).
+    pub fn invert(&self, dir: Vec3) -> [f32; 2] {
+        self.distribution.invert(self.mapping.direction_to_st(self.to_map(dir)))
+    }
+}
+
+/// `⌊x·n⌋` clamped to `n − 1`: the same expression as
+/// [`Distribution1D::bin`](super::Distribution1D::bin), so lookup and pdf always pick the same
+/// texel.
+#[inline]
+fn texel_index(x: f32, n: usize) -> usize {
+    ((x * n as f32) as usize).min(n - 1)
+}
+
+impl EnvMapping {
+    /// Normalised image coordinates `[s, t] ∈ [0, 1]²` of a unit map-space direction.
+    #[inline]
+    pub fn direction_to_st(self, d: Vec3) -> [f32; 2] {
+        match self {
+            EnvMapping::Equirectangular => {
+                let s = d.x.atan2(-d.z) * (0.5 / PI);
+                let s = s - s.floor();
+                let t = d.y.clamp(-1.0, 1.0).acos() * (1.0 / PI);
+                [s.clamp(0.0, 1.0), t.clamp(0.0, 1.0)]
+            }
+            EnvMapping::Angular => {
+                // θ' = angle from −Z; atan2 keeps it accurate near both poles, where arccos is
+                // not.
+                let sin_theta = (d.x * d.x + d.y * d.y).sqrt();
+                let theta = sin_theta.atan2(-d.z);
+                let (u, v) = if sin_theta > 0.0 {
+                    let k = theta / (PI * sin_theta);
+                    (d.x * k, d.y * k)
+                } else if d.z <= 0.0 {
+                    (0.0, 0.0)
+                } else {
+                    // Exactly +Z is the whole rim; pick its point on +X.
+                    (1.0, 0.0)
+                };
+                [((u + 1.0) * 0.5).clamp(0.0, 1.0), ((1.0 - v) * 0.5).clamp(0.0, 1.0)]
+            }
+        }
+    }
+
+    /// The unit map-space direction at image coordinates `st`; `None` outside an angular map's
+    /// disc.
+    #[inline]
+    pub fn st_to_direction(self, st: [f32; 2]) -> Option<Vec3> {
+        match self {
+            EnvMapping::Equirectangular => {
+                let (sin_phi, cos_phi) = (2.0 * PI * st[0]).sin_cos();
+                let (sin_theta, cos_theta) = (PI * st[1]).sin_cos();
+                Some(Vec3::new(sin_phi * sin_theta, cos_theta, -cos_phi * sin_theta))
+            }
+            EnvMapping::Angular => {
+                let (u, v) = (2.0 * st[0] - 1.0, 1.0 - 2.0 * st[1]);
+                let r = (u * u + v * v).sqrt();
+                if r > 1.0 {
+                    return None;
+                }
+                if r == 0.0 {
+                    return Some(Vec3::NEG_Z);
+                }
+                let (sin_theta, cos_theta) = (PI * r).sin_cos();
+                Some(Vec3::new(sin_theta * u / r, sin_theta * v / r, -cos_theta))
+            }
+        }
+    }
+
+    /// dω / (ds dt) at the unit map-space direction `d` (sr per unit image area), computed from
+    /// the direction so that it is accurate where it vanishes: 2π² sin θ (equirectangular),
+    /// 4π sin(πr)/r = 4π² sin θ'/θ' (angular).
+    #[inline]
+    pub fn jacobian(self, d: Vec3) -> f32 {
+        match self {
+            EnvMapping::Equirectangular => 2.0 * PI * PI * (d.x * d.x + d.z * d.z).sqrt(),
+            EnvMapping::Angular => {
+                let sin_theta = (d.x * d.x + d.y * d.y).sqrt();
+                let theta = sin_theta.atan2(-d.z);
+                if theta > 0.0 { 4.0 * PI * PI * sin_theta / theta } else { 4.0 * PI * PI }
+            }
+        }
+    }
+}
+
+/// Per-texel solid-angle factor of the sampling weights (any positive multiple of the texel's
+/// solid angle would do; the pdf is exact whatever the weights). 0 for angular texels wholly
+/// outside the disc, which are then black and never sampled.
+fn solid_angle_factors(mapping: EnvMapping, width: usize, height: usize) -> Vec<f32> {
+    match mapping {
+        EnvMapping::Equirectangular => {
+            // The exact solid angle of row j, (2π/W)(cos θ_j − cos θ_{j+1}), is proportional to
+            // sin θ at the row centre.
+            (0..height)
+                .flat_map(|j| {
+                    let f = (PI * (j as f32 + 0.5) / height as f32).sin();
+                    std::iter::repeat_n(f, width)
+                })
+                .collect()
+        }
+        EnvMapping::Angular => {
+            let n = width as f64;
+            let jac = |u: f64, v: f64| {
+                let r = (u * u + v * v).sqrt();
+                if r == 0.0 { std::f64::consts::PI } else { (std::f64::consts::PI * r).sin() / r }
+            };
+            let mut factors = Vec::with_capacity(width * height);
+            for j in 0..height {
+                for i in 0..width {
+                    // Texel bounds in disc coordinates (u right, v up).
+                    let (u0, u1) = (2.0 * i as f64 / n - 1.0, 2.0 * (i + 1) as f64 / n - 1.0);
+                    let (v0, v1) = (1.0 - 2.0 * (j + 1) as f64 / n, 1.0 - 2.0 * j as f64 / n);
+                    let far = u0.abs().max(u1.abs()).hypot(v0.abs().max(v1.abs()));
+                    let near_u = if u0 <= 0.0 && u1 >= 0.0 { 0.0 } else { u0.abs().min(u1.abs()) };
+                    let near_v = if v0 <= 0.0 && v1 >= 0.0 { 0.0 } else { v0.abs().min(v1.abs()) };
+                    let f = if far <= 1.0 {
+                        jac((u0 + u1) / 2.0, (v0 + v1) / 2.0)
+                    } else if near_u.hypot(near_v) >= 1.0 {
+                        0.0
+                    } else {
+                        // Straddles the rim: mean of sin(πr)/r over the part inside the disc,
+                        // by the midpoint rule on 16 × 16 sub-texels.
+                        const K: usize = 16;
+                        let mut sum = 0.0;
+                        for a in 0..K {
+                            for b in 0..K {
+                                let u = u0 + (u1 - u0) * (a as f64 + 0.5) / K as f64;
+                                let v = v0 + (v1 - v0) * (b as f64 + 0.5) / K as f64;
+                                if u.hypot(v) < 1.0 {
+                                    sum += jac(u, v);
+                                }
+                            }
+                        }
+                        sum / (K * K) as f64
+                    };
+                    factors.push(f as f32);
+                }
+            }
+            factors
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::light::testing::{SphereGrid, chi2_with_probabilities};
+    use crate::sampler::Sampler;
+    use crate::stats::{TestFamily, z_test};
+    use glam::DVec3;
+    use std::f64::consts::PI as PI64;
+
+    const SUNSET: &str = "/work/shared/data/envmaps/sunset.exr";
+
+    fn image(width: usize, height: usize, f: impl Fn(usize, usize) -> Rgb) -> RgbImage {
+        let texels = (0..width * height).map(|i| f(i % width, i / width)).collect();
+        RgbImage { width, height, texels }
+    }
+
+    fn map(img: RgbImage, mapping: EnvMapping, rotation_deg: f32) -> Envmap {
+        Envmap::new(img, mapping, 1.0, rotation_deg).unwrap()
+    }
+
+    /// A file path in the temp dir unique to this process and test.
+    fn tmp_path(name: &str) -> PathBuf {
+        std::env::temp_dir().join(format!("kiri-light-{}-{name}", std::process::id()))
+    }
+
+    /// The brief's mapping formulas, re-implemented independently in f64: map-space direction
+    /// and dω/(ds dt) at image coordinates (s, t), `None` outside an angular map's disc.
+    fn reference_direction(mapping: EnvMapping, s: f64, t: f64) -> Option<(DVec3, f64)> {
+        match mapping {
+            EnvMapping::Equirectangular => {
+                let (phi, theta) = (2.0 * PI64 * s, PI64 * t);
+                let d = DVec3::new(phi.sin() * theta.sin(), theta.cos(), -phi.cos() * theta.sin());
+                Some((d, 2.0 * PI64 * PI64 * theta.sin()))
+            }
+            EnvMapping::Angular => {
+                let (u, v) = (2.0 * s - 1.0, 1.0 - 2.0 * t);
+                let r = u.hypot(v);
+                if r > 1.0 {
+                    return None;
+                }
+                let theta = PI64 * r;
+                let k = if r > 0.0 { theta.sin() / r } else { PI64 };
+                Some((DVec3::new(k * u, k * v, -theta.cos()), 4.0 * PI64 * k))
+            }
+        }
+    }
+
+    /// R_y(α) in f64: right-handed about +Y.
+    fn rotate_y(d: DVec3, deg: f64) -> DVec3 {
+        let (s, c) = deg.to_radians().sin_cos();
+        DVec3::new(d.x * c + d.z * s, d.y, -d.x * s + d.z * c)
+    }
+
+    /// The reference inverse of [`reference_direction`]: image coordinates of a map-space
+    /// direction.
+    fn reference_st(mapping: EnvMapping, m: DVec3) -> [f64; 2] {
+        match mapping {
+            EnvMapping::Equirectangular => {
+                let s = m.x.atan2(-m.z) / (2.0 * PI64);
+                [s - s.floor(), m.y.clamp(-1.0, 1.0).acos() / PI64]
+            }
+            EnvMapping::Angular => {
+                let sin_theta = m.x.hypot(m.y);
+                let theta = sin_theta.atan2(-m.z);
+                let k = if sin_theta > 0.0 { theta / (PI64 * sin_theta) } else { 0.0 };
+                [(1.0 + k * m.x) / 2.0, (1.0 - k * m.y) / 2.0]
+            }
+        }
+    }
+
+    /// A χ² grid in the map's image space: `cols × rows` cells over `(s, t) ∈ [0, 1)²`, each a
+    /// block of whole texels or a texel split evenly, so that the pdf is smooth inside every
+    /// (cell ∩ texel) and the expected counts can be integrated exactly. For an
+    /// equirectangular map this *is* a (θ, φ) grid in the map frame (θ = πt, φ = 2πs); for an
+    /// angular map it is a grid on the probe image.
+    struct ImageGrid {
+        cols: usize,
+        rows: usize,
+    }
+
+    impl ImageGrid {
+        fn for_map(env: &Envmap) -> Self {
+            let fit = |n: usize, target: usize| {
+                if n.is_multiple_of(target) { target } else { n * target.div_ceil(n) }
+            };
+            let [w, h] = env.size();
+            Self { cols: fit(w, 32), rows: fit(h, 16) }
+        }
+
+        fn cells(&self) -> usize {
+            self.cols * self.rows
+        }
+
+        /// The cell of a world direction, found with the reference inverse mapping.
+        fn cell(&self, env: &Envmap, d: Vec3) -> usize {
+            let m = rotate_y(d.as_dvec3().normalize(), -f64::from(env.rotation_deg()));
+            let [s, t] = reference_st(env.mapping(), m);
+            let i = ((s * self.cols as f64) as usize).min(self.cols - 1);
+            let j = ((t * self.rows as f64) as usize).min(self.rows - 1);
+            j * self.cols + i
+        }
+    }
+
+    /// ∫ `env.pdf` dω over every cell of `grid`: Gauss–Legendre (5 × 5) on every rectangle
+    /// cell ∩ texel with the reference mapping and Jacobian; angular texels that straddle the
+    /// rim (where the integrand jumps to 0) by the midpoint rule on a fine sub-grid instead.
+    fn image_cell_probabilities(env: &Envmap, grid: &ImageGrid) -> Vec<f64> {
+        use crate::light::testing::GAUSS_LEGENDRE_5 as GL;
+        let [w, h] = env.size();
+        // Rectangles: the common refinement of the texel and cell grids.
+        let (nx, ny) = (w.max(grid.cols), h.max(grid.rows));
+        let rot = f64::from(env.rotation_deg());
+        let mut probs = vec![0.0; grid.cells()];
+        for b in 0..ny {
+            for a in 0..nx {
+                let (s0, t0) = (a as f64 / nx as f64, b as f64 / ny as f64);
+                let (ds, dt) = (1.0 / nx as f64, 1.0 / ny as f64);
+                let cell = (b * grid.rows / ny) * grid.cols + a * grid.cols / nx;
+                let mut integrate = |s: f64, t: f64, weight: f64| {
+                    if let Some((m, jac)) = reference_direction(env.mapping(), s, t) {
+                        probs[cell] += f64::from(env.pdf(rotate_y(m, rot).as_vec3())) * jac * weight;
+                    }
+                };
+                let far = (2.0 * s0 - 1.0)
+                    .abs()
+                    .max((2.0 * (s0 + ds) - 1.0).abs())
+                    .hypot((2.0 * t0 - 1.0).abs().max((2.0 * (t0 + dt) - 1.0).abs()));
+                if env.mapping() == EnvMapping::Angular && far > 1.0 {
+                    let k = (4096 / nx).max(4);
+                    for i in 0..k {
+                        for j in 0..k {
+                            let (s, t) = (
+                                s0 + ds * (i as f64 + 0.5) / k as f64,
+                                t0 + dt * (j as f64 + 0.5) / k as f64,
+                            );
+                            integrate(s, t, ds * dt / (k * k) as f64);
+                        }
+                    }
+                } else {
+                    for &(xa, wa) in &GL {
+                        for &(xb, wb) in &GL {
+                            integrate(s0 + ds * xa, t0 + dt * xb, ds * dt * wa * wb);
+                        }
+                    }
+                }
+            }
+        }
+        probs
+    }
+
+    /// χ² of `env.sample` against `env.pdf` on the map's [`ImageGrid`], 10⁶ samples; failed
+    /// samples (pdf 0) are a cell of their own, expected with the mass the pdf lacks.
+    fn chi2_image_grid(env: &Envmap, seed: u64) -> f64 {
+        let grid = ImageGrid::for_map(env);
+        let probs = image_cell_probabilities(env, &grid);
+        let n = 1_000_000;
+        let mut observed = vec![0.0; grid.cells() + 1];
+        let mut s = Sampler::new(seed, 0, 0);
+        for _ in 0..n {
+            let smp = env.sample(s.next_2d());
+            let cell = if smp.pdf > 0.0 { grid.cell(env, smp.wi) } else { grid.cells() };
+            observed[cell] += 1.0;
+        }
+        let total: f64 = probs.iter().sum();
+        let missing = (1.0 - total).max(0.0);
+        let mut expected: Vec<f64> = probs.iter().map(|p| p * n as f64).collect();
+        expected.push(missing * n as f64);
+        let r = crate::stats::chi2_test(&observed, &expected, 5.0);
+        eprintln!(
+            "  image grid {}x{}: X² = {:.1}, dof = {}, pooled {}, failed {} (expected {:.1})",
+            grid.cols,
+            grid.rows,
+            r.statistic,
+            r.dof,
+            r.cells_pooled,
+            observed[grid.cells()],
+            missing * n as f64
+        );
+        r.p_value
+    }
+
+    /// Probability of every cell of a world `grid` under `env.pdf`, by the midpoint rule on
+    /// ≥ 1024 × 1024 points in image space (≥ 2 per texel), binned by their reference direction.
+    /// Accurate only where the pdf varies little across the sub-steps at cell edges, i.e. for
+    /// smooth maps.
+    fn world_cell_probabilities(env: &Envmap, grid: &SphereGrid) -> Vec<f64> {
+        let [w, h] = env.size();
+        let (ns, nt) = (w * 1024_usize.div_ceil(w).max(2), h * 1024_usize.div_ceil(h).max(2));
+        let mut probs = vec![0.0; grid.cells()];
+        for b in 0..nt {
+            let t = (b as f64 + 0.5) / nt as f64;
+            for a in 0..ns {
+                let s = (a as f64 + 0.5) / ns as f64;
+                let Some((m, jac)) = reference_direction(env.mapping(), s, t) else { continue };
+                let d = rotate_y(m, f64::from(env.rotation_deg()));
+                probs[grid.cell(d)] += f64::from(env.pdf(d.as_vec3())) * jac / (ns * nt) as f64;
+            }
+        }
+        probs
+    }
+
+    /// Maps every adversarial and realistic case is run on, with a name.
+    fn test_maps() -> Vec<(String, Envmap)> {
+        use EnvMapping::{Angular, Equirectangular};
+        let mut maps = Vec::new();
+        let hot = |w, h, x0, y0| {
+            image(w, h, move |x, y| if (x, y) == (x0, y0) { Rgb::new(5.0, 1.0, 0.5) } else { Rgb::ZERO })
+        };
+        maps.push(("equirect hot texel 8x4".to_owned(), map(hot(8, 4, 5, 1), Equirectangular, 0.0)));
+        maps.push(("angular hot texel 8x8".to_owned(), map(hot(8, 8, 2, 5), Angular, 0.0)));
+        maps.push(("angular hot rim texel 8x8".to_owned(), map(hot(8, 8, 0, 3), Angular, 0.0)));
+        maps.push(("equirect 1x1".to_owned(), map(image(1, 1, |_, _| Rgb::ONE), Equirectangular, 0.0)));
+        maps.push((
+            "equirect 2x1".to_owned(),
+            map(image(2, 1, |x, _| if x == 0 { Rgb::ONE } else { Rgb::splat(3.0) }), Equirectangular, 0.0),
+        ));
+        maps.push(("angular 1x1".to_owned(), map(image(1, 1, |_, _| Rgb::ONE), Angular, 0.0)));
+        maps.push((
+            "angular 2x2".to_owned(),
+            map(image(2, 2, |x, y| Rgb::splat((1 + x + 2 * y) as f32)), Angular, 0.0),
+        ));
+        maps.push((
+            "equirect black 16x8".to_owned(),
+            map(image(16, 8, |_, _| Rgb::ZERO), Equirectangular, 0.0),
+        ));
+        maps.push(("angular black 8x8".to_owned(), map(image(8, 8, |_, _| Rgb::ZERO), Angular, 0.0)));
+        let noise = |w: usize, h: usize, seed| {
+            let mut s = Sampler::new(seed, 0, 0);
+            let texels = (0..w * h)
+                .map(|_| Rgb::splat((8.0 * s.next_f32()).exp2() - 1.0) * Rgb::new(1.0, s.next_f32(), 0.5))
+                .collect();
+            RgbImage { width: w, height: h, texels }
+        };
+        maps.push((
+            "equirect noise 32x16 rotated -120".to_owned(),
+            map(noise(32, 16, 1), Equirectangular, -120.0),
+        ));
+        maps.push(("angular noise 16x16 rotated 200".to_owned(), map(noise(16, 16, 2), Angular, 200.0)));
+        if let Ok(img) = RgbImage::read(SUNSET) {
+            // The real map is equirectangular; its central square doubles as a realistic
+            // angular probe (the content does not matter, only its dynamic range).
+            let side = img.height;
+            let x0 = (img.width - side) / 2;
+            let square = image(side, side, |x, y| img.texels[y * img.width + x0 + x]);
+            maps.push(("sunset.exr".to_owned(), map(img.clone(), Equirectangular, 0.0)));
+            maps.push((
+                "sunset.exr rotated 37, scale 2".to_owned(),
+                Envmap::new(img, Equirectangular, 2.0, 37.0).unwrap(),
+            ));
+            maps.push(("sunset.exr square as angular".to_owned(), map(square, Angular, 0.0)));
+        } else {
+            eprintln!("{SUNSET} not found: skipping the real-map cases");
+        }
+        maps
+    }
+
+    /// χ² of `sample` against `pdf` on the image-space grid (for equirectangular maps a
+    /// (θ, φ) grid in the map frame) for every map of [`test_maps`]; α = 0.01 for the family.
+    #[test]
+    fn chi2_sample_matches_pdf() {
+        let maps = test_maps();
+        let mut fam = TestFamily::new(0.01, maps.len());
+        for (i, (name, env)) in maps.iter().enumerate() {
+            eprintln!("{name}:");
+            fam.check(name, chi2_image_grid(env, 100 + i as u64));
+        }
+        fam.finish();
+    }
+
+    /// The same on a 16 × 32 (θ, φ) grid about world +Y, which does not know the map's
+    /// parametrization or rotation (they enter only through the reference mapping used for the
+    /// quadrature). Binning quadrature points into cells is exact only up to a sub-step at the
+    /// cell edges, so this is run on the maps that are smooth on that scale; α = 0.01.
+    #[test]
+    fn chi2_world_grid() {
+        const SMOOTH: [&str; 9] = [
+            "equirect 1x1",
+            "equirect 2x1",
+            "angular 1x1",
+            "angular 2x2",
+            "equirect black 16x8",
+            "angular black 8x8",
+            "sunset.exr",
+            "sunset.exr rotated 37, scale 2",
+            "sunset.exr square as angular",
+        ];
+        let maps: Vec<_> = test_maps().into_iter().filter(|(n, _)| SMOOTH.contains(&n.as_str())).collect();
+        let mut fam = TestFamily::new(0.01, maps.len());
+        let grid = SphereGrid::new(Vec3::Y, 16, 32);
+        for (i, (name, env)) in maps.iter().enumerate() {
+            eprintln!("{name}:");
+            let probs = world_cell_probabilities(env, &grid);
+            let p = chi2_with_probabilities(&grid, &probs, 1_000_000, 200 + i as u64, |u| {
+                let s = env.sample(u);
+                (s.pdf > 0.0).then_some(s.wi)
+            });
+            fam.check(&format!("{name} (world grid)"), p);
+        }
+        fam.finish();
+    }
+
+    #[test]
+    fn hot_texel_is_the_only_one_sampled() {
+        for (name, env) in test_maps().iter().filter(|(n, _)| n.contains("hot")) {
+            let hot = (0..env.size()[1])
+                .flat_map(|y| (0..env.size()[0]).map(move |x| [x, y]))
+                .find(|&[x, y]| env.texel(x, y) != Rgb::ZERO)
+                .unwrap();
+            let mut s = Sampler::new(9, 0, 0);
+            for _ in 0..100_000 {
+                let smp = env.sample(s.next_2d());
+                if smp.pdf > 0.0 {
+                    assert_eq!(env.lookup(smp.wi), hot, "{name}");
+                    assert!(smp.radiance != Rgb::ZERO, "{name}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn sample_radiance_and_pdf_equal_eval_and_pdf() {
+        for (name, env) in test_maps() {
+            let mut s = Sampler::new(10, 0, 0);
+            for _ in 0..20_000 {
+                let smp = env.sample(s.next_2d());
+                assert!((smp.wi.length() - 1.0).abs() < 1e-5, "{name}");
+                assert!(smp.pdf.is_finite() && smp.pdf >= 0.0, "{name}");
+                if smp.pdf > 0.0 {
+                    assert_eq!(smp.radiance, env.eval(smp.wi), "{name}");
+                    assert_eq!(smp.pdf, env.pdf(smp.wi), "{name}");
+                } else {
+                    assert_eq!(smp.radiance, Rgb::ZERO, "{name}");
+                }
+            }
+        }
+    }
+
+    /// ∫ pdf dω over the sphere by the midpoint rule on a 1024 × 2048 (θ, φ) grid about +Y
+    /// (independent of the map's parametrization) equals 1 minus the failure rate of `sample`,
+    /// estimated from 10⁶ samples (0 for equirectangular maps, a few % for angular ones). The
+    /// tolerance is the midpoint rule's error at texel edges (≤ 2e-3 seen, on the 512² angular
+    /// map) with margin, plus 4 binomial standard errors; [`pdf_normalization_z_test`] is the
+    /// sharp version.
+    #[test]
+    fn pdf_integrates_to_one_minus_failures() {
+        for (name, env) in test_maps() {
+            // In θ (not cos θ) about the axis where the pdf is singular — ±Y for an
+            // equirectangular map (pdf ∝ 1/sin θ), the rotated +Z for an angular one
+            // (pdf ∝ θ'/sin θ') — so that the integrand pdf · sin θ stays bounded.
+            let (nt, np) = (1024, 2048);
+            let axis = match env.mapping() {
+                EnvMapping::Equirectangular => Vec3::Y,
+                EnvMapping::Angular => rotate_y(DVec3::Z, f64::from(env.rotation_deg())).as_vec3(),
+            };
+            let grid = SphereGrid::new(axis, 1, 1);
+            let mut integral = 0.0;
+            for i in 0..nt {
+                let theta = PI64 * (i as f64 + 0.5) / nt as f64;
+                let mut ring = 0.0;
+                for j in 0..np {
+                    let phi = 2.0 * PI64 * (j as f64 + 0.5) / np as f64;
+                    ring += f64::from(env.pdf(grid.direction(theta.cos(), phi).as_vec3()));
+                }
+                integral += ring * theta.sin();
+            }
+            integral *= 2.0 * PI64 * PI64 / (nt * np) as f64;
+            let n = 1_000_000;
+            let mut s = Sampler::new(11, 0, 0);
+            let failed = (0..n).filter(|_| env.sample(s.next_2d()).pdf == 0.0).count() as f64 / n as f64;
+            let tol = 4e-3 + 4.0 * (failed * (1.0 - failed) / n as f64).sqrt();
+            eprintln!("{name}: ∫pdf dω = {integral:.5}, failure rate {failed:.5}");
+            assert!(
+                (integral - (1.0 - failed)).abs() < tol,
+                "{name}: ∫pdf dω = {integral}, failures {failed}"
+            );
+            if env.mapping() == EnvMapping::Equirectangular {
+                assert!(failed < 1e-5, "{name}: {failed}");
+            }
+        }
+    }
+
+    /// The same normalization as a z-test of the Monte Carlo estimator pdf(ω)/p_uniform with
+    /// uniform directions, which has no texel-edge bias (α = 0.01).
+    #[test]
+    fn pdf_normalization_z_test() {
+        let maps = test_maps();
+        let mut fam = TestFamily::new(0.01, maps.len());
+        for (name, env) in &maps {
+            let n = 1_000_000;
+            let mut s = Sampler::new(12, 0, 0);
+            let mut stats = crate::stats::MeanVar::default();
+            for _ in 0..n {
+                let d = crate::light::sample_uniform_sphere(s.next_2d());
+                stats.push(f64::from(env.pdf(d)) * 4.0 * PI64);
+            }
+            let mut s = Sampler::new(13, 0, 0);
+            let failed = (0..n).filter(|_| env.sample(s.next_2d()).pdf == 0.0).count() as f64 / n as f64;
+            let se = (stats.std_error().powi(2) + failed * (1.0 - failed) / n as f64).sqrt();
+            fam.check(
+                &format!("{name} normalization (mean {:.5}, failures {failed:.5})", stats.mean()),
+                z_test(stats.mean(), se, 1.0 - failed),
+            );
+        }
+        fam.finish();
+    }
+
+    #[test]
+    fn equirect_convention() {
+        // 5 × 3 texels so that the axes fall inside texels, not on their edges.
+        let env =
+            map(image(5, 3, |x, y| Rgb::new(x as f32, y as f32, 1.0)), EnvMapping::Equirectangular, 0.0);
+        assert_eq!(env.lookup(Vec3::NEG_Z), [0, 1], "−Z is the left edge, s = 0");
+        assert_eq!(env.lookup(Vec3::X), [1, 1], "+X is s = 1/4");
+        assert_eq!(env.lookup(Vec3::Z), [2, 1], "+Z is the centre column, s = 1/2");
+        assert_eq!(env.lookup(Vec3::NEG_X), [3, 1], "−X is s = 3/4");
+        assert_eq!(
+            env.lookup(Vec3::new(-0.01, 0.0, -1.0).normalize()),
+            [4, 1],
+            "just left of −Z wraps to the right edge"
+        );
+        assert_eq!(env.lookup(Vec3::Y)[1], 0, "+Y is the top row");
+        assert_eq!(env.lookup(Vec3::NEG_Y)[1], 2, "−Y is the bottom row");
+        assert_eq!(env.eval(Vec3::X), Rgb::new(1.0, 1.0, 1.0));
+        // Left half red, right half green.
+        let rg =
+            map(image(2, 1, |x, _| if x == 0 { Rgb::X } else { Rgb::Y }), EnvMapping::Equirectangular, 0.0);
+        assert_eq!(rg.eval(Vec3::X), Rgb::X);
+        assert_eq!(rg.eval(Vec3::new(0.01, 0.0, -1.0).normalize()), Rgb::X);
+        assert_eq!(rg.eval(Vec3::NEG_X), Rgb::Y);
+        assert_eq!(rg.eval(Vec3::new(-0.01, 0.0, -1.0).normalize()), Rgb::Y);
+        // Scale multiplies.
+        let scaled =
+            Envmap::new(image(2, 1, |_, _| Rgb::ONE), EnvMapping::Equirectangular, 2.5, 0.0).unwrap();
+        assert_eq!(scaled.eval(Vec3::X), Rgb::splat(2.5));
+    }
+
+    #[test]
+    fn angular_convention() {
+        let env = map(image(5, 5, |x, y| Rgb::new(x as f32, y as f32, 1.0)), EnvMapping::Angular, 0.0);
+        assert_eq!(env.lookup(Vec3::NEG_Z), [2, 2], "−Z is the centre");
+        assert_eq!(env.lookup(Vec3::X), [3, 2], "+X is right of the centre, r = 1/2");
+        assert_eq!(env.lookup(Vec3::NEG_X), [1, 2]);
+        assert_eq!(env.lookup(Vec3::Y), [2, 1], "+Y is up");
+        assert_eq!(env.lookup(Vec3::NEG_Y), [2, 3]);
+        assert_eq!(env.lookup(Vec3::Z), [4, 2], "+Z is on the rim");
+        let e = 1e-3_f32;
+        assert_eq!(env.lookup(Vec3::new(0.0, e.sin(), e.cos())), [2, 0], "near +Z from +Y: top rim");
+        assert_eq!(env.lookup(Vec3::new(-e.sin(), 0.0, e.cos())), [0, 2], "near +Z from −X: left rim");
+        // 45° from −Z towards +X+Y lands at r = 1/4 on the diagonal.
+        let d = Vec3::new(1.0, 1.0, -2.0_f32.sqrt()).normalize();
+        let st = EnvMapping::Angular.direction_to_st(d);
+        // (u, v) = (1, 1)/√2 · r with r = 1/4, and s = (1 + u)/2, t = (1 − v)/2.
+        let uv = 0.25 / 2.0_f64.sqrt();
+        let (s, t) = ((1.0 + uv) / 2.0, (1.0 - uv) / 2.0);
+        assert!((f64::from(st[0]) - s).abs() < 1e-6 && (f64::from(st[1]) - t).abs() < 1e-6, "{st:?}");
+        // Texels entirely outside the disc are black and never sampled.
+        let env = map(image(8, 8, |_, _| Rgb::ONE), EnvMapping::Angular, 0.0);
+        assert_eq!(env.texel(0, 0), Rgb::ZERO);
+        assert_eq!(env.texel(7, 7), Rgb::ZERO);
+        assert_eq!(env.texel(0, 3), Rgb::ONE, "a rim texel is kept");
+        assert!(matches!(
+            Envmap::new(image(4, 2, |_, _| Rgb::ONE), EnvMapping::Angular, 1.0, 0.0),
+            Err(ImageProblem::AngularNotSquare { width: 4, height: 2 })
+        ));
+    }
+
+    #[test]
+    fn rotation_convention() {
+        let img = image(5, 3, |x, y| Rgb::new(x as f32, y as f32, 1.0));
+        let base = map(img.clone(), EnvMapping::Equirectangular, 0.0);
+        let rot = map(img, EnvMapping::Equirectangular, 90.0);
+        // R_y(90°): +Z → +X, −Z → −X.
+        let rot90 = |m: Vec3| Vec3::new(m.z, m.y, -m.x);
+        assert_eq!((rot90(Vec3::Z), rot90(Vec3::NEG_Z)), (Vec3::X, Vec3::NEG_X));
+        // Directions a little off the axes, so that none sits on the s = 0 seam.
+        let near = |d: Vec3| (d + Vec3::new(0.1, 0.05, 0.1)).normalize();
+        assert_eq!(base.lookup(near(Vec3::NEG_Z)), [0, 1]);
+        assert_eq!(rot.lookup(near(Vec3::X)), base.lookup(Vec3::Z), "90°: the map's +Z appears at +X");
+        for m in [Vec3::Z, Vec3::NEG_Z, Vec3::X, Vec3::NEG_X].map(near) {
+            assert_eq!(
+                rot.lookup(rot90(m)),
+                base.lookup(m),
+                "90°: map direction {m} appears at {}",
+                rot90(m)
+            );
+        }
+        for (mapping, deg) in [(EnvMapping::Equirectangular, 37.0), (EnvMapping::Angular, -200.0)] {
+            let img = image(16, 16, |x, y| Rgb::new(x as f32, y as f32, 1.0));
+            let (base, rot) = (map(img.clone(), mapping, 0.0), map(img, mapping, deg));
+            let mut s = Sampler::new(14, 0, 0);
+            let n = 10_000;
+            let same = (0..n)
+                .filter(|_| {
+                    let m = crate::light::sample_uniform_sphere(s.next_2d());
+                    let d = rotate_y(m.as_dvec3(), f64::from(deg)).as_vec3();
+                    rot.eval(d) == base.eval(m)
+                })
+                .count();
+            // Directions within rounding of a texel edge may differ.
+            assert!(same >= n - 10, "{mapping:?}: {same} of {n}");
+        }
+    }
+
+    #[test]
+    fn mapping_matches_reference_and_round_trips() {
+        let mut s = Sampler::new(15, 0, 0);
+        for mapping in [EnvMapping::Equirectangular, EnvMapping::Angular] {
+            for _ in 0..10_000 {
+                let [a, b] = s.next_2d();
+                // Stay off the poles / rim where φ or the direction of approach is ill-defined.
+                let st = [0.01 + 0.98 * a, 0.01 + 0.98 * b];
+                let Some((reference, jac_ref)) =
+                    reference_direction(mapping, f64::from(st[0]), f64::from(st[1]))
+                else {
+                    assert!(mapping.st_to_direction(st).is_none());
+                    continue;
+                };
+                let d = mapping.st_to_direction(st).unwrap();
+                assert!((d.as_dvec3() - reference).length() < 1e-5, "{mapping:?} {st:?}: {d} vs {reference}");
+                let back = mapping.direction_to_st(d);
+                assert!(
+                    (back[0] - st[0]).abs() < 1e-5 && (back[1] - st[1]).abs() < 1e-5,
+                    "{mapping:?}: {st:?} -> {back:?}"
+                );
+                let jac = f64::from(mapping.jacobian(d));
+                assert!(
+                    (jac - jac_ref).abs() < 1e-4 * jac_ref.max(1.0),
+                    "{mapping:?} {st:?}: {jac} vs {jac_ref}"
+                );
+                // And the Jacobian is that of the implementation's own map: |∂d/∂s × ∂d/∂t|,
+                // by central differences (away from the angular rim, where d is not smooth).
+                let h = 1e-3_f32;
+                let f = |ds: f32, dt: f32| mapping.st_to_direction([st[0] + ds, st[1] + dt]);
+                if let (Some(sp), Some(sm), Some(tp), Some(tm)) =
+                    (f(h, 0.0), f(-h, 0.0), f(0.0, h), f(0.0, -h))
+                {
+                    let numeric = ((sp - sm) / (2.0 * h)).cross((tp - tm) / (2.0 * h)).length();
+                    assert!(
+                        (f64::from(numeric) - jac).abs() < 2e-2 * jac.max(1.0),
+                        "{mapping:?} {st:?}: {numeric} vs {jac}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn invert_round_trip() {
+        for (name, env) in test_maps() {
+            let mut s = Sampler::new(16, 0, 0);
+            for _ in 0..10_000 {
+                let u = s.next_2d();
+                let smp = env.sample(u);
+                if smp.pdf == 0.0 {
+                    continue;
+                }
+                let back = env.invert(smp.wi);
+                // The direction round trip costs a few ulp of (s, t), amplified by the CDF slope
+                // (the pdf in image space): compare in image space instead when that is large.
+                let tol = 1e-4 * f64::from(smp.pdf * env.mapping().jacobian(smp.wi)).max(1.0);
+                let d = ((f64::from(back[0]) - f64::from(u[0])).abs())
+                    .max((f64::from(back[1]) - f64::from(u[1])).abs());
+                assert!(d < tol.max(1e-3), "{name}: {u:?} -> {back:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn invalid_texels_are_clamped_and_counted() {
+        let mut img = image(4, 2, |_, _| Rgb::ONE);
+        img.texels[1] = Rgb::new(f32::NAN, 1.0, 1.0);
+        img.texels[2] = Rgb::new(1.0, -2.0, f32::INFINITY);
+        img.texels[5] = Rgb::new(1.0, 1.0, f32::NEG_INFINITY);
+        let env = map(img, EnvMapping::Equirectangular, 0.0);
+        assert_eq!(env.invalid_texels(), 3);
+        assert_eq!(env.texel(1, 0), Rgb::new(0.0, 1.0, 1.0));
+        assert_eq!(env.texel(2, 0), Rgb::new(1.0, 0.0, 0.0));
+        assert_eq!(env.texel(1, 1), Rgb::new(1.0, 1.0, 0.0));
+        assert_eq!(env.texel(0, 0), Rgb::ONE);
+        let smp = env.sample([0.3, 0.6]);
+        assert!(smp.pdf.is_finite() && smp.radiance.is_finite());
+    }
+
+    #[test]
+    fn invalid_parameters_are_errors() {
+        let one = || image(2, 1, |_, _| Rgb::ONE);
+        let eq = EnvMapping::Equirectangular;
+        assert!(matches!(
+            Envmap::new(image(0, 0, |_, _| Rgb::ONE), eq, 1.0, 0.0),
+            Err(ImageProblem::ZeroSize { .. })
+        ));
+        assert!(matches!(
+            Envmap::new(RgbImage { width: 2, height: 2, texels: vec![Rgb::ONE; 3] }, eq, 1.0, 0.0),
+            Err(ImageProblem::LengthMismatch { len: 3, .. })
+        ));
+        assert!(matches!(Envmap::new(one(), eq, -1.0, 0.0), Err(ImageProblem::InvalidScale(_))));
+        assert!(matches!(Envmap::new(one(), eq, f32::NAN, 0.0), Err(ImageProblem::InvalidScale(_))));
+        assert!(matches!(Envmap::new(one(), eq, 1.0, f32::INFINITY), Err(ImageProblem::InvalidRotation(_))));
+        let e = write_exr(tmp_path("empty.exr"), 0, 0, &[]).unwrap_err();
+        assert!(e.to_string().contains("empty.exr") && e.to_string().contains("empty"), "{e}");
+    }
+
+    #[test]
+    fn loader_errors_name_the_file() {
+        let missing = tmp_path("does-not-exist.exr");
+        let e = Envmap::load(&missing, EnvMapping::Equirectangular, 1.0, 0.0).unwrap_err();
+        eprintln!("{e}");
+        assert!(matches!(e, EnvmapError::Io { .. }) && e.to_string().contains("does-not-exist.exr"), "{e}");
+
+        for ext in ["exr", "hdr", "EXR"] {
+            let text = tmp_path(&format!("text.{ext}"));
+            std::fs::write(&text, "this is not an image\n").unwrap();
+            let e = Envmap::load(&text, EnvMapping::Equirectangular, 1.0, 0.0).unwrap_err();
+            eprintln!("{e}");
+            assert!(
+                matches!(e, EnvmapError::Decode { .. }) && e.to_string().contains(&format!("text.{ext}")),
+                "{e}"
+            );
+            std::fs::remove_file(&text).unwrap();
+        }
+
+        for name in ["map.png", "map", "map.exr.txt"] {
+            let e = Envmap::load(tmp_path(name), EnvMapping::Equirectangular, 1.0, 0.0).unwrap_err();
+            eprintln!("{e}");
+            assert!(
+                matches!(e, EnvmapError::UnsupportedFormat { .. }) && e.to_string().contains(name),
+                "{e}"
+            );
+        }
+
+        // A Radiance header announcing a 0 × 0 image.
+        let empty = tmp_path("empty.hdr");
+        std::fs::write(&empty, "#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 0 +X 0\n").unwrap();
+        let e = Envmap::load(&empty, EnvMapping::Equirectangular, 1.0, 0.0).unwrap_err();
+        eprintln!("{e}");
+        assert!(e.to_string().contains("empty.hdr"), "{e}");
+        std::fs::remove_file(&empty).unwrap();
+
+        // A truncated EXR.
+        let path = tmp_path("truncated.exr");
+        let img = image(64, 32, |x, y| Rgb::new(x as f32, y as f32, 0.5));
+        write_exr(&path, img.width, img.height, &img.texels).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
+        let e = Envmap::load(&path, EnvMapping::Equirectangular, 1.0, 0.0).unwrap_err();
+        eprintln!("{e}");
+        assert!(matches!(e, EnvmapError::Decode { .. }) && e.to_string().contains("truncated.exr"), "{e}");
+        std::fs::remove_file(&path).unwrap();
+
+        // A non-square file as an angular map.
+        let path = tmp_path("wide.exr");
+        write_exr(&path, 4, 2, &[Rgb::ONE; 8]).unwrap();
+        let e = Envmap::load(&path, EnvMapping::Angular, 1.0, 0.0).unwrap_err();
+        eprintln!("{e}");
+        assert!(
+            matches!(e, EnvmapError::Invalid { problem: ImageProblem::AngularNotSquare { .. }, .. }),
+            "{e}"
+        );
+        assert!(e.to_string().contains("wide.exr") && e.to_string().contains("square"), "{e}");
+        std::fs::remove_file(&path).unwrap();
+    }
+
+    #[test]
+    fn exr_round_trip_is_exact() {
+        let path = tmp_path("round-trip.EXR");
+        let mut img = image(7, 3, |x, y| Rgb::new(x as f32 * 0.37, y as f32 + 1e-3, 1e4 / (1.0 + x as f32)));
+        img.texels[4] = Rgb::new(-1.0, f32::NAN, 2.0);
+        write_exr(&path, img.width, img.height, &img.texels).unwrap();
+        let read = RgbImage::read(&path).unwrap();
+        assert_eq!((read.width, read.height), (7, 3));
+        for (a, b) in read.texels.iter().zip(&img.texels) {
+            assert!(a == b || (a.y.is_nan() && b.y.is_nan()), "{a} vs {b}");
+        }
+        let env = Envmap::load(&path, EnvMapping::Equirectangular, 1.0, 0.0).unwrap();
+        assert_eq!(env.invalid_texels(), 1);
+        assert_eq!(env.texel(4, 0), Rgb::new(0.0, 0.0, 2.0));
+        assert_eq!(env.texel(6, 2), img.texels[20]);
+        std::fs::remove_file(&path).unwrap();
+    }
+
+    #[test]
+    fn hdr_round_trip_within_rgbe_precision() {
+        let path = tmp_path("round-trip.hdr");
+        let img = image(9, 4, |x, y| Rgb::new(0.1 + x as f32, 1.0 + y as f32 * 10.0, 0.5));
+        let pixels: Vec<image::Rgb<f32>> = img.texels.iter().map(|c| image::Rgb([c.x, c.y, c.z])).collect();
+        let file = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
+        image::codecs::hdr::HdrEncoder::new(file).encode(&pixels, img.width, img.height).unwrap();
+        let env = Envmap::load(&path, EnvMapping::Equirectangular, 1.0, 0.0).unwrap();
+        assert_eq!(env.size(), [9, 4]);
+        for y in 0..4 {
+            for x in 0..9 {
+                let (a, b) = (env.texel(x, y), img.texels[y * 9 + x]);
+                // RGBE keeps 8 mantissa bits of the largest channel.
+                assert!((a - b).abs().max_element() <= b.max_element() / 128.0, "({x}, {y}): {a} vs {b}");
+            }
+        }
+        std::fs::remove_file(&path).unwrap();
+    }
+
+    #[test]
+    fn downsample_box_filters() {
+        let img = image(5, 3, |x, y| Rgb::splat((x + 10 * y) as f32));
+        let small = img.downsample(2);
+        assert_eq!((small.width, small.height), (3, 2));
+        assert_eq!(small.texels[0], Rgb::splat((0.0 + 1.0 + 10.0 + 11.0) / 4.0));
+        assert_eq!(small.texels[2], Rgb::splat((4.0 + 14.0) / 2.0), "partial box at the right edge");
+        assert_eq!(small.texels[5], Rgb::splat(24.0), "corner box with one texel");
+        assert_eq!(img.downsample(1), img);
+        // The mean radiance is preserved when the factor divides the size.
+        let img = image(8, 4, |x, y| Rgb::splat((x * y) as f32));
+        let mean =
+            |i: &RgbImage| i.texels.iter().map(|c| f64::from(c.x)).sum::<f64>() / i.texels.len() as f64;
+        assert!((mean(&img.downsample(4)) - mean(&img)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn real_maps_load() {
+        let dir = Path::new("/work/shared/data/envmaps");
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            eprintln!("{} not found: skipping", dir.display());
+            return;
+        };
+        for path in entries.map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "exr")) {
+            let env = Envmap::load(&path, EnvMapping::Equirectangular, 1.0, 0.0).unwrap();
+            let mean: f64 =
+                env.texels.iter().map(|&c| f64::from(luminance(c))).sum::<f64>() / env.texels.len() as f64;
+            eprintln!(
+                "{}: {:?}, {} invalid texels, mean luminance {mean:.4}",
+                path.display(),
+                env.size(),
+                env.invalid_texels()
+            );
+            assert_eq!(env.size(), [1024, 512]);
+            assert!(mean.is_finite() && mean > 0.0);
+        }
+    }
+}

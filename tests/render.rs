@@ -1,0 +1,203 @@
+//! The renderer: white furnace (exact with the analog walk, z-tested with NEE + MIS), the fast
+//! integrator against the reference integrator and every structure against `global` per pixel
+//! (Šidák-corrected z-tests), and bit-identical images at any thread count.
+
+use kiri::camera::{Camera, Projection};
+use kiri::color::Rgb;
+use kiri::density::{DensityField, Lookup};
+use kiri::film::Film;
+use kiri::free_path::FirstFlight;
+use kiri::geometry::Vec3;
+use kiri::integrator::{IntegratorKind, PathOptions, RenderSettings, StopCondition, render};
+use kiri::light::{EnvMapping, Envmap, Light, RgbImage};
+use kiri::majorant::{MajorantKind, MajorantSpec};
+use kiri::phase::PhaseFunction;
+use kiri::scene::Scene;
+use kiri::stats::{MeanVar, TestFamily, z_test};
+
+use crate::common::{MODELS, medium, noise_field};
+
+fn camera(w: u32, h: u32) -> Camera {
+    let b = crate::common::test_box();
+    let c = 0.5 * (b.min + b.max);
+    Camera::look_at(c + Vec3::new(0.3, 0.4, 3.0), c, Vec3::Y, Projection::Perspective { fov_deg: 30.0 }, w, h)
+        .unwrap()
+}
+
+/// A small map with a hot spot and a coloured gradient: exercises importance sampling. The
+/// spot is kept moderate (4 + background): the analog reference must find it by phase
+/// sampling alone, and a brighter one makes its per-pixel variance estimates unreliable
+/// (heavy tails), which a z-test cannot tolerate.
+fn test_envmap() -> Light {
+    let (w, h) = (16, 8);
+    let texels = (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            let hot = if (x, y) == (5, 2) { 4.0 } else { 0.0 };
+            Rgb::new(0.2 + hot + x as f32 / 16.0, 0.3 + hot, 0.5 + y as f32 / 8.0)
+        })
+        .collect();
+    let map = Envmap::new(RgbImage { width: w, height: h, texels }, EnvMapping::Equirectangular, 1.0, 30.0)
+        .unwrap();
+    Light::Envmap(Box::new(map))
+}
+
+fn settings(integrator: IntegratorKind, spp: u32, rr: bool) -> RenderSettings {
+    RenderSettings {
+        stop: StopCondition::Spp(spp),
+        seed: 11,
+        threads: 0,
+        integrator,
+        path: PathOptions { max_depth: u32::MAX, russian_roulette: rr },
+        progress: false,
+    }
+}
+
+/// Albedo 1 in a uniform environment of radiance 1.
+fn furnace(
+    model: kiri::free_path::FreePathModel,
+    ff: FirstFlight,
+    kind: MajorantKind,
+    phase: PhaseFunction,
+) -> Scene {
+    Scene {
+        camera: camera(4, 4),
+        medium: medium(&noise_field(Lookup::Trilinear), model, ff, kind),
+        albedo: Rgb::ONE,
+        phase,
+        light: Light::Constant(Rgb::ONE),
+    }
+}
+
+#[test]
+fn white_furnace_is_exact_with_the_analog_walk() {
+    for model in MODELS {
+        for ff in FirstFlight::ALL {
+            for kind in MajorantKind::ALL {
+                let scene = furnace(model, ff, kind, PhaseFunction::HenyeyGreenstein { g: 0.4 });
+                let r = render(&scene, &settings(IntegratorKind::Analog, 16, false)).unwrap();
+                assert!(r.stats.real_collisions > 0, "the furnace must scatter");
+                for p in &r.film.pixels {
+                    assert_eq!(p.mean(), [1.0; 3], "{} {} {kind}", model.name(), ff.name());
+                    assert_eq!(p.variance_of_mean(), [0.0; 3], "every sample must be exactly 1");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn white_furnace_with_nee_and_mis_has_mean_one() {
+    let mut cases = Vec::new();
+    for model in MODELS {
+        for ff in FirstFlight::ALL {
+            for kind in MajorantKind::ALL {
+                for rr in [false, true] {
+                    cases.push((model, ff, kind, rr));
+                }
+            }
+        }
+    }
+    let mut family = TestFamily::new(0.01, cases.len());
+    for (model, ff, kind, rr) in cases {
+        let scene = furnace(model, ff, kind, PhaseFunction::Isotropic);
+        let r = render(&scene, &settings(IntegratorKind::VolPath, 64, rr)).unwrap();
+        assert_eq!(r.stats.majorant_violations, 0);
+        // Pixels are independent: pool their samples (each pixel mean is over 64 samples).
+        let all: MeanVar = r.film.pixels.iter().map(|p| p.mean()[0]).collect();
+        let p = z_test(all.mean(), all.std_error(), 1.0);
+        family.check(
+            &format!("furnace volpath {} {} {kind} rr={rr}: mean {:.5}", model.name(), ff.name(), all.mean()),
+            p,
+        );
+    }
+    family.finish();
+}
+
+/// Per-pixel, per-channel two-sample z-tests of `a` against `b`, into `family`.
+fn compare_films(family: &mut TestFamily, name: &str, a: &Film, b: &Film) {
+    for (i, (pa, pb)) in a.pixels.iter().zip(&b.pixels).enumerate() {
+        let (ma, mb) = (pa.mean(), pb.mean());
+        let (va, vb) = (pa.variance_of_mean(), pb.variance_of_mean());
+        for k in 0..3 {
+            let se = (va[k] + vb[k]).sqrt();
+            family.check(
+                &format!("{name} pixel {i} ch {k}: {:.4} vs {:.4}", ma[k], mb[k]),
+                z_test(ma[k] - mb[k], se, 0.0),
+            );
+        }
+    }
+}
+
+fn lit_scene(model: kiri::free_path::FreePathModel, kind: MajorantKind) -> Scene {
+    let mut field = noise_field(Lookup::Trilinear);
+    field = DensityField::new(field.bounds(), field.scale() * 1.5, field.source().clone()).unwrap();
+    Scene {
+        camera: camera(6, 5),
+        medium: medium(&field, model, FirstFlight::Reciprocal, kind),
+        albedo: Rgb::new(0.9, 0.7, 0.5),
+        phase: PhaseFunction::HenyeyGreenstein { g: 0.3 },
+        light: test_envmap(),
+    }
+}
+
+#[test]
+fn volpath_agrees_with_the_analog_reference_per_pixel() {
+    let pixels = 6 * 5 * 3;
+    let mut family = TestFamily::new(0.01, MODELS.len() * pixels);
+    for model in MODELS {
+        let scene = lit_scene(model, MajorantKind::GridA);
+        let fast = render(&scene, &settings(IntegratorKind::VolPath, 512, true)).unwrap();
+        let reference = render(&scene, &settings(IntegratorKind::Analog, 4096, false)).unwrap();
+        compare_films(
+            &mut family,
+            &format!("volpath vs analog {}", model.name()),
+            &fast.film,
+            &reference.film,
+        );
+    }
+    family.finish();
+}
+
+#[test]
+fn every_structure_agrees_with_global_per_pixel() {
+    let pixels = 6 * 5 * 3;
+    let mut family = TestFamily::new(0.01, MODELS.len() * 3 * pixels);
+    for model in MODELS {
+        let base = lit_scene(model, MajorantKind::Global);
+        let mut s = settings(IntegratorKind::VolPath, 1024, true);
+        let global = render(&base, &s).unwrap();
+        for kind in [MajorantKind::GridA, MajorantKind::GridB, MajorantKind::GridBDirect] {
+            let scene = base.with_majorant(MajorantSpec { kind, res: [5, 7, 6] }).unwrap();
+            s.seed += 1; // independent samples
+            let r = render(&scene, &s).unwrap();
+            assert_eq!(r.stats.majorant_violations, 0);
+            compare_films(&mut family, &format!("{kind} vs global {}", model.name()), &r.film, &global.film);
+        }
+    }
+    family.finish();
+}
+
+#[test]
+fn images_are_bit_identical_at_any_thread_count() {
+    let scene = lit_scene(kiri::free_path::FreePathModel::Gamma2, MajorantKind::GridB);
+    let mut s = settings(IntegratorKind::VolPath, 8, true);
+    s.threads = 1;
+    let one = render(&scene, &s).unwrap();
+    s.threads = 3;
+    let three = render(&scene, &s).unwrap();
+    assert_eq!(one.film.pixels, three.film.pixels);
+    assert_eq!(one.stats, three.stats);
+}
+
+#[test]
+fn time_limit_stops_at_a_whole_pass() {
+    let scene = lit_scene(kiri::free_path::FreePathModel::Gamma2, MajorantKind::GridA);
+    let mut s = settings(IntegratorKind::VolPath, 1, true);
+    s.stop = StopCondition::TimeLimit { seconds: 0.2, max_spp: 1_000_000 };
+    let r = render(&scene, &s).unwrap();
+    assert!(r.spp >= 1);
+    assert!(r.film.pixels.iter().all(|p| p.count() == r.spp as u64), "every pixel has the same count");
+    assert_eq!(r.paths, 30 * r.spp as u64);
+    assert_eq!(r.progress.len(), r.spp as usize);
+}
