@@ -61,28 +61,10 @@ impl MajorantGrid {
     fn bytes(&self) -> usize {
         self.tau_max.len() * std::mem::size_of::<f32>()
     }
-
-    fn segments<'a, L: ExtinctionLaw, B: CellBound>(
-        &'a self,
-        bound: &'a B,
-        ray: &Ray,
-        t_min: f32,
-        t_max: f32,
-        law: L,
-        s_offset: f32,
-    ) -> GridSegments<'a, L, B> {
-        GridSegments {
-            dda: Dda::new(&self.bounds, self.res, ray, t_min, t_max),
-            tau_max: &self.tau_max,
-            bound,
-            table: bound.table_for(law.as_law()),
-            law,
-            s_offset,
-        }
-    }
 }
 
-/// How one grid structure bounds σ in a cell over the age range `[s_near, s_far]`.
+/// How one grid structure bounds σ in a cell over the age range `[s_near, s_far]`: the only
+/// thing methods A, B and B-direct do differently.
 pub trait CellBound: Sync {
     /// Per-law data prepared at build time (method B's table), looked up once per flight.
     fn table_for(&self, _law: Law) -> Option<&[f32]> {
@@ -99,6 +81,11 @@ pub trait CellBound: Sync {
         s_near: f32,
         s_far: f32,
     ) -> f32;
+
+    /// Bytes the rule stores beyond the grid.
+    fn bytes(&self) -> usize {
+        0
+    }
 }
 
 /// The traversal of one flight through a grid structure.
@@ -128,53 +115,73 @@ impl<L: ExtinctionLaw, B: CellBound> Iterator for GridSegments<'_, L, B> {
     }
 }
 
-macro_rules! grid_structure {
-    ($name:ident) => {
-        impl MajorantStructure for $name {
-            type Segments<'a, L: ExtinctionLaw + 'a> = GridSegments<'a, L, $name>;
-
-            fn segments<'a, L: ExtinctionLaw + 'a>(
-                &'a self,
-                ray: &Ray,
-                t_min: f32,
-                t_max: f32,
-                law: L,
-                s_offset: f32,
-            ) -> Self::Segments<'a, L> {
-                self.grid.segments(self, ray, t_min, t_max, law, s_offset)
-            }
-
-            fn bytes(&self) -> usize {
-                self.grid.bytes() + self.extra_bytes()
-            }
-        }
-    };
-}
-
-/// `grid-a`, the seed's method A: a cell's bound is sup_s σ(τ_cell, s) (= τ_cell for `gamma2`),
-/// whatever the age.
+/// A uniform grid of per-cell max τ with a bound rule `R`.
 #[derive(Clone, Debug)]
-pub struct GridA {
+pub struct GridMajorant<R: CellBound> {
     grid: MajorantGrid,
+    rule: R,
 }
 
-impl GridA {
-    /// Method A over `grid`.
-    pub fn new(grid: MajorantGrid) -> Self {
-        Self { grid }
-    }
-
+impl<R: CellBound> GridMajorant<R> {
     /// The underlying grid.
     pub fn grid(&self) -> &MajorantGrid {
         &self.grid
     }
 
-    fn extra_bytes(&self) -> usize {
-        0
+    /// The bound rule.
+    pub fn rule(&self) -> &R {
+        &self.rule
     }
 }
 
-impl CellBound for GridA {
+impl<R: CellBound> MajorantStructure for GridMajorant<R> {
+    type Segments<'a, L: ExtinctionLaw + 'a>
+        = GridSegments<'a, L, R>
+    where
+        R: 'a;
+
+    fn segments<'a, L: ExtinctionLaw + 'a>(
+        &'a self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        law: L,
+        s_offset: f32,
+    ) -> Self::Segments<'a, L> {
+        GridSegments {
+            dda: Dda::new(&self.grid.bounds, self.grid.res, ray, t_min, t_max),
+            tau_max: &self.grid.tau_max,
+            bound: &self.rule,
+            table: self.rule.table_for(law.as_law()),
+            law,
+            s_offset,
+        }
+    }
+
+    fn bytes(&self) -> usize {
+        self.grid.bytes() + self.rule.bytes()
+    }
+}
+
+/// `grid-a`, the seed's method A.
+pub type GridA = GridMajorant<MethodA>;
+/// `grid-b`, the seed's method B with its table of age bins.
+pub type GridB = GridMajorant<MethodB>;
+/// `grid-b-direct`, method B's bound computed directly.
+pub type GridBDirect = GridMajorant<MethodBDirect>;
+
+/// Method A: a cell's bound is sup_s σ(τ_cell, s) (= τ_cell for `gamma2`), whatever the age.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct MethodA;
+
+impl GridA {
+    /// Method A over `grid`.
+    pub fn new(grid: MajorantGrid) -> Self {
+        Self { grid, rule: MethodA }
+    }
+}
+
+impl CellBound for MethodA {
     #[inline(always)]
     fn bound<L: ExtinctionLaw>(
         &self,
@@ -188,28 +195,21 @@ impl CellBound for GridA {
         law.sigma_sup(tau_max) * ROUNDING_GUARD
     }
 }
-grid_structure!(GridA);
 
-/// `grid-b-direct`: method B's s-dependent bound computed from the segment's age range — the
-/// far end for laws increasing in s, the near end for decreasing ones (Eq. (23)) — without a
-/// table, so it is as tight as a per-segment constant can be.
-#[derive(Clone, Debug)]
-pub struct GridBDirect {
-    grid: MajorantGrid,
-}
+/// Method B without a table: the s-dependent bound computed from the segment's age range —
+/// the far end for laws increasing in s, the near end for decreasing ones (Eq. (23)) — as
+/// tight as a per-segment constant can be.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct MethodBDirect;
 
 impl GridBDirect {
     /// Direct method B over `grid`.
     pub fn new(grid: MajorantGrid) -> Self {
-        Self { grid }
-    }
-
-    fn extra_bytes(&self) -> usize {
-        0
+        Self { grid, rule: MethodBDirect }
     }
 }
 
-impl CellBound for GridBDirect {
+impl CellBound for MethodBDirect {
     #[inline(always)]
     fn bound<L: ExtinctionLaw>(
         &self,
@@ -223,16 +223,14 @@ impl CellBound for GridBDirect {
         law.bound(tau_max, s_near, s_far)
     }
 }
-grid_structure!(GridBDirect);
 
-/// `grid-b`, the seed's method B as published: with W the cell diagonal, every cell stores
-/// σ̃(τ_cell, kW) for k = 0 … n, n = ⌈box diagonal / W⌉, and a segment uses the bin of its
-/// **far** end's age (the smallest k with s_far ≤ kW; the near end would under-bound and bias
-/// the result). For a law decreasing in s the bin is the largest kW ≤ s_near. Ages beyond the
-/// last bin (possible on first flights that start outside the box) use sup_s σ.
+/// Method B as published: with W the cell diagonal, every cell stores σ̃(τ_cell, kW) for
+/// k = 0 … n, n = ⌈box diagonal / W⌉, and a segment uses the bin of its **far** end's age (the
+/// smallest k with s_far ≤ kW; the near end would under-bound and bias the result). For a law
+/// decreasing in s the bin is the largest kW ≤ s_near. Ages beyond the last bin (possible on
+/// first flights that start outside the box) use sup_s σ.
 #[derive(Clone, Debug)]
-pub struct GridB {
-    grid: MajorantGrid,
+pub struct MethodB {
     bin_width: f32,
     inv_bin_width: f32,
     bins: usize,
@@ -258,9 +256,11 @@ impl GridB {
                 .collect();
             tables.push((law, table));
         }
-        Self { grid, bin_width, inv_bin_width: 1.0 / bin_width, bins, tables }
+        Self { grid, rule: MethodB { bin_width, inv_bin_width: 1.0 / bin_width, bins, tables } }
     }
+}
 
+impl MethodB {
     /// W, the width of one age bin (the cell diagonal).
     pub fn bin_width(&self) -> f32 {
         self.bin_width
@@ -270,15 +270,15 @@ impl GridB {
     pub fn bins(&self) -> usize {
         self.bins
     }
-
-    fn extra_bytes(&self) -> usize {
-        self.tables.iter().map(|(_, t)| t.len() * std::mem::size_of::<f32>()).sum()
-    }
 }
 
-impl CellBound for GridB {
+impl CellBound for MethodB {
     fn table_for(&self, law: Law) -> Option<&[f32]> {
         self.tables.iter().find(|(l, _)| *l == law).map(|(_, t)| t.as_slice())
+    }
+
+    fn bytes(&self) -> usize {
+        self.tables.iter().map(|(_, t)| t.len() * std::mem::size_of::<f32>()).sum()
     }
 
     #[inline(always)]
@@ -317,4 +317,3 @@ impl CellBound for GridB {
         }
     }
 }
-grid_structure!(GridB);

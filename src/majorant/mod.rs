@@ -27,7 +27,9 @@ use crate::geometry::Ray;
 
 pub use dda::Dda;
 pub use global::GlobalMajorant;
-pub use grid::{CellBound, GridA, GridB, GridBDirect, MajorantGrid};
+pub use grid::{
+    CellBound, GridA, GridB, GridBDirect, GridMajorant, MajorantGrid, MethodA, MethodB, MethodBDirect,
+};
 
 /// One piece of a piecewise majorant along a ray: on `t_min ≤ t < t_max`, σ ≤ `sigma_maj`.
 #[derive(Clone, Copy, Debug, PartialEq)]

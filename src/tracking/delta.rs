@@ -7,6 +7,7 @@ use crate::majorant::MajorantStructure;
 use crate::sampler::Sampler;
 
 use super::TrackStats;
+use super::traverse::{Control, for_each_tentative_collision};
 
 /// The outcome of one free flight.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -43,45 +44,28 @@ pub fn delta_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
     stats: &mut TrackStats,
 ) -> FlightEvent {
     stats.flights += 1;
-    // Majorant optical depth left before the next tentative collision. Sampled once and spent
-    // across segments (the majorant process is memoryless), so crossing an empty or thin cell
-    // costs no logarithm.
-    let mut depth = sample_exp1(sampler);
-    for seg in majorant.segments(ray, t_min, t_max, law, s_offset) {
-        stats.segments += 1;
-        // Empty segments are skipped; their length still ages the flight (s comes from t).
-        if seg.sigma_maj <= 0.0 {
-            continue;
-        }
-        let mut t = seg.t_min;
-        loop {
-            let dt = depth / seg.sigma_maj;
-            if t + dt >= seg.t_max {
-                depth -= (seg.t_max - t) * seg.sigma_maj;
-                break;
-            }
-            t += dt;
-            stats.tentative_collisions += 1;
-            stats.lookups += 1;
-            let s = s_offset + t;
-            let sigma = law.sigma(field.tau(ray.at(t)), s);
-            if sigma > seg.sigma_maj {
-                stats.majorant_violations += 1;
-            }
+    let mut event = FlightEvent::Escaped;
+    for_each_tentative_collision(
+        law,
+        field,
+        majorant,
+        ray,
+        t_min,
+        t_max,
+        s_offset,
+        sampler,
+        stats,
+        |c, sampler, stats| {
             // Accept as real with probability σ/σ̄.
-            if sampler.next_f32() * seg.sigma_maj < sigma {
+            if sampler.next_f32() * c.sigma_maj < c.sigma {
                 stats.real_collisions += 1;
-                return FlightEvent::Collision { t, s };
+                event = FlightEvent::Collision { t: c.t, s: c.s };
+                Control::Stop
+            } else {
+                stats.null_collisions += 1;
+                Control::Continue
             }
-            stats.null_collisions += 1;
-            depth = sample_exp1(sampler);
-        }
-    }
-    FlightEvent::Escaped
-}
-
-/// A standard exponential variate, −ln(1 − u); 1 − u ∈ (0, 1] keeps it finite.
-#[inline(always)]
-pub fn sample_exp1(sampler: &mut Sampler) -> f32 {
-    -(1.0 - sampler.next_f32()).ln()
+        },
+    );
+    event
 }

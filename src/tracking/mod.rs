@@ -10,6 +10,7 @@ pub mod delta;
 pub mod medium;
 pub mod ratio;
 pub mod stats;
+pub mod traverse;
 pub mod workload;
 
 pub use delta::{FlightEvent, delta_track};

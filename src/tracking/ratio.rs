@@ -7,7 +7,7 @@ use crate::majorant::MajorantStructure;
 use crate::sampler::Sampler;
 
 use super::TrackStats;
-use super::delta::sample_exp1;
+use super::traverse::{Control, for_each_tentative_collision};
 
 /// Estimates the transmittance over `[t_min, t_max]` for a flight whose age at t is
 /// `s_offset + t`: T̂ = Π (1 − σ(xᵢ, sᵢ)/σ̄ᵢ) over the tentative collisions of the majorant
@@ -28,34 +28,22 @@ pub fn ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
 ) -> f32 {
     stats.transmittance_calls += 1;
     let mut weight = 1.0f32;
-    // As in delta tracking: one exponential spent across segments.
-    let mut depth = sample_exp1(sampler);
-    for seg in majorant.segments(ray, t_min, t_max, law, s_offset) {
-        stats.segments += 1;
-        if seg.sigma_maj <= 0.0 {
-            continue;
-        }
-        let mut t = seg.t_min;
-        loop {
-            let dt = depth / seg.sigma_maj;
-            if t + dt >= seg.t_max {
-                depth -= (seg.t_max - t) * seg.sigma_maj;
-                break;
-            }
-            t += dt;
-            stats.tentative_collisions += 1;
+    for_each_tentative_collision(
+        law,
+        field,
+        majorant,
+        ray,
+        t_min,
+        t_max,
+        s_offset,
+        sampler,
+        stats,
+        |c, _, stats| {
             stats.null_collisions += 1;
-            stats.lookups += 1;
-            let sigma = law.sigma(field.tau(ray.at(t)), s_offset + t);
-            if sigma > seg.sigma_maj {
-                stats.majorant_violations += 1;
-            }
-            weight *= 1.0 - sigma / seg.sigma_maj;
-            depth = sample_exp1(sampler);
-        }
-        if weight == 0.0 {
-            break;
-        }
-    }
+            weight *= 1.0 - c.sigma / c.sigma_maj;
+            // A zero weight stays zero: stop early.
+            if weight == 0.0 { Control::Stop } else { Control::Continue }
+        },
+    );
     weight
 }

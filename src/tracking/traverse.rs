@@ -1,0 +1,100 @@
+//! The one traversal every tracker shares: sample the tentative collisions of the majorant
+//! process along a ray, segment by segment, and hand each to a callback (pbrt-v4's
+//! `SampleT_maj`, in Rust). Delta tracking accepts or rejects them; ratio tracking multiplies
+//! its weight. Counting lookups, tentative collisions, segments and majorant violations lives
+//! here, once.
+
+use crate::density::TauField;
+use crate::free_path::ExtinctionLaw;
+use crate::geometry::Ray;
+use crate::majorant::MajorantStructure;
+use crate::sampler::Sampler;
+
+use super::TrackStats;
+
+/// One tentative collision of the majorant process.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TentativeCollision {
+    /// Ray parameter.
+    pub t: f32,
+    /// Age s = s_offset + t.
+    pub s: f32,
+    /// σ(τ(x(t)), s) there.
+    pub sigma: f32,
+    /// The segment's majorant σ̄ ≥ σ.
+    pub sigma_maj: f32,
+}
+
+/// Whether the traversal goes on after a tentative collision.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Control {
+    /// Sample the next one.
+    Continue,
+    /// Stop here.
+    Stop,
+}
+
+/// Samples the tentative collisions on `[t_min, t_max]` of `ray` for a flight aged
+/// `s_offset + t`, calling `on_collision` for each until it says [`Control::Stop`] (then this
+/// returns true) or the interval ends (false).
+///
+/// The majorant optical depth to the next tentative collision is sampled once and spent
+/// across segments — the majorant process is memoryless — so crossing an empty or thin cell
+/// costs no logarithm; empty segments are skipped, and their length still ages the flight
+/// since s comes from t.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn for_each_tentative_collision<L, F, M, C>(
+    law: L,
+    field: &F,
+    majorant: &M,
+    ray: &Ray,
+    t_min: f32,
+    t_max: f32,
+    s_offset: f32,
+    sampler: &mut Sampler,
+    stats: &mut TrackStats,
+    mut on_collision: C,
+) -> bool
+where
+    L: ExtinctionLaw,
+    F: TauField,
+    M: MajorantStructure,
+    C: FnMut(TentativeCollision, &mut Sampler, &mut TrackStats) -> Control,
+{
+    let mut depth = sample_exp1(sampler);
+    for seg in majorant.segments(ray, t_min, t_max, law, s_offset) {
+        stats.segments += 1;
+        if seg.sigma_maj <= 0.0 {
+            continue;
+        }
+        let mut t = seg.t_min;
+        loop {
+            let dt = depth / seg.sigma_maj;
+            if t + dt >= seg.t_max {
+                depth -= (seg.t_max - t) * seg.sigma_maj;
+                break;
+            }
+            t += dt;
+            stats.tentative_collisions += 1;
+            stats.lookups += 1;
+            let s = s_offset + t;
+            let sigma = law.sigma(field.tau(ray.at(t)), s);
+            if sigma > seg.sigma_maj {
+                stats.majorant_violations += 1;
+            }
+            let event = TentativeCollision { t, s, sigma, sigma_maj: seg.sigma_maj };
+            if on_collision(event, sampler, stats) == Control::Stop {
+                return true;
+            }
+            depth = sample_exp1(sampler);
+        }
+    }
+    false
+}
+
+/// A standard exponential variate, −ln(1 − u); 1 − u ∈ (0, 1] keeps it finite.
+#[inline(always)]
+pub fn sample_exp1(sampler: &mut Sampler) -> f32 {
+    -(1.0 - sampler.next_f32()).ln()
+}
