@@ -6,6 +6,7 @@ pub mod camera;
 pub mod cli;
 pub mod color;
 pub mod density;
+pub mod experiment;
 pub mod film;
 pub mod free_path;
 pub mod geometry;

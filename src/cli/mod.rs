@@ -3,6 +3,7 @@
 
 pub mod args;
 pub mod bench_flights;
+pub mod experiment;
 pub mod render;
 pub mod sample_free_paths;
 
@@ -24,6 +25,8 @@ pub struct Cli {
 pub enum Command {
     /// Render a scene file, or the built-in default scene: writes an EXR and a PNG.
     Render(render::RenderArgs),
+    /// Run an experiment file (reproduces the seed paper's figures): CSV, plots, summary.
+    Experiment(experiment::ExperimentArgs),
     /// Sample free-path distances through a medium and write them to CSV, one per line.
     SampleFreePaths(sample_free_paths::SampleFreePathsArgs),
     /// Measure free-flight throughput of every majorant structure side by side.
@@ -36,6 +39,7 @@ pub fn run() -> ExitCode {
     let result = match cli.command {
         Command::Render(args) => render::run(args),
         Command::SampleFreePaths(args) => sample_free_paths::run(args),
+        Command::Experiment(args) => experiment::run(args),
         Command::BenchFlights(args) => bench_flights::run(args),
     };
     match result {

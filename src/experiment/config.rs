@@ -1,0 +1,197 @@
+//! The experiment file format (TOML, unknown keys are errors). See `experiments/README.md`.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, anyhow, bail};
+use serde::Deserialize;
+
+use crate::majorant::{MajorantKind, MajorantSpec};
+use crate::scene::SceneFile;
+use crate::scene::file::{CameraSection, DensitySection};
+
+/// A whole experiment file.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentFile {
+    /// Short name; the run folder is `<date>-<name>`.
+    pub name: String,
+    /// What it reproduces.
+    #[serde(default)]
+    pub description: String,
+    /// The base scene file, relative to the experiment file.
+    pub scene: PathBuf,
+    /// `[run]`: the full-size run.
+    pub run: RunConfig,
+    /// `[quick]`: overrides for `--quick` (under two minutes).
+    #[serde(default)]
+    pub quick: QuickOverrides,
+}
+
+/// How to run.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    /// Image width (overrides the scene's).
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// Methods, `structure` or `structure@N` / `structure@NX,NY,NZ`; the first is the baseline.
+    pub methods: Vec<String>,
+    /// Values of E to sweep (with `k`); empty: the scene's own medium.
+    #[serde(default, rename = "E")]
+    pub e: Vec<f32>,
+    /// Values of K to sweep.
+    #[serde(default, rename = "K")]
+    pub k: Vec<f32>,
+    /// Interleaved slices per repeat.
+    pub slices: usize,
+    /// Passes (samples per pixel) per method and slice.
+    #[serde(default = "one")]
+    pub passes_per_slice: u32,
+    /// Independent repeats (fresh renders, other seeds); ratios are reported over them.
+    pub repeats: usize,
+    /// Samples per pixel of the reference image for error curves; 0: no error curves.
+    #[serde(default)]
+    pub reference_spp: u32,
+    /// The method that renders the reference.
+    #[serde(default = "reference")]
+    pub reference: String,
+    /// Plots to draw: `paths-vs-time`, `convergence`, `speedup-heatmap`, `speedup-lines`,
+    /// `speedup-bars`, `resolution`.
+    #[serde(default)]
+    pub plots: Vec<String>,
+}
+
+fn one() -> u32 {
+    1
+}
+fn reference() -> String {
+    "grid-a".into()
+}
+
+/// `[quick]`: any `[run]` key, replacing it under `--quick`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QuickOverrides {
+    width: Option<u32>,
+    height: Option<u32>,
+    methods: Option<Vec<String>>,
+    #[serde(rename = "E")]
+    e: Option<Vec<f32>>,
+    #[serde(rename = "K")]
+    k: Option<Vec<f32>>,
+    slices: Option<usize>,
+    passes_per_slice: Option<u32>,
+    repeats: Option<usize>,
+    reference_spp: Option<u32>,
+}
+
+/// One method: a label and the structure it builds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MethodSpec {
+    /// As written in the file (`grid-a@16`).
+    pub label: String,
+    /// The structure.
+    pub spec: MajorantSpec,
+}
+
+impl MethodSpec {
+    /// Parses `structure`, `structure@N` or `structure@NX,NY,NZ`.
+    pub fn parse(s: &str) -> Result<Self> {
+        let (kind, res) = match s.split_once('@') {
+            Some((k, r)) => {
+                (k, Some(crate::cli::args::parse_res(r).map_err(|e| anyhow!("method '{s}': {e}"))?))
+            }
+            None => (s, None),
+        };
+        let kind: MajorantKind = kind.parse().map_err(|e: String| anyhow!("method '{s}': {e}"))?;
+        let mut spec = MajorantSpec::new(kind);
+        if let Some(res) = res {
+            spec.res = res;
+        }
+        Ok(Self { label: s.to_string(), spec })
+    }
+}
+
+impl ExperimentFile {
+    /// Reads an experiment file.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read experiment {}", path.display()))?;
+        toml::from_str(&text).map_err(|e| anyhow!("{}: {e}", path.display()))
+    }
+
+    /// The run configuration, with `[quick]` applied when `quick`; validated.
+    pub fn run_config(&self, quick: bool) -> Result<RunConfig> {
+        let mut r = self.run.clone();
+        if quick {
+            let q = &self.quick;
+            macro_rules! take {
+                ($($f:ident),*) => { $(if let Some(v) = q.$f.clone() { r.$f = v; })* };
+            }
+            take!(width, height, methods, e, k, slices, passes_per_slice, repeats, reference_spp);
+        }
+        if r.methods.len() < 2 {
+            bail!("methods: need a baseline and at least one method to compare, got {:?}", r.methods);
+        }
+        if r.slices == 0 || r.repeats == 0 || r.passes_per_slice == 0 {
+            bail!("slices, repeats and passes_per_slice must be at least 1");
+        }
+        if r.e.is_empty() != r.k.is_empty() {
+            bail!("E and K sweep together: give both or neither");
+        }
+        for p in &r.plots {
+            if !PLOTS.contains(&p.as_str()) {
+                bail!("unknown plot '{p}' (expected one of {})", PLOTS.join(", "));
+            }
+        }
+        Ok(r)
+    }
+
+    /// The base scene file and the folder its relative paths resolve against.
+    pub fn base_scene(&self, experiment_path: &Path) -> Result<(SceneFile, PathBuf)> {
+        let dir = experiment_path.parent().unwrap_or(Path::new("."));
+        let path = dir.join(&self.scene);
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("scene: cannot read {}", path.display()))?;
+        let file: SceneFile = toml::from_str(&text).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        Ok((file, path.parent().unwrap_or(Path::new(".")).to_path_buf()))
+    }
+}
+
+/// Every plot name an experiment may ask for.
+pub const PLOTS: [&str; 6] =
+    ["paths-vs-time", "convergence", "speedup-heatmap", "speedup-lines", "speedup-bars", "resolution"];
+
+impl RunConfig {
+    /// The methods, parsed.
+    pub fn methods(&self) -> Result<Vec<MethodSpec>> {
+        self.methods.iter().map(|m| MethodSpec::parse(m)).collect()
+    }
+
+    /// The (E, K) points to run: the sweep's product, or `None` for the scene's own medium.
+    pub fn points(&self) -> Vec<Option<(f32, f32)>> {
+        if self.e.is_empty() {
+            return vec![None];
+        }
+        self.e.iter().flat_map(|&e| self.k.iter().map(move |&k| Some((e, k)))).collect()
+    }
+
+    /// The base scene with this run's image size and, for a sweep point, its E and K.
+    pub fn scene_for(&self, base: &SceneFile, point: Option<(f32, f32)>) -> Result<SceneFile> {
+        let mut f = base.clone();
+        match &mut f.camera {
+            CameraSection::Perspective { width, height, .. }
+            | CameraSection::Orthographic { width, height, .. } => {
+                (*width, *height) = (self.width, self.height);
+            }
+        }
+        if let Some((e_new, k_new)) = point {
+            match &mut f.medium.density {
+                DensitySection::Noise { k, e, .. } => (*k, *e) = (k_new, e_new),
+                _ => bail!("an E/K sweep needs a scene whose [medium.density] is of type \"noise\""),
+            }
+        }
+        Ok(f)
+    }
+}

@@ -1,0 +1,331 @@
+//! Plots as SVG and PNG. SVG text names `sans-serif` and is laid out by the viewer; PNG text
+//! is drawn with the bundled DejaVu Sans (`assets/fonts/`), so no system font is needed.
+
+use std::path::Path;
+use std::sync::Once;
+
+use anyhow::{Result, anyhow};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+static REGISTER: Once = Once::new();
+
+const SIZE: (u32, u32) = (900, 560);
+
+/// One line of a line plot.
+#[derive(Clone, Debug)]
+pub struct Series {
+    /// Legend label.
+    pub name: String,
+    /// (x, y) points, in order.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// A figure that can draw itself on any plotters backend.
+pub trait Figure {
+    /// Draws on `root`.
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()>;
+}
+
+/// Writes `fig` as `<dir>/<stem>.svg` and `<dir>/<stem>.png`.
+pub fn save(fig: &impl Figure, dir: &Path, stem: &str) -> Result<()> {
+    REGISTER.call_once(|| {
+        // The only font the PNGs use; failure would only lose text, so it is not fatal.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+    let svg = dir.join(format!("{stem}.svg"));
+    {
+        let root = SVGBackend::new(&svg, SIZE).into_drawing_area();
+        fig.draw(&root)?;
+        root.present().map_err(|e| anyhow!("{}: {e}", svg.display()))?;
+    }
+    let mut buf = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, SIZE).into_drawing_area();
+        fig.draw(&root)?;
+        root.present().map_err(|e| anyhow!("{stem}.png: {e}"))?;
+    }
+    let png = dir.join(format!("{stem}.png"));
+    image::RgbImage::from_raw(SIZE.0, SIZE.1, buf)
+        .ok_or_else(|| anyhow!("plot buffer has the wrong size"))?
+        .save(&png)
+        .map_err(|e| anyhow!("{}: {e}", png.display()))
+}
+
+/// A tick label with about three significant digits.
+fn tick(v: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 {
+        "0".into()
+    } else if !(1e-2..1e5).contains(&a) {
+        format!("{v:.2e}")
+    } else {
+        let decimals = (2.0 - a.log10().floor()).max(0.0) as usize;
+        format!("{v:.decimals$}")
+    }
+}
+
+fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {
+    anyhow!("plotting: {e}")
+}
+
+fn colour(i: usize) -> RGBColor {
+    const C: [RGBColor; 8] = [
+        RGBColor(0, 0, 0),
+        RGBColor(214, 39, 40),
+        RGBColor(31, 119, 180),
+        RGBColor(44, 160, 44),
+        RGBColor(148, 103, 189),
+        RGBColor(255, 127, 14),
+        RGBColor(140, 86, 75),
+        RGBColor(23, 190, 207),
+    ];
+    C[i % C.len()]
+}
+
+/// A line plot; log axes plot log10 of the data and label the ticks with the values.
+#[derive(Clone, Debug)]
+pub struct LinePlot {
+    /// Title.
+    pub title: String,
+    /// x-axis label.
+    pub x_label: String,
+    /// y-axis label.
+    pub y_label: String,
+    /// The lines.
+    pub series: Vec<Series>,
+    /// Log-scale x.
+    pub log_x: bool,
+    /// Log-scale y.
+    pub log_y: bool,
+}
+
+fn range(vals: impl Iterator<Item = f64>, log: bool, from_zero: bool) -> std::ops::Range<f64> {
+    let (mut lo, mut hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    if !lo.is_finite() {
+        return 0.0..1.0;
+    }
+    if from_zero && !log {
+        lo = lo.min(0.0);
+    }
+    if hi <= lo {
+        hi = lo + 1.0;
+    }
+    let pad = 0.05 * (hi - lo);
+    (lo - if from_zero && !log { 0.0 } else { pad })..(hi + pad)
+}
+
+impl Figure for LinePlot {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
+        root.fill(&WHITE).map_err(err)?;
+        let tx = |v: f64| if self.log_x { v.max(1e-300).log10() } else { v };
+        let ty = |v: f64| if self.log_y { v.max(1e-300).log10() } else { v };
+        let ok = |&(x, y): &(f64, f64)| {
+            x.is_finite() && y.is_finite() && (!self.log_x || x > 0.0) && (!self.log_y || y > 0.0)
+        };
+        let pts: Vec<Vec<(f64, f64)>> = self
+            .series
+            .iter()
+            .map(|s| s.points.iter().filter(|p| ok(p)).map(|&(x, y)| (tx(x), ty(y))).collect())
+            .collect();
+        let xr = range(pts.iter().flatten().map(|p| p.0), self.log_x, true);
+        let yr = range(pts.iter().flatten().map(|p| p.1), self.log_y, true);
+        let mut chart = ChartBuilder::on(root)
+            .caption(&self.title, ("sans-serif", 22))
+            .margin(14)
+            .x_label_area_size(48)
+            .y_label_area_size(80)
+            .build_cartesian_2d(xr, yr)
+            .map_err(err)?;
+        let fmt = |log: bool| move |v: &f64| tick(if log { 10f64.powf(*v) } else { *v });
+        let (fx, fy) = (fmt(self.log_x), fmt(self.log_y));
+        chart
+            .configure_mesh()
+            .x_desc(&self.x_label)
+            .y_desc(&self.y_label)
+            .x_label_formatter(&fx)
+            .y_label_formatter(&fy)
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(err)?;
+        for (i, (s, p)) in self.series.iter().zip(&pts).enumerate() {
+            let c = colour(i);
+            chart
+                .draw_series(LineSeries::new(p.iter().copied(), c.stroke_width(2)))
+                .map_err(err)?
+                .label(s.name.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], c.stroke_width(2)));
+            chart.draw_series(p.iter().map(|&q| Circle::new(q, 3, c.filled()))).map_err(err)?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 15))
+            .draw()
+            .map_err(err)?;
+        Ok(())
+    }
+}
+
+/// A heat map of values on a grid of labelled rows and columns, each cell annotated.
+#[derive(Clone, Debug)]
+pub struct Heatmap {
+    /// Title.
+    pub title: String,
+    /// Row axis label.
+    pub row_label: String,
+    /// Column axis label.
+    pub col_label: String,
+    /// Row labels, bottom to top.
+    pub rows: Vec<String>,
+    /// Column labels, left to right.
+    pub cols: Vec<String>,
+    /// values[row][col].
+    pub values: Vec<Vec<f64>>,
+}
+
+/// A perceptually ordered ramp (dark blue → teal → yellow) for t in [0, 1].
+fn ramp(t: f64) -> RGBColor {
+    const STOPS: [(f64, [f64; 3]); 4] = [
+        (0.0, [48.0, 18.0, 99.0]),
+        (0.35, [33.0, 120.0, 142.0]),
+        (0.7, [94.0, 201.0, 98.0]),
+        (1.0, [253.0, 231.0, 37.0]),
+    ];
+    let t = t.clamp(0.0, 1.0);
+    let i = STOPS.iter().rposition(|s| s.0 <= t).unwrap_or(0).min(STOPS.len() - 2);
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    let f = (t - a.0) / (b.0 - a.0);
+    let c = |k: usize| (a.1[k] + f * (b.1[k] - a.1[k])) as u8;
+    RGBColor(c(0), c(1), c(2))
+}
+
+impl Figure for Heatmap {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
+        root.fill(&WHITE).map_err(err)?;
+        let (nr, nc) = (self.rows.len(), self.cols.len());
+        let vals = self.values.iter().flatten().copied().filter(|v| v.is_finite());
+        let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+        let span = if hi > lo { hi - lo } else { 1.0 };
+        let mut chart = ChartBuilder::on(root)
+            .caption(&self.title, ("sans-serif", 22))
+            .margin(14)
+            .x_label_area_size(48)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..nc as f64, 0.0..nr as f64)
+            .map_err(err)?;
+        let cols = self.cols.clone();
+        let rows = self.rows.clone();
+        let fx = move |v: &f64| cols.get(v.floor() as usize).cloned().unwrap_or_default();
+        let fy = move |v: &f64| rows.get(v.floor() as usize).cloned().unwrap_or_default();
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc(&self.col_label)
+            .y_desc(&self.row_label)
+            .x_labels(2 * nc + 1)
+            .y_labels(2 * nr + 1)
+            .x_label_formatter(&|v| if (v.fract() - 0.5).abs() < 1e-6 { fx(v) } else { String::new() })
+            .y_label_formatter(&|v| if (v.fract() - 0.5).abs() < 1e-6 { fy(v) } else { String::new() })
+            .label_style(("sans-serif", 15))
+            .draw()
+            .map_err(err)?;
+        for (r, row) in self.values.iter().enumerate() {
+            for (c, &v) in row.iter().enumerate() {
+                let (x, y) = (c as f64, r as f64);
+                let fill = if v.is_finite() { ramp((v - lo) / span) } else { RGBColor(200, 200, 200) };
+                chart
+                    .draw_series(std::iter::once(Rectangle::new([(x, y), (x + 1.0, y + 1.0)], fill.filled())))
+                    .map_err(err)?;
+                let ink = if v.is_finite() && (v - lo) / span > 0.55 { BLACK } else { WHITE };
+                let style =
+                    ("sans-serif", 18).into_font().color(&ink).pos(plotters::style::text_anchor::Pos::new(
+                        plotters::style::text_anchor::HPos::Center,
+                        plotters::style::text_anchor::VPos::Center,
+                    ));
+                chart
+                    .draw_series(std::iter::once(Text::new(format!("{v:.2}×"), (x + 0.5, y + 0.5), style)))
+                    .map_err(err)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Bars with min–max whiskers.
+#[derive(Clone, Debug)]
+pub struct BarPlot {
+    /// Title.
+    pub title: String,
+    /// y-axis label.
+    pub y_label: String,
+    /// (label, median, min, max) per bar.
+    pub bars: Vec<(String, f64, f64, f64)>,
+}
+
+impl Figure for BarPlot {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
+        root.fill(&WHITE).map_err(err)?;
+        let n = self.bars.len();
+        let top =
+            self.bars.iter().map(|b| b.3.max(b.1)).filter(|v| v.is_finite()).fold(1.0f64, f64::max) * 1.15;
+        let mut chart = ChartBuilder::on(root)
+            .caption(&self.title, ("sans-serif", 22))
+            .margin(14)
+            .x_label_area_size(48)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..n as f64, 0.0..top)
+            .map_err(err)?;
+        let labels: Vec<String> = self.bars.iter().map(|b| b.0.clone()).collect();
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .y_desc(&self.y_label)
+            .x_labels(2 * n + 1)
+            .x_label_formatter(&|v| {
+                if (v.fract() - 0.5).abs() < 1e-6 {
+                    labels.get(v.floor() as usize).cloned().unwrap_or_default()
+                } else {
+                    String::new()
+                }
+            })
+            .label_style(("sans-serif", 15))
+            .draw()
+            .map_err(err)?;
+        for (i, (_, mid, lo, hi)) in self.bars.iter().enumerate() {
+            let x = i as f64;
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(x + 0.2, 0.0), (x + 0.8, *mid)],
+                    colour(i).mix(0.75).filled(),
+                )))
+                .map_err(err)?;
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(x + 0.5, *lo), (x + 0.5, *hi)],
+                    BLACK.stroke_width(2),
+                )))
+                .map_err(err)?;
+            let style =
+                ("sans-serif", 16).into_font().color(&BLACK).pos(plotters::style::text_anchor::Pos::new(
+                    plotters::style::text_anchor::HPos::Center,
+                    plotters::style::text_anchor::VPos::Bottom,
+                ));
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    format!("{mid:.2}×"),
+                    (x + 0.5, hi.max(*mid) + 0.02 * top),
+                    style,
+                )))
+                .map_err(err)?;
+        }
+        // The baseline at 1×.
+        chart
+            .draw_series(std::iter::once(PathElement::new(vec![(0.0, 1.0), (n as f64, 1.0)], BLACK.mix(0.5))))
+            .map_err(err)?;
+        Ok(())
+    }
+}
