@@ -31,6 +31,10 @@ pub struct Distribution1D {
     cdf: Vec<f64>,
     /// ∫₀¹ f(x) dx = Σ func / n, in f64; 0 for an all-zero function.
     integral: f64,
+    /// Guide table (the cutpoint method): `guide[j]` is the bin that `u = j/n` falls in, so a
+    /// search for `u` starts there and scans forward a step or two on average, instead of a
+    /// binary search whose ~log₂ n probes each miss the cache on a large map's CDF rows.
+    guide: Vec<u32>,
 }
 
 impl Distribution1D {
@@ -61,7 +65,10 @@ impl Distribution1D {
             cdf.iter_mut().enumerate().for_each(|(i, c)| *c = i as f64 / n as f64);
         }
         cdf[n] = 1.0;
-        Self { func, cdf, integral: sum / n as f64 }
+        let guide = (0..n)
+            .map(|j| (cdf.partition_point(|&c| c <= j as f64 / n as f64) - 1).min(n - 1) as u32)
+            .collect();
+        Self { func, cdf, integral: sum / n as f64, guide }
     }
 
     /// Number of bins.
@@ -108,7 +115,12 @@ impl Distribution1D {
         // Largest i with cdf[i] ≤ u. Because cdf[i+1] > u for that i, a zero-width bin (where
         // cdf[i] == cdf[i+1]) can only be chosen when u == 1, which the clamp to n − 1 and the
         // skip below handle.
-        let mut index = (self.cdf.partition_point(|&c| c <= u) - 1).min(n - 1);
+        // Start at the guide entry of u's 1/n-slot (never past the answer, since the CDF is
+        // monotone) and scan forward to the largest i with cdf[i] ≤ u.
+        let mut index = self.guide[((u * n as f64) as usize).min(n - 1)] as usize;
+        while index + 1 < n && self.cdf[index + 1] <= u {
+            index += 1;
+        }
         while index > 0 && self.cdf[index + 1] <= self.cdf[index] {
             index -= 1;
         }

@@ -41,7 +41,9 @@ impl Dda {
             stride: [1, res_i[0], res_i[0] * res_i[1]],
         };
         for a in 0..3 {
-            dda.cell[a] = (p[a].floor() as i32).clamp(0, res_i[a] - 1);
+            // Truncation is floor for p ≥ 0, and the clamp sends p < 0 to cell 0 anyway (this
+            // avoids a libm floor call on baseline x86-64).
+            dda.cell[a] = (p[a].max(0.0) as i32).min(res_i[a] - 1);
             let c = dda.cell[a] as f32;
             if d[a] > 0.0 {
                 dda.step[a] = 1;

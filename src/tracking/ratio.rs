@@ -9,10 +9,20 @@ use crate::sampler::Sampler;
 use super::TrackStats;
 use super::traverse::{Control, for_each_tentative_collision};
 
+/// Weight below which ratio tracking plays Russian roulette.
+pub const RR_THRESHOLD: f32 = 0.05;
+/// Probability that the roulette ends the estimate.
+pub const RR_KILL: f32 = 0.75;
+
 /// Estimates the transmittance over `[t_min, t_max]` for a flight whose age at t is
 /// `s_offset + t`: T̂ = Π (1 − σ(xᵢ, sᵢ)/σ̄ᵢ) over the tentative collisions of the majorant
 /// process. Unbiased for any majorant; if a bound ever fails the weight can turn negative,
 /// which stays unbiased (it is counted as a violation all the same).
+///
+/// Once the weight falls below [`RR_THRESHOLD`], Russian roulette ends the estimate with
+/// probability [`RR_KILL`] and otherwise divides the weight by 1 − [`RR_KILL`] (pbrt-v4's
+/// choice): still unbiased, and a shadow ray through a dense medium stops after a few mean
+/// free paths instead of counting every tentative collision to the boundary.
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub fn ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
@@ -38,9 +48,16 @@ pub fn ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
         s_offset,
         sampler,
         stats,
-        |c, _, stats| {
+        |c, sampler, stats| {
             stats.null_collisions += 1;
             weight *= 1.0 - c.sigma / c.sigma_maj;
+            if weight.abs() < RR_THRESHOLD {
+                if sampler.next_f32() < RR_KILL {
+                    weight = 0.0;
+                } else {
+                    weight /= 1.0 - RR_KILL;
+                }
+            }
             // A zero weight stays zero: stop early.
             if weight == 0.0 { Control::Stop } else { Control::Continue }
         },
