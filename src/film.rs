@@ -7,6 +7,7 @@ use std::path::Path;
 use anyhow::{Context, Result};
 
 use crate::color::Rgb;
+use crate::light;
 
 /// Sums of one pixel's samples.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -82,8 +83,7 @@ impl Film {
 
     /// Writes the linear image as float OpenEXR.
     pub fn write_exr(&self, path: &Path) -> Result<()> {
-        let means = self.means();
-        write_rgb_exr(path, self.width, self.height, &means)
+        light::write_exr(path, self.width as usize, self.height as usize, &self.means()).map_err(Into::into)
     }
 
     /// Writes the per-pixel variance of the estimate as float OpenEXR.
@@ -93,7 +93,7 @@ impl Film {
             .iter()
             .map(|p| Rgb::from(p.variance_of_mean().map(|v| v.min(f32::MAX as f64) as f32)))
             .collect();
-        write_rgb_exr(path, self.width, self.height, &var)
+        light::write_exr(path, self.width as usize, self.height as usize, &var).map_err(Into::into)
     }
 
     /// Writes an 8-bit sRGB PNG: linear values clamped to [0, 1] after `exposure` stops, then
@@ -107,16 +107,6 @@ impl Film {
         }
         img.save(path).with_context(|| format!("cannot write {}", path.display()))
     }
-}
-
-/// Writes float RGB pixels (row-major) as an OpenEXR file.
-pub fn write_rgb_exr(path: &Path, width: u32, height: u32, pixels: &[Rgb]) -> Result<()> {
-    let w = width as usize;
-    exr::prelude::write_rgb_file(path, w, height as usize, |x, y| {
-        let c = pixels[y * w + x];
-        (c.x, c.y, c.z)
-    })
-    .with_context(|| format!("cannot write {}", path.display()))
 }
 
 fn srgb8(v: f32) -> u8 {

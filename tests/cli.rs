@@ -231,7 +231,7 @@ fn render_bad_input_is_a_clear_error() {
 fn envmap_with_bad_texels_warns_and_clamps() {
     // A 2×1 EXR with a negative and a NaN channel.
     let map = tmp("bad-texels.exr");
-    kiri::film::write_rgb_exr(
+    kiri::light::write_exr(
         &map,
         2,
         1,

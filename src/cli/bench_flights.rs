@@ -6,6 +6,7 @@ use std::time::Instant;
 use anyhow::{Result, bail};
 use clap::Args;
 
+use crate::experiment::measure::median;
 use crate::majorant::{MajorantKind, MajorantSpec};
 use crate::sampler::Sampler;
 use crate::tracking::workload::flight_workload;
@@ -98,11 +99,4 @@ pub fn run(args: BenchFlightsArgs) -> Result<()> {
         );
     }
     Ok(())
-}
-
-fn median(v: &[f64]) -> f64 {
-    let mut v = v.to_vec();
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
 }

@@ -16,7 +16,7 @@ pub struct Provenance {
     pub cpu: String,
     /// Logical cores available.
     pub cores: usize,
-    /// `git describe`-style commit, or "unknown".
+    /// The commit the binary was built from (`git describe --dirty`), or "unknown".
     pub commit: String,
     /// The command line.
     pub command: String,
@@ -36,13 +36,8 @@ impl Provenance {
             })
             .unwrap_or_else(|| "unknown".into());
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let commit = std::process::Command::new("git")
-            .args(["describe", "--always", "--dirty", "--abbrev=12"])
-            .output()
-            .ok()
-            .filter(|o| o.status.success())
-            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-            .unwrap_or_else(|| "unknown".into());
+        // Fixed at build time by build.rs: the code that runs, not the tree it runs in.
+        let commit = env!("KIRI_COMMIT").to_string();
         let command = std::env::args().collect::<Vec<_>>().join(" ");
         let date = chrono::Utc::now().format("%Y-%m-%d %H:%M UTC").to_string();
         Self { cpu, cores, commit, command, date }
