@@ -6,6 +6,7 @@
 //!   against the references (heterogeneous grids), every model × start × structure (KS).
 //! - `transmittance`: ratio tracking against the same references (z-tests).
 //! - `majorant_properties`: property tests of conservativeness and DDA covers.
+//! - `formats`: file formats read from files written by the reference implementations.
 //! - `hot_path`: the tracking hot path allocates nothing (counting allocator).
 //! - `memory`: structure storage against the density grid's, and large grids.
 //! - `render`: white furnace, integrator and structure agreement per pixel, determinism.
@@ -13,6 +14,7 @@
 
 mod cli;
 mod common;
+mod formats;
 mod free_paths;
 mod hot_path;
 mod majorant_properties;
