@@ -103,7 +103,7 @@ type = "exponential"
 
 def main():
     kiri = os.path.abspath(sys.argv[1])
-    work = sys.argv[2] if len(sys.argv) > 2 else tempfile.mkdtemp(prefix="kiri-mitsuba-")
+    work = os.path.abspath(sys.argv[2] if len(sys.argv) > 2 else tempfile.mkdtemp(prefix="kiri-mitsuba-"))
     os.makedirs(work, exist_ok=True)
     vol = os.path.join(work, "grid.vol")
     write_grid(vol)

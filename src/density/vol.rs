@@ -17,7 +17,7 @@ const HEADER_BYTES: usize = 48;
 #[derive(Debug, Error)]
 pub enum VolError {
     /// The file could not be read.
-    #[error("cannot read volume file {path}: {source}")]
+    #[error("cannot read volume file {path}")]
     Io {
         /// The file.
         path: PathBuf,
@@ -33,12 +33,12 @@ pub enum VolError {
         problem: String,
     },
     /// The data does not match the header, or holds invalid densities.
-    #[error("volume file {path}: {source}")]
+    #[error("volume file {path}: {problem}")]
     Data {
         /// The file.
         path: PathBuf,
         /// What is wrong.
-        source: GridError,
+        problem: GridError,
     },
 }
 
@@ -47,7 +47,7 @@ pub fn read_vol(path: &Path) -> Result<VoxelGrid, VolError> {
     let bytes = std::fs::read(path).map_err(|source| VolError::Io { path: path.into(), source })?;
     parse_vol(&bytes).map_err(|e| match e {
         ParseError::Header(problem) => VolError::Header { path: path.into(), problem },
-        ParseError::Data(source) => VolError::Data { path: path.into(), source },
+        ParseError::Data(problem) => VolError::Data { path: path.into(), problem },
     })
 }
 
