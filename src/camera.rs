@@ -6,6 +6,9 @@ use crate::geometry::{Ray, Vec3};
 
 /// Largest image side Kiri accepts: beyond it a request is a typo, not a render.
 pub const MAX_IMAGE_SIDE: u32 = 16_384;
+/// Largest pixel count (2²⁶ ≈ 67 M, a 3.8 GB film of f64 sums): beyond it the film would not
+/// fit a workstation's memory and the render would abort instead of failing clearly.
+pub const MAX_PIXELS: u64 = 1 << 26;
 
 /// The projection.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -55,6 +58,9 @@ impl Camera {
             return Err(format!(
                 "image size {width}x{height} is invalid: each side must be 1 to {MAX_IMAGE_SIDE}"
             ));
+        }
+        if width as u64 * height as u64 > MAX_PIXELS {
+            return Err(format!("image size {width}x{height} is too large: at most {MAX_PIXELS} pixels"));
         }
         let dir = target - origin;
         if dir.length_squared() <= 1e-20 {
@@ -160,6 +166,7 @@ mod tests {
         assert!(Camera::look_at(Vec3::Y, Vec3::ZERO, Vec3::Y, p, 8, 8).unwrap_err().contains("parallel"));
         assert!(Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::ZERO, p, 8, 8).unwrap_err().contains("parallel"));
         assert!(Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, p, 0, 8).unwrap_err().contains("image size"));
+        assert!(Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, p, 16_384, 16_384).unwrap_err().contains("too large"));
         let bad_fov = Projection::Perspective { fov_deg: 180.0 };
         assert!(Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, bad_fov, 8, 8).unwrap_err().contains("fov"));
     }
