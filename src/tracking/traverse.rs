@@ -70,12 +70,14 @@ where
         }
         let mut t = seg.t_min;
         loop {
-            let dt = depth / seg.sigma_maj;
-            if t + dt >= seg.t_max {
-                depth -= (seg.t_max - t) * seg.sigma_maj;
+            // Compare optical depths rather than distances, so a segment crossed without a
+            // tentative collision (the common case in a fine grid) costs no division.
+            let seg_depth = (seg.t_max - t) * seg.sigma_maj;
+            if depth >= seg_depth {
+                depth -= seg_depth;
                 break;
             }
-            t += dt;
+            t += depth / seg.sigma_maj;
             stats.tentative_collisions += 1;
             stats.lookups += 1;
             let s = s_offset + t;
