@@ -93,7 +93,7 @@ impl MediumArgs {
                 self.lookup.name()
             )
         } else {
-            format!("{} ", self.density)
+            self.density.clone()
         }
     }
 
