@@ -166,7 +166,11 @@ mod tests {
         assert!(Camera::look_at(Vec3::Y, Vec3::ZERO, Vec3::Y, p, 8, 8).unwrap_err().contains("parallel"));
         assert!(Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::ZERO, p, 8, 8).unwrap_err().contains("parallel"));
         assert!(Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, p, 0, 8).unwrap_err().contains("image size"));
-        assert!(Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, p, 16_384, 16_384).unwrap_err().contains("too large"));
+        assert!(
+            Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, p, 16_384, 16_384)
+                .unwrap_err()
+                .contains("too large")
+        );
         let bad_fov = Projection::Perspective { fov_deg: 180.0 };
         assert!(Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, bad_fov, 8, 8).unwrap_err().contains("fov"));
     }
