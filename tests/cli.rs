@@ -51,6 +51,26 @@ fn sample_free_paths_writes_csv_and_summary() {
 }
 
 #[test]
+fn sample_free_paths_reads_a_vol_grid() {
+    let vol = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/mitsuba-3x4x5.vol");
+    let out = tmp("vol.csv");
+    let density = format!("vol:{}", vol.display());
+    let o = kiri(&[
+        "sample-free-paths",
+        "--density",
+        &density,
+        "--scale",
+        "0.01",
+        "-n",
+        "200",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read_to_string(&out).unwrap().lines().count(), 201);
+}
+
+#[test]
 fn bad_input_is_a_clear_error_not_a_panic() {
     let cases: &[(&[&str], &str)] = &[
         (&["--density", "constant:-1"], "non-negative"),
@@ -66,6 +86,8 @@ fn bad_input_is_a_clear_error_not_a_panic() {
         (&["--origin", "1,2"], "three comma-separated"),
         (&["--box-max", "0,1,1"], "positive extent"),
         (&["-n", "0"], "-n must be"),
+        (&["--density", "vol:/nonexistent.vol"], "cannot read volume file /nonexistent.vol"),
+        (&["--scale=-2"], "--scale"),
     ];
     for (args, needle) in cases {
         let mut all = vec!["sample-free-paths", "--noise-res", "8", "-n", "10", "-o", "/dev/null"];

@@ -38,9 +38,13 @@ pub fn parse_res(s: &str) -> Result<[usize; 3], String> {
 /// How to build a medium from flags (the scene file offers the same choices).
 #[derive(Debug, Clone, Args)]
 pub struct MediumArgs {
-    /// Density source: `noise` (the seed's octave-noise medium, τ = K·p^E) or `constant:TAU`.
+    /// Density source: `noise` (the seed's octave-noise medium, τ = K·p^E), `constant:TAU`, or
+    /// `vol:PATH` (a Mitsuba 3 .vol grid, float32, one channel).
     #[arg(long, default_value = "noise")]
     pub density: String,
+    /// Multiplier of the density values (τ = scale · value).
+    #[arg(long, default_value_t = 1.0)]
+    pub scale: f32,
     /// K > 0 of the noise medium (1/length).
     #[arg(long = "K", default_value_t = 10.0)]
     pub k: f32,
@@ -109,9 +113,16 @@ impl MediumArgs {
             let tau: f32 =
                 tau.parse().with_context(|| format!("--density {}: not a number", self.density))?;
             DensityField::constant(bounds, tau).map_err(anyhow::Error::msg).context("--density")?
+        } else if let Some(path) = self.density.strip_prefix("vol:") {
+            let grid = crate::density::read_vol(std::path::Path::new(path))?;
+            DensityField::grid(bounds, 1.0, grid, self.lookup)
+                .map_err(anyhow::Error::msg)
+                .context("--density")?
         } else {
-            bail!("--density must be 'noise' or 'constant:TAU', got '{}'", self.density);
+            bail!("--density must be 'noise', 'constant:TAU' or 'vol:PATH', got '{}'", self.density);
         };
+        let field = DensityField::new(bounds, field.scale() * self.scale, field.source().clone())
+            .map_err(|e| anyhow::anyhow!("--scale: {e}"))?;
         let spec = MajorantSpec { kind: self.majorant, res: self.majorant_res };
         Medium::new(field, self.model, self.first_flight, spec).map_err(anyhow::Error::msg)
     }
