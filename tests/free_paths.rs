@@ -9,7 +9,7 @@ use kiri::geometry::{Ray, Vec3};
 use kiri::majorant::{MajorantKind, MajorantSegment, MajorantStructure};
 use kiri::sampler::Sampler;
 use kiri::stats::{TestFamily, ks_test};
-use kiri::tracking::{FlightEvent, FlightStart, TrackStats, delta_track};
+use kiri::tracking::{FlightEvent, FlightSpan, FlightStart, TrackStats, delta_track};
 
 use crate::common::{self, MODELS, flight_ks_p, medium, starts, test_box, test_rays};
 
@@ -136,7 +136,8 @@ fn near_end_method_b_is_caught_as_biased() {
     let mut u: Vec<f64> = (0..N)
         .map(|i| {
             let mut s = Sampler::new(1, i, 0);
-            match delta_track(Gamma2, &f, &biased, &ray, t0, t1, -t0, &mut s, &mut stats) {
+            let span = FlightSpan { ray, t_min: t0, t_max: t1, s_offset: -t0 };
+            match delta_track(Gamma2, &f, &biased, &span, &mut s, &mut stats) {
                 FlightEvent::Collision { t, .. } => od.cdf(t as f64),
                 FlightEvent::Escaped => {
                     od.cdf(od.t1) + Sampler::new(2, i, 0).next_f32() as f64 * (1.0 - od.cdf(od.t1))

@@ -2,12 +2,11 @@
 
 use crate::density::TauField;
 use crate::free_path::ExtinctionLaw;
-use crate::geometry::Ray;
 use crate::majorant::MajorantStructure;
 use crate::sampler::Sampler;
 
 use super::TrackStats;
-use super::traverse::{Control, for_each_tentative_collision};
+use super::traverse::{Control, FlightSpan, for_each_tentative_collision};
 
 /// The outcome of one free flight.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -23,49 +22,33 @@ pub enum FlightEvent {
     Escaped,
 }
 
-/// Samples the first real collision on `[t_min, t_max]` of `ray` for a flight whose age at
-/// parameter t is `s_offset + t`.
+/// Samples the first real collision of the flight `span` (age `s_offset + t` at parameter t).
 ///
 /// Conditional on the ray and the offset, the hazard h(t) = σ(τ(x(t)), s_offset + t) is a fixed
 /// function of t, so the first collision is the first arrival of an inhomogeneous Poisson
 /// process and thinning a majorant process σ̄(t) ≥ h(t) is exact, whatever σ̄ looks like as
 /// long as it is fixed before sampling (it may depend on the offset and the cell layout).
 #[inline]
-#[allow(clippy::too_many_arguments)]
 pub fn delta_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
     law: L,
     field: &F,
     majorant: &M,
-    ray: &Ray,
-    t_min: f32,
-    t_max: f32,
-    s_offset: f32,
+    span: &FlightSpan,
     sampler: &mut Sampler,
     stats: &mut TrackStats,
 ) -> FlightEvent {
     stats.flights += 1;
     let mut event = FlightEvent::Escaped;
-    for_each_tentative_collision(
-        law,
-        field,
-        majorant,
-        ray,
-        t_min,
-        t_max,
-        s_offset,
-        sampler,
-        stats,
-        |c, sampler, stats| {
-            // Accept as real with probability σ/σ̄.
-            if sampler.next_f32() * c.sigma_maj < c.sigma {
-                stats.real_collisions += 1;
-                event = FlightEvent::Collision { t: c.t, s: c.s };
-                Control::Stop
-            } else {
-                stats.null_collisions += 1;
-                Control::Continue
-            }
-        },
-    );
+    for_each_tentative_collision(law, field, majorant, span, sampler, stats, |c, sampler, stats| {
+        // Accept as real with probability σ/σ̄.
+        if sampler.next_f32() * c.sigma_maj < c.sigma {
+            stats.real_collisions += 1;
+            event = FlightEvent::Collision { t: c.t, s: c.s };
+            Control::Stop
+        } else {
+            stats.null_collisions += 1;
+            Control::Continue
+        }
+    });
     event
 }

@@ -8,6 +8,7 @@ use crate::majorant::{Majorant, MajorantError, MajorantSpec};
 use crate::sampler::Sampler;
 use crate::{dispatch_field, dispatch_law, dispatch_majorant};
 
+use super::traverse::FlightSpan;
 use super::{FlightEvent, TrackStats, delta_track, ratio_track};
 
 /// Where a flight starts, which decides its law and how its age is measured.
@@ -88,6 +89,14 @@ impl Medium {
         }
     }
 
+    /// The law and span of a flight along `ray` up to `t_max` starting as `start`; None when
+    /// the ray misses the box.
+    fn span(&self, ray: &Ray, t_max: f32, start: FlightStart) -> Option<(Law, FlightSpan)> {
+        let (t_min, t_max) = self.field.bounds().intersect(ray, 0.0, t_max)?;
+        let (law, s_offset) = self.flight_law(start, t_min);
+        Some((law, FlightSpan { ray: *ray, t_min, t_max, s_offset }))
+    }
+
     /// Samples the next real collision along `ray` before `t_max` (ray parameters from 0).
     pub fn sample_flight(
         &self,
@@ -97,13 +106,12 @@ impl Medium {
         sampler: &mut Sampler,
         stats: &mut TrackStats,
     ) -> FlightEvent {
-        let Some((t0, t1)) = self.field.bounds().intersect(ray, 0.0, t_max) else {
+        let Some((law, span)) = self.span(ray, t_max, start) else {
             stats.flights += 1;
             return FlightEvent::Escaped;
         };
-        let (law, s_offset) = self.flight_law(start, t0);
         dispatch_law!(law, l => dispatch_field!(&self.field, f => dispatch_majorant!(&self.majorant, m =>
-            delta_track(l, &f, m, ray, t0, t1, s_offset, sampler, stats))))
+            delta_track(l, &f, m, &span, sampler, stats))))
     }
 
     /// Estimates by ratio tracking the transmittance along `ray` up to `t_max`.
@@ -115,12 +123,11 @@ impl Medium {
         sampler: &mut Sampler,
         stats: &mut TrackStats,
     ) -> f32 {
-        let Some((t0, t1)) = self.field.bounds().intersect(ray, 0.0, t_max) else {
+        let Some((law, span)) = self.span(ray, t_max, start) else {
             stats.transmittance_calls += 1;
             return 1.0;
         };
-        let (law, s_offset) = self.flight_law(start, t0);
         dispatch_law!(law, l => dispatch_field!(&self.field, f => dispatch_majorant!(&self.majorant, m =>
-            ratio_track(l, &f, m, ray, t0, t1, s_offset, sampler, stats))))
+            ratio_track(l, &f, m, &span, sampler, stats))))
     }
 }

@@ -17,3 +17,4 @@ pub use delta::{FlightEvent, delta_track};
 pub use medium::{FlightStart, Medium};
 pub use ratio::ratio_track;
 pub use stats::TrackStats;
+pub use traverse::FlightSpan;

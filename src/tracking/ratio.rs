@@ -2,20 +2,18 @@
 
 use crate::density::TauField;
 use crate::free_path::ExtinctionLaw;
-use crate::geometry::Ray;
 use crate::majorant::MajorantStructure;
 use crate::sampler::Sampler;
 
 use super::TrackStats;
-use super::traverse::{Control, for_each_tentative_collision};
+use super::traverse::{Control, FlightSpan, for_each_tentative_collision};
 
 /// Weight below which ratio tracking plays Russian roulette.
 pub const RR_THRESHOLD: f32 = 0.05;
 /// Probability that the roulette ends the estimate.
 pub const RR_KILL: f32 = 0.75;
 
-/// Estimates the transmittance over `[t_min, t_max]` for a flight whose age at t is
-/// `s_offset + t`: T̂ = Π (1 − σ(xᵢ, sᵢ)/σ̄ᵢ) over the tentative collisions of the majorant
+/// Estimates the transmittance over the flight `span` (age `s_offset + t` at parameter t): T̂ = Π (1 − σ(xᵢ, sᵢ)/σ̄ᵢ) over the tentative collisions of the majorant
 /// process. Unbiased for any majorant; if a bound ever fails the weight can turn negative,
 /// which stays unbiased (it is counted as a violation all the same).
 ///
@@ -24,43 +22,28 @@ pub const RR_KILL: f32 = 0.75;
 /// choice): still unbiased, and a shadow ray through a dense medium stops after a few mean
 /// free paths instead of counting every tentative collision to the boundary.
 #[inline]
-#[allow(clippy::too_many_arguments)]
 pub fn ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
     law: L,
     field: &F,
     majorant: &M,
-    ray: &Ray,
-    t_min: f32,
-    t_max: f32,
-    s_offset: f32,
+    span: &FlightSpan,
     sampler: &mut Sampler,
     stats: &mut TrackStats,
 ) -> f32 {
     stats.transmittance_calls += 1;
     let mut weight = 1.0f32;
-    for_each_tentative_collision(
-        law,
-        field,
-        majorant,
-        ray,
-        t_min,
-        t_max,
-        s_offset,
-        sampler,
-        stats,
-        |c, sampler, stats| {
-            stats.null_collisions += 1;
-            weight *= 1.0 - c.sigma / c.sigma_maj;
-            if weight.abs() < RR_THRESHOLD {
-                if sampler.next_f32() < RR_KILL {
-                    weight = 0.0;
-                } else {
-                    weight /= 1.0 - RR_KILL;
-                }
+    for_each_tentative_collision(law, field, majorant, span, sampler, stats, |c, sampler, stats| {
+        stats.null_collisions += 1;
+        weight *= 1.0 - c.sigma / c.sigma_maj;
+        if weight.abs() < RR_THRESHOLD {
+            if sampler.next_f32() < RR_KILL {
+                weight = 0.0;
+            } else {
+                weight /= 1.0 - RR_KILL;
             }
-            // A zero weight stays zero: stop early.
-            if weight == 0.0 { Control::Stop } else { Control::Continue }
-        },
-    );
+        }
+        // A zero weight stays zero: stop early.
+        if weight == 0.0 { Control::Stop } else { Control::Continue }
+    });
     weight
 }

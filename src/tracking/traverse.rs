@@ -12,6 +12,20 @@ use crate::sampler::Sampler;
 
 use super::TrackStats;
 
+/// The interval of one flight: `[t_min, t_max]` of `ray` (already clipped to the medium's
+/// box), during which the age is `s_offset + t`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlightSpan {
+    /// The ray (unit direction: t is a distance).
+    pub ray: Ray,
+    /// Start of the interval.
+    pub t_min: f32,
+    /// End of the interval.
+    pub t_max: f32,
+    /// Age at t = 0, so the age at t is `s_offset + t`.
+    pub s_offset: f32,
+}
+
 /// One tentative collision of the majorant process.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TentativeCollision {
@@ -34,8 +48,7 @@ pub enum Control {
     Stop,
 }
 
-/// Samples the tentative collisions on `[t_min, t_max]` of `ray` for a flight aged
-/// `s_offset + t`, calling `on_collision` for each until it says [`Control::Stop`] (then this
+/// Samples the tentative collisions of the flight `span`, calling `on_collision` for each until it says [`Control::Stop`] (then this
 /// returns true) or the interval ends (false).
 ///
 /// The majorant optical depth to the next tentative collision is sampled once and spent
@@ -43,15 +56,11 @@ pub enum Control {
 /// costs no logarithm; empty segments are skipped, and their length still ages the flight
 /// since s comes from t.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 pub fn for_each_tentative_collision<L, F, M, C>(
     law: L,
     field: &F,
     majorant: &M,
-    ray: &Ray,
-    t_min: f32,
-    t_max: f32,
-    s_offset: f32,
+    span: &FlightSpan,
     sampler: &mut Sampler,
     stats: &mut TrackStats,
     mut on_collision: C,
@@ -62,8 +71,9 @@ where
     M: MajorantStructure,
     C: FnMut(TentativeCollision, &mut Sampler, &mut TrackStats) -> Control,
 {
+    let FlightSpan { ray, s_offset, .. } = *span;
     let mut depth = sample_exp1(sampler);
-    for seg in majorant.segments(ray, t_min, t_max, law, s_offset) {
+    for seg in majorant.segments(&ray, span.t_min, span.t_max, law, s_offset) {
         stats.segments += 1;
         if seg.sigma_maj <= 0.0 {
             continue;
