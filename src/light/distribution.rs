@@ -1,5 +1,6 @@
-//! Piecewise-constant 1-D and 2-D distributions, sampled by inverting their CDFs (pbrt-v4's
-//! `PiecewiseConstant1D` / `PiecewiseConstant2D`, `mmp/pbrt-v4: src/pbrt/util/sampling.h`).
+//! Piecewise-constant 1-D and 2-D distributions, sampled in O(1) with alias tables (Walker's
+//! method, built by Vose's algorithm; pbrt-v4's `AliasTable` in `mmp/pbrt-v4:
+//! src/pbrt/util/sampling.h`).
 //!
 //! The domain is always the unit interval (square): a function given as `n` values is the step
 //! function that takes value `func[i]` on `[i/n, (i+1)/n)`, and the distributions sample
@@ -7,9 +8,17 @@
 //! its texels, which is why sampling and [`Distribution1D::pdf`] pick the bin of `x` with exactly
 //! the same expression as a nearest-texel lookup, `⌊x·n⌋` clamped to `n − 1`.
 //!
-//! CDFs are kept in f64: a 1024 × 512 map has texels whose probability is far below the f32
-//! spacing of a CDF near 1, and an f32 CDF would silently never sample them while `pdf` reports
-//! them as possible. Densities are returned in f32 for the render path.
+//! **Why alias tables.** Next-event estimation draws one environment direction per scattering
+//! event, and a 1024 × 512 map's CDF rows (4 MiB of f64 plus guide tables) do not stay in cache:
+//! inverting them cost several cache misses per draw — about a third of a dense scene's render
+//! time. An alias table answers with one 16-byte entry per dimension (two when the alias is
+//! taken), and each entry carries the bin's density, so the pdf costs no further read. The
+//! price is that the map from `u` to `x` is no longer monotone (no `invert`), which nothing in
+//! Kiri needs: samples are independent uniforms.
+//!
+//! Thresholds are kept in f64: a texel that receives the leftover mass of a whole row keeps
+//! its probability to ~10⁻¹⁵ instead of the ~10⁻⁴ an f32 threshold would allow. Densities are
+//! returned in f32 for the render path.
 
 /// One draw from a [`Distribution1D`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -22,140 +31,145 @@ pub struct Sample1D {
     pub index: usize,
 }
 
+/// One alias-table slot: with probability `threshold` the slot's own bin, else `alias`; and the
+/// density of the slot's own bin (so a sample needs no second read unless the alias is taken).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Slot {
+    threshold: f64,
+    alias: u32,
+    pdf: f32,
+}
+
+/// Walker/Vose alias slots for `weights` (non-negative, finite), with bin densities `pdf`.
+/// Bins of weight 0 get threshold 0 and alias a bin of positive weight, so they are never
+/// drawn; an all-zero function is uniform.
+fn alias_slots(weights: &[f64], pdf: impl Fn(usize) -> f32) -> Vec<Slot> {
+    let n = weights.len();
+    let total: f64 = weights.iter().sum();
+    let mut slots: Vec<Slot> =
+        (0..n).map(|i| Slot { threshold: 1.0, alias: i as u32, pdf: pdf(i) }).collect();
+    if total <= 0.0 {
+        return slots;
+    }
+    let mut scaled: Vec<f64> = weights.iter().map(|&w| w * n as f64 / total).collect();
+    let (mut small, mut large): (Vec<usize>, Vec<usize>) = (0..n).partition(|&i| scaled[i] < 1.0);
+    while let (Some(&s), Some(&l)) = (small.last(), large.last()) {
+        small.pop();
+        slots[s].threshold = scaled[s];
+        slots[s].alias = l as u32;
+        // What the large bin has left after filling slot s's remainder.
+        scaled[l] -= 1.0 - scaled[s];
+        if scaled[l] < 1.0 {
+            large.pop();
+            small.push(l);
+        }
+    }
+    // What is left is 1 up to rounding and keeps its own bin, except a bin of zero weight
+    // (possible only through rounding), which must stay impossible.
+    let heaviest = (0..n).max_by(|&a, &b| weights[a].total_cmp(&weights[b])).unwrap_or(0);
+    for i in small.into_iter().chain(large) {
+        if weights[i] > 0.0 {
+            slots[i].threshold = 1.0;
+            slots[i].alias = i as u32;
+        } else {
+            slots[i].threshold = 0.0;
+            slots[i].alias = heaviest as u32;
+        }
+    }
+    slots
+}
+
+/// Draws a slot index from `slots` with `u ∈ [0, 1]`: returns the chosen bin and a fresh
+/// uniform in `[0, 1)` (what is left of `u` after the choice), for the position in the bin.
+#[inline]
+fn draw(slots: &[Slot], u: f32) -> (usize, f64) {
+    let n = slots.len();
+    let scaled = f64::from(u).clamp(0.0, 1.0) * n as f64;
+    let i = (scaled as usize).min(n - 1);
+    let frac = (scaled - i as f64).min(1.0);
+    let slot = &slots[i];
+    if frac < slot.threshold {
+        (i, frac / slot.threshold)
+    } else {
+        // frac ≥ threshold and threshold < 1 here unless frac = 1 (u = 1 in the last slot).
+        let rest = 1.0 - slot.threshold;
+        let v = if rest > 0.0 { (frac - slot.threshold) / rest } else { 0.0 };
+        (slot.alias as usize, v.min(1.0))
+    }
+}
+
+/// The sanitised weight of a function value: negative and non-finite values count as 0.
+#[inline]
+fn weight(f: f32) -> f64 {
+    if f.is_finite() && f > 0.0 { f64::from(f) } else { 0.0 }
+}
+
 /// A piecewise-constant density on `[0, 1)` proportional to a step function of `n` bins.
 #[derive(Clone, Debug)]
 pub struct Distribution1D {
-    /// The step function, sanitised (negative and non-finite values replaced by 0).
-    func: Vec<f32>,
-    /// `cdf[i]` = probability of the bins before `i`; `cdf[0] = 0`, `cdf[n] = 1` exactly.
-    cdf: Vec<f64>,
+    slots: Vec<Slot>,
     /// ∫₀¹ f(x) dx = Σ func / n, in f64; 0 for an all-zero function.
     integral: f64,
-    /// Guide table (the cutpoint method): `guide[j]` is the bin that `u = j/n` falls in, so a
-    /// search for `u` starts there and scans forward a step or two on average, instead of a
-    /// binary search whose ~log₂ n probes each miss the cache on a large map's CDF rows.
-    guide: Vec<u32>,
 }
 
 impl Distribution1D {
-    /// The distribution proportional to `func`.
-    ///
-    /// Negative and non-finite values are treated as 0 (a density cannot be negative, and a NaN
-    /// would poison the whole CDF). A function that is 0 everywhere — e.g. an all-black row of
-    /// an environment map — falls back to the uniform distribution rather than producing NaN;
-    /// [`integral`](Self::integral) still reports 0 so that callers can tell.
+    /// The distribution proportional to `func` (negative and non-finite values count as 0).
+    /// An all-zero function gives the uniform distribution.
     ///
     /// # Panics
-    /// If `func` is empty: there is no distribution over zero bins.
+    /// If `func` is empty.
     pub fn new(func: &[f32]) -> Self {
         assert!(!func.is_empty(), "Distribution1D::new: need at least one bin");
-        let func: Vec<f32> = func.iter().map(|&f| if f.is_finite() && f > 0.0 { f } else { 0.0 }).collect();
-        let n = func.len();
-        let mut cdf = Vec::with_capacity(n + 1);
-        cdf.push(0.0);
-        let mut sum = 0.0_f64;
-        for &f in &func {
-            sum += f64::from(f);
-            cdf.push(sum);
-        }
-        if sum > 0.0 {
-            cdf.iter_mut().for_each(|c| *c /= sum);
-        } else {
-            // Uniform fallback: cdf[i] = i/n.
-            cdf.iter_mut().enumerate().for_each(|(i, c)| *c = i as f64 / n as f64);
-        }
-        cdf[n] = 1.0;
-        let guide = (0..n)
-            .map(|j| (cdf.partition_point(|&c| c <= j as f64 / n as f64) - 1).min(n - 1) as u32)
-            .collect();
-        Self { func, cdf, integral: sum / n as f64, guide }
+        let weights: Vec<f64> = func.iter().map(|&f| weight(f)).collect();
+        let n = weights.len();
+        let sum: f64 = weights.iter().sum();
+        let integral = sum / n as f64;
+        let slots = alias_slots(&weights, |i| if sum > 0.0 { (weights[i] / integral) as f32 } else { 1.0 });
+        Self { slots, integral }
     }
 
     /// Number of bins.
     pub fn len(&self) -> usize {
-        self.func.len()
+        self.slots.len()
     }
 
-    /// Always false: a distribution has at least one bin. (Present because clippy pairs it with
-    /// [`len`](Self::len).)
+    /// Whether there are no bins (never: construction needs one).
     pub fn is_empty(&self) -> bool {
-        self.func.is_empty()
+        self.slots.is_empty()
     }
 
-    /// ∫₀¹ f(x) dx of the (sanitised) step function: Σ func / n. 0 means the uniform fallback is
-    /// in use.
+    /// ∫₀¹ of the (sanitised) step function.
     pub fn integral(&self) -> f64 {
         self.integral
     }
 
-    /// The sanitised step function.
-    pub fn func(&self) -> &[f32] {
-        &self.func
-    }
-
-    /// The bin of `x ∈ [0, 1]`: `⌊x·n⌋`, with `x = 1` put in the last bin. This is the same
-    /// expression as a nearest-texel lookup, so the pdf of a texel and its value always agree.
+    /// The bin of `x ∈ [0, 1]`: `⌊x·n⌋` clamped to `n − 1`.
     #[inline]
     pub fn bin(&self, x: f32) -> usize {
-        ((x * self.func.len() as f32) as usize).min(self.func.len() - 1)
+        ((x * self.slots.len() as f32) as usize).min(self.slots.len() - 1)
     }
 
-    /// Density of bin `i` with respect to length: `func[i] / integral`, or 1 under the uniform
-    /// fallback.
+    /// Samples `x ∈ [0, 1)` from `u ∈ [0, 1]`.
     #[inline]
-    fn bin_pdf(&self, i: usize) -> f32 {
-        if self.integral > 0.0 { (f64::from(self.func[i]) / self.integral) as f32 } else { 1.0 }
-    }
-
-    /// Draws `x` by inverting the CDF at `u ∈ [0, 1)`; bins of zero probability are never
-    /// returned, and `x` is linear in `u` within a bin (so [`invert`](Self::invert) undoes it).
     pub fn sample(&self, u: f32) -> Sample1D {
-        let n = self.func.len();
-        let u = f64::from(u).clamp(0.0, 1.0);
-        // Largest i with cdf[i] ≤ u. Because cdf[i+1] > u for that i, a zero-width bin (where
-        // cdf[i] == cdf[i+1]) can only be chosen when u == 1, which the clamp to n − 1 and the
-        // skip below handle.
-        // Start at the guide entry of u's 1/n-slot (never past the answer, since the CDF is
-        // monotone) and scan forward to the largest i with cdf[i] ≤ u.
-        let mut index = self.guide[((u * n as f64) as usize).min(n - 1)] as usize;
-        while index + 1 < n && self.cdf[index + 1] <= u {
-            index += 1;
-        }
-        while index > 0 && self.cdf[index + 1] <= self.cdf[index] {
-            index -= 1;
-        }
-        let width = self.cdf[index + 1] - self.cdf[index];
-        let du = if width > 0.0 { ((u - self.cdf[index]) / width).clamp(0.0, 1.0) } else { 0.0 };
-        let x = ((index as f64 + du) / n as f64) as f32;
-        // Rounding to f32 can carry x across a bin edge; pull it back so that `x` is inside
-        // `index` and the caller's lookup of x hits the bin that was sampled.
-        let x = clamp_to_bin(x, index, n);
-        Sample1D { x, pdf: self.bin_pdf(index), index }
+        let (index, v) = draw(&self.slots, u);
+        let x = clamp_to_bin(((index as f64 + v) / self.slots.len() as f64) as f32, index, self.slots.len());
+        Sample1D { x, pdf: self.slots[index].pdf, index }
     }
 
-    /// Density of `x` with respect to length; 0 outside `[0, 1]` (and for NaN).
+    /// Density at `x` (0 outside `[0, 1]`).
+    #[inline]
     pub fn pdf(&self, x: f32) -> f32 {
         if !(0.0..=1.0).contains(&x) {
             return 0.0;
         }
-        self.bin_pdf(self.bin(x))
-    }
-
-    /// The CDF at `x`: the `u` for which [`sample`](Self::sample) returns `x` (for `x` in a bin
-    /// of non-zero probability). `x` is clamped to `[0, 1]`.
-    pub fn invert(&self, x: f32) -> f32 {
-        let n = self.func.len();
-        let x = f64::from(x).clamp(0.0, 1.0);
-        let i = ((x * n as f64) as usize).min(n - 1);
-        let dx = x * n as f64 - i as f64;
-        (self.cdf[i] + dx * (self.cdf[i + 1] - self.cdf[i])) as f32
+        self.slots[self.bin(x)].pdf
     }
 }
 
-/// Clamps `x` into `[i/n, (i+1)/n)` as seen by the f32 bin lookup `⌊x·n⌋`.
+/// `x`, moved by a few ulp if rounding carried it out of bin `i` of `n`, and below 1.
 fn clamp_to_bin(mut x: f32, i: usize, n: usize) -> f32 {
     let nf = n as f32;
-    // A handful of ulp steps always suffices: x is within rounding of the bin.
     for _ in 0..8 {
         let b = ((x * nf) as usize).min(n - 1);
         if b == i {
@@ -169,79 +183,75 @@ fn clamp_to_bin(mut x: f32, i: usize, n: usize) -> f32 {
 /// One draw from a [`Distribution2D`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sample2D {
-    /// The sample `[x, y] ∈ [0, 1)²`.
+    /// The sample in `[0, 1)²`, inside cell `index`.
     pub p: [f32; 2],
     /// Density with respect to area on the unit square; equals [`Distribution2D::pdf`]`(p)`.
     pub pdf: f32,
-    /// The cell `[column, row]` that `p` lies in.
+    /// The cell `[⌊p₀·nx⌋, ⌊p₁·ny⌋]`.
     pub index: [usize; 2],
 }
 
-/// A piecewise-constant density on `[0, 1)²` over a grid of `nx × ny` cells: the marginal
-/// distribution of rows times the conditional distribution of columns within each row.
+/// A piecewise-constant density on `[0, 1)²` over `nx × ny` cells (row-major, `y` rows of `x`):
+/// a marginal alias table over rows and one conditional table per row, each slot carrying its
+/// cell's joint density.
 #[derive(Clone, Debug)]
 pub struct Distribution2D {
-    /// One distribution over columns per row.
-    conditional: Vec<Distribution1D>,
-    /// Distribution over rows, proportional to each row's integral.
-    marginal: Distribution1D,
+    nx: usize,
+    ny: usize,
+    rows: Vec<Slot>,
+    cells: Vec<Slot>,
+    integral: f64,
 }
 
 impl Distribution2D {
-    /// The distribution proportional to `func`, given row-major with `nx` columns (`x`) and `ny`
-    /// rows (`y`): cell `(i, j)` is `func[j·nx + i]` and covers `[i/nx, (i+1)/nx) × [j/ny,
-    /// (j+1)/ny)`. Values are sanitised as in [`Distribution1D::new`]; an all-zero function
-    /// gives the uniform distribution.
+    /// The distribution proportional to `func` (`nx × ny` values, row-major; negative and
+    /// non-finite values count as 0). An all-zero function gives the uniform distribution.
     ///
     /// # Panics
     /// If `nx` or `ny` is 0 or `func.len() != nx·ny`.
     pub fn new(func: &[f32], nx: usize, ny: usize) -> Self {
         assert!(nx > 0 && ny > 0, "Distribution2D::new: need at least one cell, got {nx} × {ny}");
         assert_eq!(func.len(), nx * ny, "Distribution2D::new: func has the wrong length for {nx} × {ny}");
-        let conditional: Vec<Distribution1D> = func.chunks_exact(nx).map(Distribution1D::new).collect();
-        let row_integrals: Vec<f32> = conditional.iter().map(|c| c.integral() as f32).collect();
-        // A row whose integral underflows f32 but is not zero would become unsampleable while
-        // its cells keep a positive pdf; keep it (barely) possible instead.
-        let row_integrals: Vec<f32> = row_integrals
-            .iter()
-            .zip(&conditional)
-            .map(|(&r, c)| if r == 0.0 && c.integral() > 0.0 { f32::MIN_POSITIVE } else { r })
-            .collect();
-        Self { conditional, marginal: Distribution1D::new(&row_integrals) }
+        let weights: Vec<f64> = func.iter().map(|&f| weight(f)).collect();
+        let total: f64 = weights.iter().sum();
+        let integral = total / (nx * ny) as f64;
+        let joint = |w: f64| if total > 0.0 { (w / integral) as f32 } else { 1.0 };
+        let row_sums: Vec<f64> = weights.chunks_exact(nx).map(|r| r.iter().sum()).collect();
+        let rows = alias_slots(&row_sums, |j| joint(row_sums[j] / nx as f64));
+        let cells = weights.chunks_exact(nx).flat_map(|r| alias_slots(r, |i| joint(r[i]))).collect();
+        Self { nx, ny, rows, cells, integral }
     }
 
-    /// Grid size `[nx, ny]`.
+    /// `[nx, ny]`.
     pub fn size(&self) -> [usize; 2] {
-        [self.conditional[0].len(), self.conditional.len()]
+        [self.nx, self.ny]
     }
 
-    /// ∫∫ f over the unit square (the mean cell value); 0 means the uniform fallback is in use.
+    /// ∫ over the unit square of the (sanitised) function.
     pub fn integral(&self) -> f64 {
-        self.marginal.integral()
+        self.integral
     }
 
-    /// Draws a point: `u[1]` picks the row from the marginal, `u[0]` the column within it.
+    /// Samples `p ∈ [0, 1)²` from `u ∈ [0, 1]²` (`u[1]` picks the row, `u[0]` the column).
+    #[inline]
     pub fn sample(&self, u: [f32; 2]) -> Sample2D {
-        let row = self.marginal.sample(u[1]);
-        let col = self.conditional[row.index].sample(u[0]);
-        Sample2D { p: [col.x, row.x], pdf: row.pdf * col.pdf, index: [col.index, row.index] }
+        let (row, v_row) = draw(&self.rows, u[1]);
+        let row_slots = &self.cells[row * self.nx..(row + 1) * self.nx];
+        let (col, v_col) = draw(row_slots, u[0]);
+        let x = clamp_to_bin(((col as f64 + v_col) / self.nx as f64) as f32, col, self.nx);
+        let y = clamp_to_bin(((row as f64 + v_row) / self.ny as f64) as f32, row, self.ny);
+        Sample2D { p: [x, y], pdf: row_slots[col].pdf, index: [col, row] }
     }
 
-    /// Density of `p` with respect to area; 0 outside `[0, 1]²`.
+    /// Density at `p` (0 outside `[0, 1]²`).
+    #[inline]
     pub fn pdf(&self, p: [f32; 2]) -> f32 {
-        let pdf_y = self.marginal.pdf(p[1]);
-        if pdf_y == 0.0 {
+        if !((0.0..=1.0).contains(&p[0]) && (0.0..=1.0).contains(&p[1])) {
             return 0.0;
         }
-        let row = self.marginal.bin(p[1]);
-        pdf_y * self.conditional[row].pdf(p[0])
-    }
-
-    /// The `u` for which [`sample`](Self::sample) returns `p` (for `p` in a cell of non-zero
-    /// probability).
-    pub fn invert(&self, p: [f32; 2]) -> [f32; 2] {
-        let row = self.marginal.bin(p[1].clamp(0.0, 1.0));
-        [self.conditional[row].invert(p[0]), self.marginal.invert(p[1])]
+        let col = ((p[0] * self.nx as f32) as usize).min(self.nx - 1);
+        let row = ((p[1] * self.ny as f32) as usize).min(self.ny - 1);
+        self.cells[row * self.nx + col].pdf
     }
 }
 
@@ -267,7 +277,6 @@ mod tests {
             assert_eq!(smp.index, d.bin(smp.x));
         }
         assert_eq!(d.pdf(0.3), 1.0);
-        assert!((d.invert(0.3) - 0.3).abs() < 1e-6);
 
         let d2 = Distribution2D::new(&[0.0; 6], 3, 2);
         let smp = d2.sample([0.5, 0.5]);
@@ -279,8 +288,9 @@ mod tests {
     #[test]
     fn invalid_values_are_zero() {
         let d = Distribution1D::new(&[f32::NAN, -1.0, f32::INFINITY, 2.0]);
-        assert_eq!(d.func(), &[0.0, 0.0, 0.0, 2.0]);
         assert_eq!(d.pdf(0.1), 0.0);
+        assert_eq!(d.pdf(0.3), 0.0);
+        assert_eq!(d.pdf(0.6), 0.0);
         assert_eq!(d.pdf(0.8), 4.0);
         assert_eq!(d.sample(0.0).index, 3);
     }
@@ -321,36 +331,65 @@ mod tests {
         let d = Distribution1D::new(&[5.0]);
         let smp = d.sample(0.25);
         assert_eq!((smp.x, smp.pdf, smp.index), (0.25, 1.0, 0));
-        assert_eq!(d.invert(0.25), 0.25);
+    }
+
+    /// The exact probability with which `draw` picks each bin: a slot is chosen with 1/n, then
+    /// its own bin with `threshold`, its alias with the rest.
+    fn slot_probabilities(slots: &[Slot]) -> Vec<f64> {
+        let n = slots.len() as f64;
+        let mut p = vec![0.0; slots.len()];
+        for (i, s) in slots.iter().enumerate() {
+            p[i] += s.threshold / n;
+            p[s.alias as usize] += (1.0 - s.threshold) / n;
+        }
+        p
     }
 
     proptest! {
-        /// sample → invert returns u (in bins of non-zero probability, where sample is
-        /// invertible), the pdf matches, and zero bins are never sampled.
+        /// The table's probabilities are the normalised weights (to f64 rounding), zero bins
+        /// are impossible, and every slot's density is its bin's.
         #[test]
-        fn round_trip_1d(func in prop::collection::vec(prop_oneof![Just(0.0_f32), 0.0_f32..100.0], 1..40),
-                         u in 0.0_f32..1.0) {
+        fn alias_table_is_exact(func in prop::collection::vec(prop_oneof![Just(0.0_f32), 1e-6_f32..100.0], 1..60)) {
+            let d = Distribution1D::new(&func);
+            let total: f64 = func.iter().map(|&f| f64::from(f)).sum();
+            for (i, p) in slot_probabilities(&d.slots).into_iter().enumerate() {
+                let want = if total > 0.0 { f64::from(func[i]) / total } else { 1.0 / func.len() as f64 };
+                prop_assert!((p - want).abs() <= 1e-12, "bin {}: {} vs {}", i, p, want);
+                if func[i] == 0.0 && total > 0.0 {
+                    prop_assert_eq!(p, 0.0);
+                }
+                let density = f64::from(d.slots[i].pdf);
+                prop_assert!((density - want * func.len() as f64).abs() <= 1e-6 * density.max(1.0));
+            }
+        }
+
+        /// Samples lie in their bin, in [0, 1), with the pdf that `pdf` reports, never in a
+        /// zero bin — at any u, including the ends.
+        #[test]
+        fn samples_are_consistent_1d(func in prop::collection::vec(prop_oneof![Just(0.0_f32), 0.0_f32..100.0], 1..40),
+                         u in prop_oneof![Just(0.0_f32), Just(1.0_f32), Just(1.0_f32.next_down()), 0.0_f32..1.0]) {
             let d = Distribution1D::new(&func);
             let smp = d.sample(u);
             prop_assert!((0.0..1.0).contains(&smp.x));
             prop_assert_eq!(smp.index, d.bin(smp.x));
             prop_assert_eq!(smp.pdf, d.pdf(smp.x));
             prop_assert!(smp.pdf > 0.0);
-            let back = d.invert(smp.x);
-            prop_assert!((back - u).abs() < 1e-4, "u = {}, x = {}, invert = {}", u, smp.x, back);
         }
 
         #[test]
-        fn round_trip_2d(func in prop::collection::vec(prop_oneof![Just(0.0_f32), 0.0_f32..100.0], 12),
-                         u0 in 0.0_f32..1.0, u1 in 0.0_f32..1.0) {
+        fn samples_are_consistent_2d(func in prop::collection::vec(prop_oneof![Just(0.0_f32), 0.0_f32..100.0], 12),
+                         u0 in 0.0_f32..=1.0, u1 in 0.0_f32..=1.0) {
             let d = Distribution2D::new(&func, 4, 3);
             let smp = d.sample([u0, u1]);
+            prop_assert!(smp.p.iter().all(|x| (0.0..1.0).contains(x)));
             prop_assert_eq!(smp.pdf, d.pdf(smp.p));
             prop_assert!(smp.pdf > 0.0);
-            let back = d.invert(smp.p);
-            prop_assert!((back[0] - u0).abs() < 1e-4 && (back[1] - u1).abs() < 1e-4,
-                         "u = {:?}, p = {:?}, invert = {:?}", [u0, u1], smp.p, back);
+            prop_assert_eq!(smp.index, [d_bin(smp.p[0], 4), d_bin(smp.p[1], 3)]);
         }
+    }
+
+    fn d_bin(x: f32, n: usize) -> usize {
+        ((x * n as f32) as usize).min(n - 1)
     }
 
     /// χ² of 2-D samples on a grid of `k × k` sub-cells per cell (so non-uniformity within a

@@ -544,16 +544,10 @@ impl Envmap {
         let pdf = self.pdf(wi);
         LightSample { wi, radiance: if pdf > 0.0 { self.eval(wi) } else { Rgb::ZERO }, pdf }
     }
-
-    /// The uniforms `u` for which [`sample`](Self::sample) returns `dir` (for a direction of
-    /// non-zero pdf; up to float rounding).
-    pub fn invert(&self, dir: Vec3) -> [f32; 2] {
-        self.distribution.invert(self.mapping.direction_to_st(self.to_map(dir)))
-    }
 }
 
 /// `⌊x·n⌋` clamped to `n − 1`: the same expression as
-/// [`Distribution1D::bin`](super::Distribution1D::bin), so lookup and pdf always pick the same
+/// [`Distribution1D::bin`](super::Distribution1D::bin) and `Distribution2D::pdf`, so lookup and pdf always pick the same
 /// texel.
 #[inline]
 fn texel_index(x: f32, n: usize) -> usize {
@@ -1231,27 +1225,6 @@ mod tests {
                         "{mapping:?} {st:?}: {numeric} vs {jac}"
                     );
                 }
-            }
-        }
-    }
-
-    #[test]
-    fn invert_round_trip() {
-        for (name, env) in test_maps() {
-            let mut s = Sampler::new(16, 0, 0);
-            for _ in 0..10_000 {
-                let u = s.next_2d();
-                let smp = env.sample(u);
-                if smp.pdf == 0.0 {
-                    continue;
-                }
-                let back = env.invert(smp.wi);
-                // The direction round trip costs a few ulp of (s, t), amplified by the CDF slope
-                // (the pdf in image space): compare in image space instead when that is large.
-                let tol = 1e-4 * f64::from(smp.pdf * env.mapping().jacobian(smp.wi)).max(1.0);
-                let d = ((f64::from(back[0]) - f64::from(u[0])).abs())
-                    .max((f64::from(back[1]) - f64::from(u[1])).abs());
-                assert!(d < tol.max(1e-3), "{name}: {u:?} -> {back:?}");
             }
         }
     }

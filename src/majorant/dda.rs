@@ -7,67 +7,113 @@
 
 use crate::geometry::{Aabb, Ray, Vec3};
 
+/// A uniform grid's placement, precomputed once per structure so that starting a traversal
+/// (once per flight and per shadow ray — millions per second) costs no division by the box.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GridFrame {
+    min: Vec3,
+    to_grid: Vec3,
+    res: [i32; 3],
+    stride: [i32; 3],
+}
+
+impl GridFrame {
+    /// `res` cells over `bounds`.
+    pub fn new(bounds: &Aabb, res: [usize; 3]) -> Self {
+        let res = res.map(|r| r as i32);
+        Self {
+            min: bounds.min,
+            to_grid: Vec3::new(res[0] as f32, res[1] as f32, res[2] as f32) / bounds.extent(),
+            res,
+            stride: [1, res[0], res[0] * res[1]],
+        }
+    }
+}
+
 /// The traversal state: yields `(t0, t1, cell_index)` for each cell the ray interval crosses,
 /// contiguous (each `t0` is the previous `t1`), from the interval's start to its end.
+///
+/// Each face crossing is computed from the integer cell it leads out of,
+/// `t_min + (face − p₀)/d`, rather than by adding a per-cell Δt: the error stays a few ulp
+/// however many cells are crossed, instead of growing with their number. The cell index is
+/// updated incrementally (one add per step).
 #[derive(Clone, Debug)]
 pub struct Dda {
     t: f32,
     t_end: f32,
-    cell: [i32; 3],
+    t_min: f32,
+    index: i32,
+    /// Grid-space position at `t_min`.
+    p0: [f32; 3],
+    /// 1 / grid-space direction (±∞ for a zero component, never used then).
+    inv_d: [f32; 3],
+    /// The coordinate of the next face crossed along each axis.
+    face: [f32; 3],
+    /// +1 or −1 along each axis (0 if the ray does not move along it).
+    dir: [f32; 3],
+    /// Index change of one step along each axis.
     step: [i32; 3],
-    exit: [i32; 3],
+    /// Steps left along each axis before the grid's last cell.
+    left: [i32; 3],
     next_t: [f32; 3],
-    delta_t: [f32; 3],
-    stride: [i32; 3],
 }
 
 impl Dda {
-    /// Traversal of `[t_min, t_max]` (already clipped to `bounds`) through a grid of `res`
-    /// cells over `bounds`.
+    /// A traversal of `[t_min, t_max]` of `ray` over `res` cells of `bounds` (for one-off
+    /// use; structures keep a [`GridFrame`] and call [`Dda::start`]).
     pub fn new(bounds: &Aabb, res: [usize; 3], ray: &Ray, t_min: f32, t_max: f32) -> Self {
-        let res_i = [res[0] as i32, res[1] as i32, res[2] as i32];
-        let to_grid = Vec3::new(res[0] as f32, res[1] as f32, res[2] as f32) / bounds.extent();
-        // Grid-space position at t_min and grid-space direction (t stays the world parameter).
-        let p = (ray.at(t_min) - bounds.min) * to_grid;
-        let d = ray.d * to_grid;
+        Self::start(&GridFrame::new(bounds, res), ray, t_min, t_max)
+    }
+
+    /// A traversal of `[t_min, t_max]` of `ray`, an interval inside the frame's box (up to
+    /// rounding: points just outside are clamped into the boundary cells).
+    #[inline]
+    pub fn start(frame: &GridFrame, ray: &Ray, t_min: f32, t_max: f32) -> Self {
+        let p = (ray.at(t_min) - frame.min) * frame.to_grid;
+        let d = ray.d * frame.to_grid;
+        let inv = d.recip();
         let mut dda = Self {
             t: t_min,
             t_end: t_max,
-            cell: [0; 3],
+            t_min,
+            index: 0,
+            p0: p.to_array(),
+            inv_d: inv.to_array(),
+            face: [0.0; 3],
+            dir: [0.0; 3],
             step: [0; 3],
-            exit: [0; 3],
+            left: [0; 3],
             next_t: [f32::INFINITY; 3],
-            delta_t: [f32::INFINITY; 3],
-            stride: [1, res_i[0], res_i[0] * res_i[1]],
         };
         for a in 0..3 {
             // Truncation is floor for p ≥ 0, and the clamp sends p < 0 to cell 0 anyway (this
             // avoids a libm floor call on baseline x86-64).
-            dda.cell[a] = (p[a].max(0.0) as i32).min(res_i[a] - 1);
-            let c = dda.cell[a] as f32;
+            let cell = (p[a].max(0.0) as i32).min(frame.res[a] - 1);
+            dda.index += cell * frame.stride[a];
+            // A zero or −0.0 component never steps: its crossing stays +∞.
             if d[a] > 0.0 {
-                dda.step[a] = 1;
-                dda.exit[a] = res_i[a];
-                dda.delta_t[a] = 1.0 / d[a];
-                dda.next_t[a] = t_min + ((c + 1.0 - p[a]) / d[a]).max(0.0);
+                dda.dir[a] = 1.0;
+                dda.step[a] = frame.stride[a];
+                dda.left[a] = frame.res[a] - 1 - cell;
+                dda.face[a] = (cell + 1) as f32;
             } else if d[a] < 0.0 {
-                dda.step[a] = -1;
-                dda.exit[a] = -1;
-                dda.delta_t[a] = -1.0 / d[a];
-                dda.next_t[a] = t_min + ((c - p[a]) / d[a]).max(0.0);
+                dda.dir[a] = -1.0;
+                dda.step[a] = -frame.stride[a];
+                dda.left[a] = cell;
+                dda.face[a] = cell as f32;
             } else {
-                // Handle zero and −0.0 components: the ray never leaves this slab of cells.
-                dda.exit[a] = i32::MIN;
+                continue;
             }
+            dda.next_t[a] = dda.crossing(a);
         }
         dda
     }
 
-    /// Linear index of the current cell (x fastest).
+    /// Ray parameter of the next face along axis `a`, never before the interval's start
+    /// (a clamped entry point may lie past the first face by rounding).
     #[inline(always)]
-    fn index(&self) -> usize {
-        (self.cell[0] * self.stride[0] + self.cell[1] * self.stride[1] + self.cell[2] * self.stride[2])
-            as usize
+    fn crossing(&self, a: usize) -> f32 {
+        self.t_min + ((self.face[a] - self.p0[a]) * self.inv_d[a]).max(0.0)
     }
 }
 
@@ -80,28 +126,33 @@ impl Iterator for Dda {
             return None;
         }
         // The axis whose cell face is crossed first.
-        let a = if self.next_t[0] < self.next_t[1] {
-            if self.next_t[0] < self.next_t[2] { 0 } else { 2 }
-        } else if self.next_t[1] < self.next_t[2] {
+        let [nx, ny, nz] = self.next_t;
+        let a = if nx < ny {
+            if nx < nz { 0 } else { 2 }
+        } else if ny < nz {
             1
         } else {
             2
         };
         let t0 = self.t;
-        let t1 = self.next_t[a].min(self.t_end);
-        let cell = self.index();
-        self.t = t1;
-        if self.next_t[a] < self.t_end {
-            if self.cell[a] + self.step[a] == self.exit[a] {
+        let crossing = self.next_t[a];
+        let cell = self.index as usize;
+        if crossing < self.t_end {
+            self.t = crossing.max(t0);
+            if self.left[a] == 0 {
                 // Leaving the grid before t_end happens only by rounding (t_end is the box
                 // exit): stay in the last cell so the cover still reaches t_end exactly.
                 self.next_t[a] = f32::INFINITY;
             } else {
-                self.cell[a] += self.step[a];
-                self.next_t[a] += self.delta_t[a];
+                self.left[a] -= 1;
+                self.index += self.step[a];
+                self.face[a] += self.dir[a];
+                self.next_t[a] = self.crossing(a);
             }
+        } else {
+            self.t = self.t_end;
         }
-        Some((t0, t1, cell))
+        Some((t0, self.t, cell))
     }
 }
 

@@ -10,7 +10,7 @@ use crate::free_path::law::ROUNDING_GUARD;
 use crate::free_path::{ExtinctionLaw, Law, Monotonicity};
 use crate::geometry::{Aabb, Ray, Vec3};
 
-use super::{Dda, MajorantSegment, MajorantStructure};
+use super::{Dda, GridFrame, MajorantSegment, MajorantStructure};
 
 /// Per-cell maxima of τ on a uniform grid over the medium's box, independent of the density
 /// grid's resolution. Each cell's value bounds every lookup inside the cell (trilinear corner
@@ -19,6 +19,7 @@ use super::{Dda, MajorantSegment, MajorantStructure};
 pub struct MajorantGrid {
     bounds: Aabb,
     res: [usize; 3],
+    frame: GridFrame,
     tau_max: Vec<f32>,
 }
 
@@ -34,7 +35,7 @@ impl MajorantGrid {
                 *v = field.tau_max_in(c * inv, (c + Vec3::ONE) * inv);
             }
         });
-        Self { bounds: field.bounds(), res, tau_max }
+        Self { bounds: field.bounds(), res, frame: GridFrame::new(&field.bounds(), res), tau_max }
     }
 
     /// Cells per axis.
@@ -149,7 +150,7 @@ impl<R: CellBound> MajorantStructure for GridMajorant<R> {
         s_offset: f32,
     ) -> Self::Segments<'a, L> {
         GridSegments {
-            dda: Dda::new(&self.grid.bounds, self.grid.res, ray, t_min, t_max),
+            dda: Dda::start(&self.grid.frame, ray, t_min, t_max),
             tau_max: &self.grid.tau_max,
             bound: &self.rule,
             table: self.rule.table_for(law.as_law()),

@@ -25,7 +25,7 @@ use crate::density::DensityField;
 use crate::free_path::{ExtinctionLaw, Law};
 use crate::geometry::Ray;
 
-pub use dda::Dda;
+pub use dda::{Dda, GridFrame};
 pub use global::GlobalMajorant;
 pub use grid::{
     CellBound, GridA, GridB, GridBDirect, GridMajorant, MajorantGrid, MethodA, MethodB, MethodBDirect,
