@@ -86,6 +86,11 @@ pub struct SummaryRow {
     pub nulls_per_real: f64,
     /// Per path: null collisions, lookups, segments.
     pub per_path: [f64; 3],
+    /// Lookups per path of the baseline ÷ this method's: the speed-up this method would have
+    /// if density lookups were the whole cost of a path — the ceiling that Amdahl's law puts
+    /// on it, since every other cost (env sampling, phase sampling, traversal) is the same or
+    /// larger than the baseline's.
+    pub lookup_ratio: f64,
     /// Majorant violations (must be 0).
     pub violations: u64,
     /// Structure bytes and their share of the density grid.
@@ -116,6 +121,7 @@ pub fn summary_rows(points: &[PointResult]) -> Vec<SummaryRow> {
                     m.per_path(m.stats.lookups),
                     m.per_path(m.stats.segments),
                 ],
+                lookup_ratio: base.per_path(base.stats.lookups) / m.per_path(m.stats.lookups).max(1e-12),
                 violations: m.stats.majorant_violations,
                 bytes: m.bytes,
                 bytes_share: m.bytes as f64 / m.density_bytes.max(1) as f64,
@@ -129,12 +135,12 @@ pub fn summary_rows(points: &[PointResult]) -> Vec<SummaryRow> {
 pub fn write_summary_csv(path: &Path, rows: &[SummaryRow]) -> Result<()> {
     let mut out = String::from(
         "E,K,method,paths_per_s,speedup_median,speedup_min,speedup_max,nulls_per_real,nulls_per_path,\
-         lookups_per_path,segments_per_path,majorant_violations,bytes,bytes_share_of_grid\n",
+         lookups_per_path,segments_per_path,lookup_ratio,majorant_violations,bytes,bytes_share_of_grid\n",
     );
     for r in rows {
         writeln!(
             out,
-            "{},{},{},{:.1},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{},{},{:.5}",
+            "{},{},{},{:.1},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{},{},{:.5}",
             r.e,
             r.k,
             r.method,
@@ -146,6 +152,7 @@ pub fn write_summary_csv(path: &Path, rows: &[SummaryRow]) -> Result<()> {
             r.per_path[0],
             r.per_path[1],
             r.per_path[2],
+            r.lookup_ratio,
             r.violations,
             r.bytes,
             r.bytes_share
@@ -157,13 +164,13 @@ pub fn write_summary_csv(path: &Path, rows: &[SummaryRow]) -> Result<()> {
 /// The Markdown table of `rows`.
 pub fn summary_table(rows: &[SummaryRow]) -> String {
     let mut t = String::from(
-        "| E | K | method | paths/s | speed-up (median [min–max]) | nulls/real | nulls/path | lookups/path | segments/path | violations | bytes (% grid) |\n\
-         |---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        "| E | K | method | paths/s | speed-up (median [min–max]) | nulls/real | nulls/path | lookups/path | segments/path | lookup ratio | violations | bytes (% grid) |\n\
+         |---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for r in rows {
         let _ = writeln!(
             t,
-            "| {} | {} | {} | {:.0} | {:.2}× [{:.2}–{:.2}] | {:.3} | {:.3} | {:.3} | {:.2} | {} | {} ({:.2}%) |",
+            "| {} | {} | {} | {:.0} | {:.2}× [{:.2}–{:.2}] | {:.3} | {:.3} | {:.3} | {:.2} | {:.2}× | {} | {} ({:.2}%) |",
             r.e,
             r.k,
             r.method,
@@ -175,6 +182,7 @@ pub fn summary_table(rows: &[SummaryRow]) -> String {
             r.per_path[0],
             r.per_path[1],
             r.per_path[2],
+            r.lookup_ratio,
             r.violations,
             r.bytes,
             100.0 * r.bytes_share
@@ -243,7 +251,9 @@ pub fn write_summary_md(path: &Path, doc: &SummaryDoc) -> Result<()> {
         f,
         "Methods were measured side by side in one process, in interleaved slices with rotating \
          order; speed-ups are paths/s over the baseline (the first method), median and range over \
-         repeats.\n"
+         repeats. The lookup ratio is the baseline's density lookups per path over the method's: \
+         the speed-up if lookups were the whole cost of a path, which bounds what the structure \
+         can gain.\n"
     )?;
     writeln!(f, "{}", summary_table(rows))?;
     if let Some(b) = best {
