@@ -39,8 +39,9 @@ pub fn radiance(
         let t = match medium.sample_flight(&ray, f32::INFINITY, start, sampler, stats) {
             FlightEvent::Escaped => {
                 // Handle escape: the environment, MIS-weighted against NEE.
-                let w = phase_pdf.map_or(1.0, |p| power_heuristic(p, scene.light.pdf(ray.d)));
-                l += beta * scene.light.eval(ray.d) * w;
+                let (radiance, light_pdf) = scene.light.eval_pdf(ray.d);
+                let w = phase_pdf.map_or(1.0, |p| power_heuristic(p, light_pdf));
+                l += beta * radiance * w;
                 break;
             }
             FlightEvent::Collision { t, .. } => t,

@@ -191,34 +191,76 @@ pub struct Sample2D {
     pub index: [usize; 2],
 }
 
+/// One cell of a [`Distribution2D`]: its alias slot, its joint density and its payload, in one
+/// record so that a draw (or a lookup of density and payload) reads one cache line.
+///
+/// The threshold is a 32-bit fixed-point fraction (`threshold / 2³²`): each cell's probability
+/// is off by at most 2⁻³³ of a slot, so an estimator sampling ∝ its integrand is biased by
+/// < 10⁻⁹ relative — where an f32 threshold near 1 would lose its complement — at half an
+/// f64's size.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
+struct Cell<P> {
+    payload: P,
+    pdf: f32,
+    threshold: u32,
+    alias: u32,
+}
+
+/// 2³², the fixed-point scale of [`Cell::threshold`].
+const FIXED_ONE: f64 = 4_294_967_296.0;
+
 /// A piecewise-constant density on `[0, 1)²` over `nx × ny` cells (row-major, `y` rows of `x`):
-/// a marginal alias table over rows and one conditional table per row, each slot carrying its
-/// cell's joint density.
+/// a marginal alias table over rows and one conditional table per row. Each cell also carries
+/// a payload `P` (the environment map keeps its texel radiance there), returned with draws and
+/// lookups at no extra memory access.
 #[derive(Clone, Debug)]
-pub struct Distribution2D {
+pub struct Distribution2D<P = ()> {
     nx: usize,
     ny: usize,
     rows: Vec<Slot>,
-    cells: Vec<Slot>,
+    cells: Vec<Cell<P>>,
     integral: f64,
 }
 
-impl Distribution2D {
+impl Distribution2D<()> {
     /// The distribution proportional to `func` (`nx × ny` values, row-major; negative and
     /// non-finite values count as 0). An all-zero function gives the uniform distribution.
     ///
     /// # Panics
     /// If `nx` or `ny` is 0 or `func.len() != nx·ny`.
     pub fn new(func: &[f32], nx: usize, ny: usize) -> Self {
+        Self::with_payload(func, nx, ny, vec![(); func.len()])
+    }
+}
+
+impl<P: Copy> Distribution2D<P> {
+    /// As [`Distribution2D::new`], with `payload[y·nx + x]` attached to cell `(x, y)`.
+    ///
+    /// # Panics
+    /// As `new`, and if `payload` has another length than `func`.
+    pub fn with_payload(func: &[f32], nx: usize, ny: usize, payload: Vec<P>) -> Self {
         assert!(nx > 0 && ny > 0, "Distribution2D::new: need at least one cell, got {nx} × {ny}");
         assert_eq!(func.len(), nx * ny, "Distribution2D::new: func has the wrong length for {nx} × {ny}");
+        assert_eq!(payload.len(), func.len(), "Distribution2D::with_payload: one payload per cell");
         let weights: Vec<f64> = func.iter().map(|&f| weight(f)).collect();
         let total: f64 = weights.iter().sum();
         let integral = total / (nx * ny) as f64;
         let joint = |w: f64| if total > 0.0 { (w / integral) as f32 } else { 1.0 };
         let row_sums: Vec<f64> = weights.chunks_exact(nx).map(|r| r.iter().sum()).collect();
         let rows = alias_slots(&row_sums, |j| joint(row_sums[j] / nx as f64));
-        let cells = weights.chunks_exact(nx).flat_map(|r| alias_slots(r, |i| joint(r[i]))).collect();
+        let mut cells = Vec::with_capacity(func.len());
+        for (r, row_payload) in weights.chunks_exact(nx).zip(payload.chunks_exact(nx)) {
+            for (i, (slot, &payload)) in
+                alias_slots(r, |i| joint(r[i])).into_iter().zip(row_payload).enumerate()
+            {
+                // A positive threshold never rounds to 0 (the cell stays possible); a full one
+                // is 1 − 2⁻³², and its alias is the cell itself.
+                let fixed = (slot.threshold * FIXED_ONE).round().min(u32::MAX as f64) as u32;
+                let threshold = if slot.threshold > 0.0 && r[i] > 0.0 { fixed.max(1) } else { fixed };
+                cells.push(Cell { payload, pdf: slot.pdf, threshold, alias: slot.alias });
+            }
+        }
         Self { nx, ny, rows, cells, integral }
     }
 
@@ -232,26 +274,57 @@ impl Distribution2D {
         self.integral
     }
 
-    /// Samples `p ∈ [0, 1)²` from `u ∈ [0, 1]²` (`u[1]` picks the row, `u[0]` the column).
+    /// The payload of cell `(x, y)`.
+    pub fn payload(&self, x: usize, y: usize) -> &P {
+        &self.cells[y * self.nx + x].payload
+    }
+
+    /// Samples `p ∈ [0, 1)²` from `u ∈ [0, 1]²` (`u[1]` picks the row, `u[0]` the column),
+    /// with the payload of its cell.
     #[inline]
-    pub fn sample(&self, u: [f32; 2]) -> Sample2D {
+    pub fn sample(&self, u: [f32; 2]) -> (Sample2D, P) {
         let (row, v_row) = draw(&self.rows, u[1]);
-        let row_slots = &self.cells[row * self.nx..(row + 1) * self.nx];
-        let (col, v_col) = draw(row_slots, u[0]);
+        let row_cells = &self.cells[row * self.nx..(row + 1) * self.nx];
+        let (col, v_col) = draw_cell(row_cells, u[0]);
         let x = clamp_to_bin(((col as f64 + v_col) / self.nx as f64) as f32, col, self.nx);
         let y = clamp_to_bin(((row as f64 + v_row) / self.ny as f64) as f32, row, self.ny);
-        Sample2D { p: [x, y], pdf: row_slots[col].pdf, index: [col, row] }
+        let cell = &row_cells[col];
+        (Sample2D { p: [x, y], pdf: cell.pdf, index: [col, row] }, cell.payload)
     }
 
     /// Density at `p` (0 outside `[0, 1]²`).
     #[inline]
     pub fn pdf(&self, p: [f32; 2]) -> f32 {
+        self.lookup(p).map_or(0.0, |(_, pdf)| pdf)
+    }
+
+    /// Payload and density of the cell of `p` (None outside `[0, 1]²`): one read.
+    #[inline]
+    pub fn lookup(&self, p: [f32; 2]) -> Option<(P, f32)> {
         if !((0.0..=1.0).contains(&p[0]) && (0.0..=1.0).contains(&p[1])) {
-            return 0.0;
+            return None;
         }
         let col = ((p[0] * self.nx as f32) as usize).min(self.nx - 1);
         let row = ((p[1] * self.ny as f32) as usize).min(self.ny - 1);
-        self.cells[row * self.nx + col].pdf
+        let cell = &self.cells[row * self.nx + col];
+        Some((cell.payload, cell.pdf))
+    }
+}
+
+/// [`draw`] over one row's cells (fixed-point thresholds).
+#[inline]
+fn draw_cell<P>(cells: &[Cell<P>], u: f32) -> (usize, f64) {
+    let n = cells.len();
+    let scaled = f64::from(u).clamp(0.0, 1.0) * n as f64;
+    let i = (scaled as usize).min(n - 1);
+    let frac = (scaled - i as f64).min(1.0);
+    let cell = &cells[i];
+    let threshold = f64::from(cell.threshold) / FIXED_ONE;
+    if frac < threshold {
+        (i, frac / threshold)
+    } else {
+        // threshold ≤ 1 − 2⁻³², so the rest is positive.
+        (cell.alias as usize, ((frac - threshold) / (1.0 - threshold)).min(1.0))
     }
 }
 
@@ -279,7 +352,7 @@ mod tests {
         assert_eq!(d.pdf(0.3), 1.0);
 
         let d2 = Distribution2D::new(&[0.0; 6], 3, 2);
-        let smp = d2.sample([0.5, 0.5]);
+        let (smp, ()) = d2.sample([0.5, 0.5]);
         assert_eq!(smp.pdf, 1.0);
         assert_eq!(d2.pdf([0.9, 0.1]), 1.0);
         assert!(smp.p.iter().all(|x| x.is_finite()));
@@ -305,14 +378,14 @@ mod tests {
         assert!((d.pdf([0.9, 0.7]) - 4.5).abs() < 1e-6);
         let mut s = Sampler::new(2, 0, 0);
         for _ in 0..10_000 {
-            let smp = d.sample(s.next_2d());
+            let (smp, ()) = d.sample(s.next_2d());
             assert_eq!(smp.index[1], 1);
             assert_ne!(smp.index[0], 1);
             assert_eq!(smp.pdf, d.pdf(smp.p));
         }
         // The extreme uniforms land in valid cells too.
         for u in [[0.0, 0.0], [1.0_f32.next_down(), 1.0_f32.next_down()], [1.0, 1.0]] {
-            let smp = d.sample(u);
+            let (smp, ()) = d.sample(u);
             assert!(smp.pdf > 0.0, "{u:?} -> {smp:?}");
         }
     }
@@ -380,11 +453,44 @@ mod tests {
         fn samples_are_consistent_2d(func in prop::collection::vec(prop_oneof![Just(0.0_f32), 0.0_f32..100.0], 12),
                          u0 in 0.0_f32..=1.0, u1 in 0.0_f32..=1.0) {
             let d = Distribution2D::new(&func, 4, 3);
-            let smp = d.sample([u0, u1]);
+            let (smp, ()) = d.sample([u0, u1]);
             prop_assert!(smp.p.iter().all(|x| (0.0..1.0).contains(x)));
             prop_assert_eq!(smp.pdf, d.pdf(smp.p));
             prop_assert!(smp.pdf > 0.0);
             prop_assert_eq!(smp.index, [d_bin(smp.p[0], 4), d_bin(smp.p[1], 3)]);
+        }
+    }
+
+    proptest! {
+        /// The 2-D tables' cell probabilities (marginal × fixed-point conditional) are the
+        /// normalised weights, zero cells impossible, and each cell's density is its own.
+        #[test]
+        fn alias_table_2d_is_exact(func in prop::collection::vec(prop_oneof![Just(0.0_f32), 1e-6_f32..100.0], 20)) {
+            let (nx, ny) = (5, 4);
+            let d = Distribution2D::new(&func, nx, ny);
+            let total: f64 = func.iter().map(|&f| f64::from(f)).sum();
+            let rows = slot_probabilities(&d.rows);
+            for y in 0..ny {
+                let cells = &d.cells[y * nx..(y + 1) * nx];
+                let mut cond = vec![0.0; nx];
+                for (i, c) in cells.iter().enumerate() {
+                    let t = f64::from(c.threshold) / FIXED_ONE;
+                    cond[i] += t / nx as f64;
+                    cond[c.alias as usize] += (1.0 - t) / nx as f64;
+                }
+                for x in 0..nx {
+                    let f = f64::from(func[y * nx + x]);
+                    let p = rows[y] * cond[x];
+                    let want = if total > 0.0 { f / total } else { 1.0 / (nx * ny) as f64 };
+                    // Fixed-point rounding moves at most 2⁻³³ of a slot: ≤ 1.2e-10 per cell in
+                    // absolute probability, which bounds the relative bias of an estimator that
+                    // samples ∝ its integrand by the same amount.
+                    prop_assert!((p - want).abs() <= 1e-9, "cell {},{}: {} vs {}", x, y, p, want);
+                    if f == 0.0 && total > 0.0 {
+                        prop_assert_eq!(p, 0.0);
+                    }
+                }
+            }
         }
     }
 
@@ -401,7 +507,7 @@ mod tests {
         let mut observed = vec![0.0; gx * gy];
         let mut s = Sampler::new(seed, 0, 0);
         for _ in 0..n {
-            let p = d.sample(s.next_2d()).p;
+            let p = d.sample(s.next_2d()).0.p;
             let i = ((f64::from(p[0]) * gx as f64) as usize).min(gx - 1);
             let j = ((f64::from(p[1]) * gy as f64) as usize).min(gy - 1);
             observed[j * gx + i] += 1.0;

@@ -341,13 +341,14 @@ pub struct Envmap {
     mapping: EnvMapping,
     width: usize,
     height: usize,
-    /// Sanitised texels (invalid values and texels outside an angular disc set to 0), unscaled.
-    texels: Vec<Rgb>,
     scale: f32,
     rotation_deg: f32,
     cos_rot: f32,
     sin_rot: f32,
-    distribution: Distribution2D,
+    /// The sampling distribution over texels, each cell carrying its sanitised, unscaled
+    /// texel (invalid values and texels outside an angular disc set to 0): a draw, and a
+    /// lookup of radiance and density together, read one record.
+    distribution: Distribution2D<Rgb>,
     invalid_texels: usize,
 }
 
@@ -402,13 +403,12 @@ impl Envmap {
             // angular map's outside texels).
             weights = factor;
         }
-        let distribution = Distribution2D::new(&weights, width, height);
+        let distribution = Distribution2D::with_payload(&weights, width, height, texels);
         let (sin_rot, cos_rot) = f64::from(rotation_deg).to_radians().sin_cos();
         Ok(Self {
             mapping,
             width,
             height,
-            texels,
             scale,
             rotation_deg,
             cos_rot: cos_rot as f32,
@@ -459,7 +459,7 @@ impl Envmap {
 
     /// Unscaled, sanitised texel `(x, y)` (`(0, 0)` is the top-left).
     pub fn texel(&self, x: usize, y: usize) -> Rgb {
-        self.texels[y * self.width + x]
+        *self.distribution.payload(x, y)
     }
 
     /// World direction → map direction: R_y(−rotation).
@@ -485,14 +485,22 @@ impl Envmap {
     /// nearest texel.
     #[inline]
     pub fn eval(&self, dir: Vec3) -> Rgb {
-        let [x, y] = self.lookup(dir);
-        self.texels[y * self.width + x] * self.scale
+        self.eval_pdf(dir).0
     }
 
     /// Density per solid angle (1/sr) with which [`sample`](Self::sample) returns `dir`.
     pub fn pdf(&self, dir: Vec3) -> f32 {
+        self.eval_pdf(dir).1
+    }
+
+    /// [`eval`](Self::eval) and [`pdf`](Self::pdf) together — what an escaping path needs for
+    /// MIS — from one mapping and one read of the texel's record.
+    #[inline]
+    pub fn eval_pdf(&self, dir: Vec3) -> (Rgb, f32) {
         let m = self.to_map(dir);
-        self.solid_angle_pdf(self.distribution.pdf(self.mapping.direction_to_st(m)), m)
+        let st = self.mapping.direction_to_st(m);
+        let (texel, pdf_st) = self.distribution.lookup(st).unwrap_or((Rgb::ZERO, 0.0));
+        (texel * self.scale, self.solid_angle_pdf(pdf_st, m))
     }
 
     /// pdf per solid angle from the image-space pdf at map direction `m`: pdf_st / (dω/ds dt).
@@ -514,7 +522,7 @@ impl Envmap {
     /// failed sample (see the module docs), whose `wi` is an arbitrary unit vector and
     /// `radiance` 0.
     pub fn sample(&self, u: [f32; 2]) -> LightSample {
-        let sample = self.distribution.sample(u);
+        let (sample, texel) = self.distribution.sample(u);
         let [x, y] = sample.index;
         let centre = [(x as f32 + 0.5) / self.width as f32, (y as f32 + 0.5) / self.height as f32];
         // Rounding in the mapping can carry a point drawn next to a texel edge into the
@@ -534,8 +542,7 @@ impl Envmap {
             let st_back = self.mapping.direction_to_st(m_back);
             if [texel_index(st_back[0], self.width), texel_index(st_back[1], self.height)] == sample.index {
                 let pdf = self.solid_angle_pdf(sample.pdf, m_back);
-                let radiance =
-                    if pdf > 0.0 { self.texels[y * self.width + x] * self.scale } else { Rgb::ZERO };
+                let radiance = if pdf > 0.0 { texel * self.scale } else { Rgb::ZERO };
                 return LightSample { wi, radiance, pdf };
             }
         }
@@ -1386,8 +1393,9 @@ mod tests {
         };
         for path in entries.map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "exr")) {
             let env = Envmap::load(&path, EnvMapping::Equirectangular, 1.0, 0.0).unwrap();
-            let mean: f64 =
-                env.texels.iter().map(|&c| f64::from(luminance(c))).sum::<f64>() / env.texels.len() as f64;
+            let [w, h] = env.size();
+            let mean: f64 = (0..w * h).map(|i| f64::from(luminance(env.texel(i % w, i / w)))).sum::<f64>()
+                / (w * h) as f64;
             eprintln!(
                 "{}: {:?}, {} invalid texels, mean luminance {mean:.4}",
                 path.display(),

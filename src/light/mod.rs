@@ -79,6 +79,16 @@ impl Light {
             Light::Envmap(map) => map.pdf(dir),
         }
     }
+
+    /// [`eval`](Self::eval) and [`pdf`](Self::pdf) of `dir` together (one texel read for an
+    /// environment map): what an escaping path needs for MIS.
+    #[inline]
+    pub fn eval_pdf(&self, dir: Vec3) -> (Rgb, f32) {
+        match self {
+            Light::Constant(c) => (*c, UNIFORM_SPHERE_PDF),
+            Light::Envmap(map) => map.eval_pdf(dir),
+        }
+    }
 }
 
 impl From<Envmap> for Light {
