@@ -38,7 +38,9 @@
 //! }
 //! assert_eq!(stats.majorant_violations, 0);
 //! ```
-#![forbid(unsafe_code)]
+// One audited exception: `light::prefetch` issues a cache-prefetch hint (which cannot fault
+// or touch memory semantics); everything else is safe Rust.
+#![deny(unsafe_code)]
 #![deny(missing_docs)]
 
 pub mod camera;

@@ -36,6 +36,10 @@ pub fn radiance(
     let mut phase_pdf: Option<f32> = None;
     let mut depth = 0u32;
     loop {
+        // The next event's light sample depends only on random numbers: draw them now and
+        // prefetch what the draw reads, so its cache miss overlaps the flight.
+        let u_light = sampler.next_2d();
+        scene.light.prefetch(u_light);
         let t = match medium.sample_flight(&ray, f32::INFINITY, start, sampler, stats) {
             FlightEvent::Escaped => {
                 // Handle escape: the environment, MIS-weighted against NEE.
@@ -57,7 +61,7 @@ pub fn radiance(
         let wo = -ray.d;
 
         // Next-event estimation: a light direction, its transmittance from age 0.
-        let ls = scene.light.sample(sampler.next_2d());
+        let ls = scene.light.sample(u_light);
         if ls.pdf > 0.0 {
             let f = scene.phase.eval(wo, ls.wi);
             if f > 0.0 && ls.radiance.max_element() > 0.0 {

@@ -292,6 +292,15 @@ impl<P: Copy> Distribution2D<P> {
         (Sample2D { p: [x, y], pdf: cell.pdf, index: [col, row] }, cell.payload)
     }
 
+    /// Starts loading the record that [`sample`](Self::sample)`(u)` reads first, so that a
+    /// draw made later (after other work) finds it in cache. Reads only the small row table.
+    #[inline]
+    pub fn prefetch(&self, u: [f32; 2]) {
+        let (row, _) = draw(&self.rows, u[1]);
+        let col = ((f64::from(u[0]).clamp(0.0, 1.0) * self.nx as f64) as usize).min(self.nx - 1);
+        super::prefetch::prefetch(&self.cells[row * self.nx + col]);
+    }
+
     /// Density at `p` (0 outside `[0, 1]²`).
     #[inline]
     pub fn pdf(&self, p: [f32; 2]) -> f32 {

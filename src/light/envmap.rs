@@ -516,6 +516,12 @@ impl Envmap {
         if jacobian > 0.0 && pdf.is_finite() { pdf } else { 0.0 }
     }
 
+    /// Starts loading the texel record that [`sample`](Self::sample)`(u)` reads first.
+    #[inline]
+    pub fn prefetch(&self, u: [f32; 2]) {
+        self.distribution.prefetch(u);
+    }
+
     /// Samples a direction with density ∝ luminance (per solid angle, up to the nearest-texel
     /// structure) from `u ∈ [0, 1)²`. `radiance` and `pdf` are bit for bit those of
     /// [`eval`](Self::eval) and [`pdf`](Self::pdf) at the returned `wi`; `pdf == 0` marks a

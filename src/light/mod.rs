@@ -17,6 +17,7 @@
 
 pub mod distribution;
 pub mod envmap;
+mod prefetch;
 #[cfg(test)]
 pub(crate) mod testing;
 
@@ -77,6 +78,14 @@ impl Light {
         match self {
             Light::Constant(_) => UNIFORM_SPHERE_PDF,
             Light::Envmap(map) => map.pdf(dir),
+        }
+    }
+
+    /// Starts loading what [`sample`](Self::sample)`(u)` will read (see [`prefetch`]).
+    #[inline]
+    pub fn prefetch(&self, u: [f32; 2]) {
+        if let Light::Envmap(map) = self {
+            map.prefetch(u);
         }
     }
 
