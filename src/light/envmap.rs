@@ -545,8 +545,9 @@ impl Envmap {
             // What `eval(wi)` and `pdf(wi)` compute, reusing the drawn texel's image-space pdf
             // (the same expression as `Distribution2D::pdf` for that texel).
             let m_back = self.to_map(wi);
-            let st_back = self.mapping.direction_to_st(m_back);
-            if [texel_index(st_back[0], self.width), texel_index(st_back[1], self.height)] == sample.index {
+            if (nudge == 0.0 && self.round_trip_is_safe(st, sample.index))
+                || self.lookup_map(m_back) == sample.index
+            {
                 let pdf = self.solid_angle_pdf(sample.pdf, m_back);
                 let radiance = if pdf > 0.0 { texel * self.scale } else { Rgb::ZERO };
                 return LightSample { wi, radiance, pdf };
@@ -556,6 +557,35 @@ impl Envmap {
         let wi = self.mapping.st_to_direction(sample.p).map_or(Vec3::Y, |m| self.to_world(m).normalize());
         let pdf = self.pdf(wi);
         LightSample { wi, radiance: if pdf > 0.0 { self.eval(wi) } else { Rgb::ZERO }, pdf }
+    }
+}
+
+impl Envmap {
+    /// Texel of a map-space direction, as [`lookup`](Self::lookup) computes it.
+    #[inline]
+    fn lookup_map(&self, m: Vec3) -> [usize; 2] {
+        let st = self.mapping.direction_to_st(m);
+        [texel_index(st[0], self.width), texel_index(st[1], self.height)]
+    }
+
+    /// Whether the point `st`, drawn in texel `index` of an equirectangular map, is so far from
+    /// the texel's edges and from the poles that mapping it to a direction and back cannot
+    /// leave the texel — so [`sample`](Self::sample) may skip the check (an `atan2` and an
+    /// `acos`). The round trip (sin/cos, rotation, normalisation, rotation back, atan2, acos)
+    /// moves s by ≲ 10⁻⁷/sin θ and t by ≲ 2·10⁻⁷/(π sin θ) in f32; away from the poles
+    /// (t ∈ [0.02, 0.98], sin θ ≥ 0.06) that is < 2·10⁻⁶, and the margin is 2·10⁻⁵ — ten
+    /// times more. Angular maps always check.
+    #[inline]
+    fn round_trip_is_safe(&self, st: [f32; 2], index: [usize; 2]) -> bool {
+        const MARGIN: f32 = 2e-5;
+        if self.mapping != EnvMapping::Equirectangular || !(0.02..=0.98).contains(&st[1]) {
+            return false;
+        }
+        let inside = |x: f32, i: usize, n: usize| {
+            let (lo, hi) = (i as f32 / n as f32, (i + 1) as f32 / n as f32);
+            x - lo >= MARGIN && hi - x >= MARGIN
+        };
+        inside(st[0], index[0], self.width) && inside(st[1], index[1], self.height)
     }
 }
 
@@ -1031,6 +1061,36 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The shortcut in `sample`: wherever `round_trip_is_safe` holds, the full round trip
+    /// st → direction → st lands in the same texel — checked at 2·10⁶ random points of maps
+    /// from 64 × 32 to 8192 × 4096 under several rotations (the shortcut must never differ
+    /// from the check it skips, or sample's radiance and pdf would not be eval's and pdf's).
+    #[test]
+    fn round_trip_shortcut_is_exact() {
+        let mut s = Sampler::new(21, 0, 0);
+        let mut safe = 0usize;
+        for (w, h) in [(64, 32), (1024, 512), (8192, 4096)] {
+            for rot in [0.0, 37.0, 160.0, 271.5] {
+                let env = map(image(1, 1, |_, _| Rgb::ONE), EnvMapping::Equirectangular, rot);
+                // The shortcut depends only on the mapping, rotation and resolution: check it
+                // on a map with the resolution's texel grid.
+                let env = Envmap { width: w, height: h, ..env };
+                for _ in 0..2_000_000 / 12 {
+                    let st = s.next_2d();
+                    let index = [texel_index(st[0], w), texel_index(st[1], h)];
+                    if !env.round_trip_is_safe(st, index) {
+                        continue;
+                    }
+                    safe += 1;
+                    let m = env.mapping.st_to_direction(st).unwrap();
+                    let wi = env.to_world(m).normalize();
+                    assert_eq!(env.lookup_map(env.to_map(wi)), index, "{w}x{h} rot {rot}: {st:?}");
+                }
+            }
+        }
+        assert!(safe > 1_000_000, "{safe}");
     }
 
     /// ∫ pdf dω over the sphere by the midpoint rule on a 1024 × 2048 (θ, φ) grid about +Y
