@@ -45,9 +45,15 @@ pub struct RunConfig {
     pub k: Vec<f32>,
     /// Interleaved slices per repeat.
     pub slices: usize,
-    /// Passes (samples per pixel) per method and slice.
+    /// Passes (samples per pixel) per method and slice, at least.
     #[serde(default = "one")]
     pub passes_per_slice: u32,
+    /// Each method's slice goes on with whole passes until it has lasted this long (seconds;
+    /// 0: exactly `passes_per_slice`). Equal-time slices keep cheap media (a few ms per pass)
+    /// from being measured in bursts short enough for one hiccup of the machine to skew a
+    /// ratio, and give every method the same exposure to drift.
+    #[serde(default)]
+    pub min_slice_seconds: f64,
     /// Independent repeats (fresh renders, other seeds); ratios are reported over them.
     pub repeats: usize,
     /// Samples per pixel of the reference image for error curves; 0: no error curves.
@@ -82,6 +88,7 @@ pub struct QuickOverrides {
     k: Option<Vec<f32>>,
     slices: Option<usize>,
     passes_per_slice: Option<u32>,
+    min_slice_seconds: Option<f64>,
     repeats: Option<usize>,
     reference_spp: Option<u32>,
 }
@@ -129,13 +136,27 @@ impl ExperimentFile {
             macro_rules! take {
                 ($($f:ident),*) => { $(if let Some(v) = q.$f.clone() { r.$f = v; })* };
             }
-            take!(width, height, methods, e, k, slices, passes_per_slice, repeats, reference_spp);
+            take!(
+                width,
+                height,
+                methods,
+                e,
+                k,
+                slices,
+                passes_per_slice,
+                min_slice_seconds,
+                repeats,
+                reference_spp
+            );
         }
         if r.methods.len() < 2 {
             bail!("methods: need a baseline and at least one method to compare, got {:?}", r.methods);
         }
         if r.slices == 0 || r.repeats == 0 || r.passes_per_slice == 0 {
             bail!("slices, repeats and passes_per_slice must be at least 1");
+        }
+        if !(r.min_slice_seconds.is_finite() && (0.0..=3600.0).contains(&r.min_slice_seconds)) {
+            bail!("min_slice_seconds must be in [0, 3600], got {}", r.min_slice_seconds);
         }
         if r.e.is_empty() != r.k.is_empty() {
             bail!("E and K sweep together: give both or neither");
@@ -193,5 +214,67 @@ impl RunConfig {
             }
         }
         Ok(f)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const BASE: &str = r#"
+name = "t"
+scene = "../scenes/default.toml"
+[run]
+width = 8
+height = 8
+methods = ["global", "grid-a@16"]
+E = [1.0, 10.0]
+K = [5.0]
+slices = 3
+passes_per_slice = 2
+min_slice_seconds = 0.5
+repeats = 2
+plots = ["speedup-lines"]
+[quick]
+slices = 1
+min_slice_seconds = 0.0
+"#;
+
+    fn parse(text: &str) -> Result<ExperimentFile> {
+        toml::from_str(text).map_err(|e| anyhow!("{e}"))
+    }
+
+    #[test]
+    fn quick_overrides_and_sweep_points() {
+        let f = parse(BASE).unwrap();
+        let run = f.run_config(false).unwrap();
+        assert_eq!((run.slices, run.passes_per_slice, run.min_slice_seconds), (3, 2, 0.5));
+        assert_eq!(run.points(), vec![Some((1.0, 5.0)), Some((10.0, 5.0))]);
+        let methods = run.methods().unwrap();
+        assert_eq!(methods[1].spec.res, [16, 16, 16]);
+        let quick = f.run_config(true).unwrap();
+        assert_eq!((quick.slices, quick.min_slice_seconds, quick.repeats), (1, 0.0, 2));
+    }
+
+    #[test]
+    fn bad_files_are_errors_that_say_what_is_wrong() {
+        let cases = [
+            ("min_slice_seconds = 0.5", "min_slice_seconds = -1.0", "min_slice_seconds"),
+            ("min_slice_seconds = 0.5", "min_slice_seconds = nan", "min_slice_seconds"),
+            ("slices = 3", "slices = 0", "at least 1"),
+            (r#"methods = ["global", "grid-a@16"]"#, r#"methods = ["global"]"#, "baseline"),
+            (r#"methods = ["global", "grid-a@16"]"#, r#"methods = ["global", "grid-z"]"#, "grid-z"),
+            ("K = [5.0]", "", "E and K"),
+            (r#"plots = ["speedup-lines"]"#, r#"plots = ["pie"]"#, "unknown plot"),
+        ];
+        for (from, to, want) in cases {
+            let text = BASE.replacen(from, to, 1);
+            let err = parse(&text)
+                .and_then(|f| f.run_config(false).and_then(|r| r.methods().map(|_| ())))
+                .expect_err(&text);
+            assert!(format!("{err:#}").contains(want), "{to}: {err:#}");
+        }
+        let unknown = BASE.replacen("repeats = 2", "repeats = 2\nrepats = 3", 1);
+        assert!(format!("{:#}", parse(&unknown).unwrap_err()).contains("repats"));
     }
 }

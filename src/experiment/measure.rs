@@ -118,8 +118,10 @@ pub fn measure_point(
                 let m = (j + slice) % methods.len();
                 let r = &mut renderers[m];
                 let start = Instant::now();
-                for _ in 0..cfg.passes_per_slice {
+                let mut passes = 0;
+                while passes < cfg.passes_per_slice || start.elapsed().as_secs_f64() < cfg.min_slice_seconds {
                     r.pass();
+                    passes += 1;
                 }
                 seconds[m] += start.elapsed().as_secs_f64();
                 let rmse = reference.map_or(f64::NAN, |f| rmse(r.film(), f));
