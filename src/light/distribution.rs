@@ -1,53 +1,41 @@
-//! Piecewise-constant 1-D and 2-D distributions, sampled in O(1) with alias tables (Walker's
-//! method, built by Vose's algorithm; pbrt-v4's `AliasTable` in `mmp/pbrt-v4:
+//! A piecewise-constant 2-D distribution on the unit square, sampled in O(1) with alias tables
+//! (Walker's method, built by Vose's algorithm; pbrt-v4's `AliasTable` in `mmp/pbrt-v4:
 //! src/pbrt/util/sampling.h`).
 //!
-//! The domain is always the unit interval (square): a function given as `n` values is the step
-//! function that takes value `func[i]` on `[i/n, (i+1)/n)`, and the distributions sample
-//! `x ∈ [0, 1)` with density proportional to it. The environment map uses the 2-D version over
-//! its texels, which is why sampling and [`Distribution1D::pdf`] pick the bin of `x` with exactly
-//! the same expression as a nearest-texel lookup, `⌊x·n⌋` clamped to `n − 1`.
+//! A function given as `nx × ny` values is the step function that takes value `func[y·nx + x]`
+//! on cell `[x/nx, (x+1)/nx) × [y/ny, (y+1)/ny)`, and [`Distribution2D`] samples points with
+//! density proportional to it (a marginal table over rows, a conditional table per row). The
+//! environment map uses it over its texels, which is why sampling and [`Distribution2D::pdf`]
+//! pick the cell of `p` with exactly the same expression as a nearest-texel lookup, `⌊x·n⌋`
+//! clamped to `n − 1`.
 //!
 //! **Why alias tables.** Next-event estimation draws one environment direction per scattering
 //! event, and a 1024 × 512 map's CDF rows (4 MiB of f64 plus guide tables) do not stay in cache:
 //! inverting them cost several cache misses per draw — about a third of a dense scene's render
-//! time. An alias table answers with one 16-byte entry per dimension (two when the alias is
-//! taken), and each entry carries the bin's density, so the pdf costs no further read. The
-//! price is that the map from `u` to `x` is no longer monotone (no `invert`), which nothing in
-//! Kiri needs: samples are independent uniforms.
+//! time. With alias tables a draw reads one record of the (small, cached) row table and one
+//! record of the row — two when the alias is taken — and that record also holds the cell's
+//! density and payload (the texel's radiance), so nothing else is read. The price is that the
+//! map from `u` to `p` is not monotone (no `invert`), which nothing in Kiri needs: samples are
+//! independent uniforms.
 //!
-//! Thresholds are kept in f64: a texel that receives the leftover mass of a whole row keeps
-//! its probability to ~10⁻¹⁵ instead of the ~10⁻⁴ an f32 threshold would allow. Densities are
-//! returned in f32 for the render path.
+//! Row thresholds are f64 and cell thresholds 32-bit fixed point (see `Cell`): a cell that
+//! receives the leftover mass of a whole row keeps its probability, where an f32 threshold near 1
+//! would lose its complement. Densities are returned in f32 for the render path.
 
-/// One draw from a [`Distribution1D`].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Sample1D {
-    /// The sample, in `[0, 1)`, always inside bin `index`.
-    pub x: f32,
-    /// Density of `x` with respect to length on `[0, 1)`; equals [`Distribution1D::pdf`]`(x)`.
-    pub pdf: f32,
-    /// The bin that `x` lies in: `⌊x·n⌋`.
-    pub index: usize,
-}
-
-/// One alias-table slot: with probability `threshold` the slot's own bin, else `alias`; and the
-/// density of the slot's own bin (so a sample needs no second read unless the alias is taken).
+/// One alias-table slot: with probability `threshold` the slot's own bin, else `alias`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Slot {
     threshold: f64,
     alias: u32,
-    pdf: f32,
 }
 
-/// Walker/Vose alias slots for `weights` (non-negative, finite), with bin densities `pdf`.
-/// Bins of weight 0 get threshold 0 and alias a bin of positive weight, so they are never
-/// drawn; an all-zero function is uniform.
-fn alias_slots(weights: &[f64], pdf: impl Fn(usize) -> f32) -> Vec<Slot> {
+/// Walker/Vose alias slots for `weights` (non-negative, finite). Bins of weight 0 get
+/// threshold 0 and alias a bin of positive weight, so they are never drawn; an all-zero
+/// function is uniform.
+fn alias_slots(weights: &[f64]) -> Vec<Slot> {
     let n = weights.len();
     let total: f64 = weights.iter().sum();
-    let mut slots: Vec<Slot> =
-        (0..n).map(|i| Slot { threshold: 1.0, alias: i as u32, pdf: pdf(i) }).collect();
+    let mut slots: Vec<Slot> = (0..n).map(|i| Slot { threshold: 1.0, alias: i as u32 }).collect();
     if total <= 0.0 {
         return slots;
     }
@@ -79,22 +67,22 @@ fn alias_slots(weights: &[f64], pdf: impl Fn(usize) -> f32) -> Vec<Slot> {
     slots
 }
 
-/// Draws a slot index from `slots` with `u ∈ [0, 1]`: returns the chosen bin and a fresh
-/// uniform in `[0, 1)` (what is left of `u` after the choice), for the position in the bin.
-#[inline]
-fn draw(slots: &[Slot], u: f32) -> (usize, f64) {
-    let n = slots.len();
+/// Draws a bin from an alias table of `n` slots with `u ∈ [0, 1]`, where `slot(i)` is slot i's
+/// threshold in [0, 1] and alias: returns the bin and a fresh uniform in `[0, 1)` (what is left
+/// of `u` after the choice), for the position in the bin.
+#[inline(always)]
+fn draw_by(n: usize, u: f32, slot: impl Fn(usize) -> (f64, u32)) -> (usize, f64) {
     let scaled = f64::from(u).clamp(0.0, 1.0) * n as f64;
     let i = (scaled as usize).min(n - 1);
     let frac = (scaled - i as f64).min(1.0);
-    let slot = &slots[i];
-    if frac < slot.threshold {
-        (i, frac / slot.threshold)
+    let (threshold, alias) = slot(i);
+    if frac < threshold {
+        (i, frac / threshold)
     } else {
-        // frac ≥ threshold and threshold < 1 here unless frac = 1 (u = 1 in the last slot).
-        let rest = 1.0 - slot.threshold;
-        let v = if rest > 0.0 { (frac - slot.threshold) / rest } else { 0.0 };
-        (slot.alias as usize, v.min(1.0))
+        // frac ≥ threshold: the alias (a full slot reaches here only at u = 1, and is its own).
+        let rest = 1.0 - threshold;
+        let v = if rest > 0.0 { (frac - threshold) / rest } else { 0.0 };
+        (alias as usize, v.min(1.0))
     }
 }
 
@@ -102,69 +90,6 @@ fn draw(slots: &[Slot], u: f32) -> (usize, f64) {
 #[inline]
 fn weight(f: f32) -> f64 {
     if f.is_finite() && f > 0.0 { f64::from(f) } else { 0.0 }
-}
-
-/// A piecewise-constant density on `[0, 1)` proportional to a step function of `n` bins.
-#[derive(Clone, Debug)]
-pub struct Distribution1D {
-    slots: Vec<Slot>,
-    /// ∫₀¹ f(x) dx = Σ func / n, in f64; 0 for an all-zero function.
-    integral: f64,
-}
-
-impl Distribution1D {
-    /// The distribution proportional to `func` (negative and non-finite values count as 0).
-    /// An all-zero function gives the uniform distribution.
-    ///
-    /// # Panics
-    /// If `func` is empty.
-    pub fn new(func: &[f32]) -> Self {
-        assert!(!func.is_empty(), "Distribution1D::new: need at least one bin");
-        let weights: Vec<f64> = func.iter().map(|&f| weight(f)).collect();
-        let n = weights.len();
-        let sum: f64 = weights.iter().sum();
-        let integral = sum / n as f64;
-        let slots = alias_slots(&weights, |i| if sum > 0.0 { (weights[i] / integral) as f32 } else { 1.0 });
-        Self { slots, integral }
-    }
-
-    /// Number of bins.
-    pub fn len(&self) -> usize {
-        self.slots.len()
-    }
-
-    /// Whether there are no bins (never: construction needs one).
-    pub fn is_empty(&self) -> bool {
-        self.slots.is_empty()
-    }
-
-    /// ∫₀¹ of the (sanitised) step function.
-    pub fn integral(&self) -> f64 {
-        self.integral
-    }
-
-    /// The bin of `x ∈ [0, 1]`: `⌊x·n⌋` clamped to `n − 1`.
-    #[inline]
-    pub fn bin(&self, x: f32) -> usize {
-        ((x * self.slots.len() as f32) as usize).min(self.slots.len() - 1)
-    }
-
-    /// Samples `x ∈ [0, 1)` from `u ∈ [0, 1]`.
-    #[inline]
-    pub fn sample(&self, u: f32) -> Sample1D {
-        let (index, v) = draw(&self.slots, u);
-        let x = clamp_to_bin(((index as f64 + v) / self.slots.len() as f64) as f32, index, self.slots.len());
-        Sample1D { x, pdf: self.slots[index].pdf, index }
-    }
-
-    /// Density at `x` (0 outside `[0, 1]`).
-    #[inline]
-    pub fn pdf(&self, x: f32) -> f32 {
-        if !(0.0..=1.0).contains(&x) {
-            return 0.0;
-        }
-        self.slots[self.bin(x)].pdf
-    }
 }
 
 /// `x`, moved by a few ulp if rounding carried it out of bin `i` of `n`, and below 1.
@@ -248,17 +173,15 @@ impl<P: Copy> Distribution2D<P> {
         let integral = total / (nx * ny) as f64;
         let joint = |w: f64| if total > 0.0 { (w / integral) as f32 } else { 1.0 };
         let row_sums: Vec<f64> = weights.chunks_exact(nx).map(|r| r.iter().sum()).collect();
-        let rows = alias_slots(&row_sums, |j| joint(row_sums[j] / nx as f64));
+        let rows = alias_slots(&row_sums);
         let mut cells = Vec::with_capacity(func.len());
         for (r, row_payload) in weights.chunks_exact(nx).zip(payload.chunks_exact(nx)) {
-            for (i, (slot, &payload)) in
-                alias_slots(r, |i| joint(r[i])).into_iter().zip(row_payload).enumerate()
-            {
+            for (i, (slot, &payload)) in alias_slots(r).into_iter().zip(row_payload).enumerate() {
                 // A positive threshold never rounds to 0 (the cell stays possible); a full one
                 // is 1 − 2⁻³², and its alias is the cell itself.
                 let fixed = (slot.threshold * FIXED_ONE).round().min(u32::MAX as f64) as u32;
                 let threshold = if slot.threshold > 0.0 && r[i] > 0.0 { fixed.max(1) } else { fixed };
-                cells.push(Cell { payload, pdf: slot.pdf, threshold, alias: slot.alias });
+                cells.push(Cell { payload, pdf: joint(r[i]), threshold, alias: slot.alias });
             }
         }
         Self { nx, ny, rows, cells, integral }
@@ -283,9 +206,10 @@ impl<P: Copy> Distribution2D<P> {
     /// with the payload of its cell.
     #[inline]
     pub fn sample(&self, u: [f32; 2]) -> (Sample2D, P) {
-        let (row, v_row) = draw(&self.rows, u[1]);
+        let (row, v_row) = draw_by(self.ny, u[1], |j| (self.rows[j].threshold, self.rows[j].alias));
         let row_cells = &self.cells[row * self.nx..(row + 1) * self.nx];
-        let (col, v_col) = draw_cell(row_cells, u[0]);
+        let (col, v_col) =
+            draw_by(self.nx, u[0], |i| (f64::from(row_cells[i].threshold) / FIXED_ONE, row_cells[i].alias));
         let x = clamp_to_bin(((col as f64 + v_col) / self.nx as f64) as f32, col, self.nx);
         let y = clamp_to_bin(((row as f64 + v_row) / self.ny as f64) as f32, row, self.ny);
         let cell = &row_cells[col];
@@ -296,7 +220,7 @@ impl<P: Copy> Distribution2D<P> {
     /// draw made later (after other work) finds it in cache. Reads only the small row table.
     #[inline]
     pub fn prefetch(&self, u: [f32; 2]) {
-        let (row, _) = draw(&self.rows, u[1]);
+        let (row, _) = draw_by(self.ny, u[1], |j| (self.rows[j].threshold, self.rows[j].alias));
         let col = ((f64::from(u[0]).clamp(0.0, 1.0) * self.nx as f64) as usize).min(self.nx - 1);
         super::prefetch::prefetch(&self.cells[row * self.nx + col]);
     }
@@ -320,23 +244,6 @@ impl<P: Copy> Distribution2D<P> {
     }
 }
 
-/// [`draw`] over one row's cells (fixed-point thresholds).
-#[inline]
-fn draw_cell<P>(cells: &[Cell<P>], u: f32) -> (usize, f64) {
-    let n = cells.len();
-    let scaled = f64::from(u).clamp(0.0, 1.0) * n as f64;
-    let i = (scaled as usize).min(n - 1);
-    let frac = (scaled - i as f64).min(1.0);
-    let cell = &cells[i];
-    let threshold = f64::from(cell.threshold) / FIXED_ONE;
-    if frac < threshold {
-        (i, frac / threshold)
-    } else {
-        // threshold ≤ 1 − 2⁻³², so the rest is positive.
-        (cell.alias as usize, ((frac - threshold) / (1.0 - threshold)).min(1.0))
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -347,18 +254,23 @@ mod tests {
     /// Family-wise significance level of the χ² tests in this file.
     const ALPHA: f64 = 0.01;
 
+    /// A one-row distribution: the 1-D case.
+    fn row(func: &[f32]) -> Distribution2D {
+        Distribution2D::new(func, func.len(), 1)
+    }
+
     #[test]
     fn all_zero_function_is_uniform_without_nan() {
-        let d = Distribution1D::new(&[0.0; 4]);
+        let d = row(&[0.0; 4]);
         assert_eq!(d.integral(), 0.0);
         let mut s = Sampler::new(1, 0, 0);
         for _ in 0..1000 {
-            let smp = d.sample(s.next_f32());
-            assert!((0.0..1.0).contains(&smp.x));
+            let (smp, ()) = d.sample(s.next_2d());
+            assert!((0.0..1.0).contains(&smp.p[0]));
             assert_eq!(smp.pdf, 1.0);
-            assert_eq!(smp.index, d.bin(smp.x));
+            assert_eq!(smp.index[0], d_bin(smp.p[0], 4));
         }
-        assert_eq!(d.pdf(0.3), 1.0);
+        assert_eq!(d.pdf([0.3, 0.5]), 1.0);
 
         let d2 = Distribution2D::new(&[0.0; 6], 3, 2);
         let (smp, ()) = d2.sample([0.5, 0.5]);
@@ -369,12 +281,12 @@ mod tests {
 
     #[test]
     fn invalid_values_are_zero() {
-        let d = Distribution1D::new(&[f32::NAN, -1.0, f32::INFINITY, 2.0]);
-        assert_eq!(d.pdf(0.1), 0.0);
-        assert_eq!(d.pdf(0.3), 0.0);
-        assert_eq!(d.pdf(0.6), 0.0);
-        assert_eq!(d.pdf(0.8), 4.0);
-        assert_eq!(d.sample(0.0).index, 3);
+        let d = row(&[f32::NAN, -1.0, f32::INFINITY, 2.0]);
+        for x in [0.1, 0.3, 0.6] {
+            assert_eq!(d.pdf([x, 0.5]), 0.0);
+        }
+        assert_eq!(d.pdf([0.8, 0.5]), 4.0);
+        assert_eq!(d.sample([0.0, 0.0]).0.index, [3, 0]);
     }
 
     #[test]
@@ -401,21 +313,21 @@ mod tests {
 
     #[test]
     fn pdf_outside_domain_is_zero() {
-        let d = Distribution1D::new(&[1.0, 2.0]);
-        assert_eq!(d.pdf(-0.1), 0.0);
-        assert_eq!(d.pdf(1.1), 0.0);
-        assert_eq!(d.pdf(f32::NAN), 0.0);
-        assert!((d.pdf(1.0) - 4.0 / 3.0).abs() < 1e-6);
+        let d = row(&[1.0, 2.0]);
+        for p in [[-0.1, 0.5], [1.1, 0.5], [0.5, -0.1], [0.5, 1.1], [f32::NAN, 0.5]] {
+            assert_eq!(d.pdf(p), 0.0, "{p:?}");
+        }
+        assert!((d.pdf([1.0, 1.0]) - 4.0 / 3.0).abs() < 1e-6);
     }
 
     #[test]
     fn one_bin() {
-        let d = Distribution1D::new(&[5.0]);
-        let smp = d.sample(0.25);
-        assert_eq!((smp.x, smp.pdf, smp.index), (0.25, 1.0, 0));
+        let d = row(&[5.0]);
+        let (smp, ()) = d.sample([0.25, 0.5]);
+        assert_eq!((smp.p, smp.pdf, smp.index), ([0.25, 0.5], 1.0, [0, 0]));
     }
 
-    /// The exact probability with which `draw` picks each bin: a slot is chosen with 1/n, then
+    /// The exact probability with which `draw_by` picks each bin: a slot is chosen with 1/n, then
     /// its own bin with `threshold`, its alias with the rest.
     fn slot_probabilities(slots: &[Slot]) -> Vec<f64> {
         let n = slots.len() as f64;
@@ -428,20 +340,19 @@ mod tests {
     }
 
     proptest! {
-        /// The table's probabilities are the normalised weights (to f64 rounding), zero bins
-        /// are impossible, and every slot's density is its bin's.
+        /// The table's probabilities are the normalised weights (to f64 rounding) and zero
+        /// bins are impossible.
         #[test]
         fn alias_table_is_exact(func in prop::collection::vec(prop_oneof![Just(0.0_f32), 1e-6_f32..100.0], 1..60)) {
-            let d = Distribution1D::new(&func);
-            let total: f64 = func.iter().map(|&f| f64::from(f)).sum();
-            for (i, p) in slot_probabilities(&d.slots).into_iter().enumerate() {
-                let want = if total > 0.0 { f64::from(func[i]) / total } else { 1.0 / func.len() as f64 };
+            let w: Vec<f64> = func.iter().map(|&f| f64::from(f)).collect();
+            let total: f64 = w.iter().sum();
+            let slots = alias_slots(&w);
+            for (i, p) in slot_probabilities(&slots).into_iter().enumerate() {
+                let want = if total > 0.0 { w[i] / total } else { 1.0 / w.len() as f64 };
                 prop_assert!((p - want).abs() <= 1e-12, "bin {}: {} vs {}", i, p, want);
-                if func[i] == 0.0 && total > 0.0 {
+                if w[i] == 0.0 && total > 0.0 {
                     prop_assert_eq!(p, 0.0);
                 }
-                let density = f64::from(d.slots[i].pdf);
-                prop_assert!((density - want * func.len() as f64).abs() <= 1e-6 * density.max(1.0));
             }
         }
 
@@ -450,11 +361,11 @@ mod tests {
         #[test]
         fn samples_are_consistent_1d(func in prop::collection::vec(prop_oneof![Just(0.0_f32), 0.0_f32..100.0], 1..40),
                          u in prop_oneof![Just(0.0_f32), Just(1.0_f32), Just(1.0_f32.next_down()), 0.0_f32..1.0]) {
-            let d = Distribution1D::new(&func);
-            let smp = d.sample(u);
-            prop_assert!((0.0..1.0).contains(&smp.x));
-            prop_assert_eq!(smp.index, d.bin(smp.x));
-            prop_assert_eq!(smp.pdf, d.pdf(smp.x));
+            let d = row(&func);
+            let (smp, ()) = d.sample([u, 0.5]);
+            prop_assert!((0.0..1.0).contains(&smp.p[0]));
+            prop_assert_eq!(smp.index[0], d_bin(smp.p[0], func.len()));
+            prop_assert_eq!(smp.pdf, d.pdf(smp.p));
             prop_assert!(smp.pdf > 0.0);
         }
 

@@ -590,7 +590,7 @@ impl Envmap {
 }
 
 /// `⌊x·n⌋` clamped to `n − 1`: the same expression as
-/// [`Distribution1D::bin`](super::Distribution1D::bin) and `Distribution2D::pdf`, so lookup and pdf always pick the same
+/// [`Distribution2D::pdf`](super::Distribution2D::pdf), so lookup and pdf always pick the same
 /// texel.
 #[inline]
 fn texel_index(x: f32, n: usize) -> usize {

@@ -21,7 +21,7 @@ mod prefetch;
 #[cfg(test)]
 pub(crate) mod testing;
 
-pub use distribution::{Distribution1D, Distribution2D, Sample1D, Sample2D};
+pub use distribution::{Distribution2D, Sample2D};
 pub use envmap::{EnvMapping, Envmap, EnvmapError, FileFormat, ImageProblem, RgbImage, write_exr};
 
 use crate::color::Rgb;
@@ -81,7 +81,7 @@ impl Light {
         }
     }
 
-    /// Starts loading what [`sample`](Self::sample)`(u)` will read (see [`prefetch`]).
+    /// Starts loading what [`sample`](Self::sample)`(u)` will read (a cache prefetch hint, `light/prefetch.rs`).
     #[inline]
     pub fn prefetch(&self, u: [f32; 2]) {
         if let Light::Envmap(map) = self {
