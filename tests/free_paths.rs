@@ -137,7 +137,7 @@ fn near_end_method_b_is_caught_as_biased() {
         .map(|i| {
             let mut s = Sampler::new(1, i, 0);
             let span = FlightSpan { ray, t_min: t0, t_max: t1, s_offset: -t0 };
-            match delta_track(Gamma2, &f, &biased, &span, &mut s, &mut stats) {
+            match delta_track::<false, _, _, _>(Gamma2, &f, &biased, &span, &mut s, &mut stats) {
                 FlightEvent::Collision { t, .. } => od.cdf(t as f64),
                 FlightEvent::Escaped => {
                     od.cdf(od.t1) + Sampler::new(2, i, 0).next_f32() as f64 * (1.0 - od.cdf(od.t1))
@@ -149,4 +149,54 @@ fn near_end_method_b_is_caught_as_biased() {
     eprintln!("near-end method B: p = {p:.3e}, violations = {}", stats.majorant_violations);
     assert!(stats.majorant_violations > 0, "the violation counter must see the under-bound");
     assert!(p < 1e-6, "a biased tracker must fail the KS test (p = {p})");
+}
+
+/// Two-stage thinning settles a tentative collision from the pointwise bound only where a
+/// lookup would have given the same answer, from the same random number: every flight must
+/// end at the very same event, bit for bit, with fewer lookups — for every law, structure,
+/// start and lookup mode. (Identical events imply the same distribution, so the KS tests
+/// above cover the two-stage trackers too.)
+#[test]
+fn two_stage_flights_are_identical_with_fewer_lookups() {
+    let fields = [
+        DensityField::constant(test_box(), 2.0).unwrap(),
+        common::noise_field(Lookup::Nearest),
+        common::noise_field(Lookup::Trilinear),
+    ];
+    let mut saved = 0u64;
+    for field in &fields {
+        for model in MODELS {
+            for ff in FirstFlight::ALL {
+                for kind in MajorantKind::ALL {
+                    let one = common::staged_medium(field, model, ff, kind, false);
+                    let two = common::staged_medium(field, model, ff, kind, true);
+                    let (mut st1, mut st2) = (TrackStats::default(), TrackStats::default());
+                    for (r, ray) in test_rays().iter().enumerate() {
+                        for start in starts() {
+                            for j in 0..2000 {
+                                let mut s1 = Sampler::new(r as u64, j, 11);
+                                let mut s2 = Sampler::new(r as u64, j, 11);
+                                let e1 = one.sample_flight(ray, f32::INFINITY, start, &mut s1, &mut st1);
+                                let e2 = two.sample_flight(ray, f32::INFINITY, start, &mut s2, &mut st2);
+                                assert_eq!(
+                                    e1,
+                                    e2,
+                                    "{} {} {kind} ray{r} {start:?} path {j}",
+                                    model.name(),
+                                    ff.name()
+                                );
+                            }
+                        }
+                    }
+                    assert_eq!((st1.majorant_violations, st2.majorant_violations), (0, 0));
+                    assert_eq!(st1.tentative_collisions, st2.tentative_collisions);
+                    assert_eq!(st1.real_collisions, st2.real_collisions);
+                    assert!(st2.lookups <= st1.lookups, "{kind}: {} > {}", st2.lookups, st1.lookups);
+                    saved += st1.lookups - st2.lookups;
+                }
+            }
+        }
+    }
+    // Under the age-dependent laws most early tentative collisions need no lookup.
+    assert!(saved > 0, "two-stage thinning never skipped a lookup");
 }

@@ -53,7 +53,7 @@ proptest! {
         let ray = Ray::new(Vec3::new(o.0, o.1, o.2), d);
         let Some((t0, t1)) = f.bounds().intersect(&ray, 0.0, f32::INFINITY) else { return Ok(()) };
         for kind in MajorantKind::ALL {
-            let m = Majorant::build(MajorantSpec { kind, res: [mres.0, mres.1, mres.2] }, &f, &LAWS).unwrap();
+            let m = Majorant::build(MajorantSpec::new(kind).with_res([mres.0, mres.1, mres.2]), &f, &LAWS).unwrap();
             for law in LAWS {
                 for seg in m.collect_segments(&ray, t0, t1, law, s0) {
                     for &u in &us {

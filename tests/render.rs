@@ -162,17 +162,28 @@ fn volpath_agrees_with_the_analog_reference_per_pixel() {
 #[test]
 fn every_structure_agrees_with_global_per_pixel() {
     let pixels = 6 * 5 * 3;
-    let mut family = TestFamily::new(0.01, MODELS.len() * 3 * pixels);
+    // Every structure one-stage, and two-stage thinning on the baseline and on method A (its
+    // ratio-tracked shadow rays are a different, thinner estimator, so images must agree too).
+    let variants = [
+        (MajorantKind::GridA, false),
+        (MajorantKind::GridB, false),
+        (MajorantKind::GridBDirect, false),
+        (MajorantKind::Global, true),
+        (MajorantKind::GridA, true),
+    ];
+    let mut family = TestFamily::new(0.01, MODELS.len() * variants.len() * pixels);
     for model in MODELS {
         let base = lit_scene(model, MajorantKind::Global);
         let mut s = settings(IntegratorKind::VolPath, 1024, true);
         let global = render(&base, &s).unwrap();
-        for kind in [MajorantKind::GridA, MajorantKind::GridB, MajorantKind::GridBDirect] {
-            let scene = base.with_majorant(MajorantSpec { kind, res: [5, 7, 6] }).unwrap();
+        for (kind, two_stage) in variants {
+            let spec = MajorantSpec::new(kind).with_res([5, 7, 6]).with_two_stage(two_stage);
+            let scene = base.with_majorant(spec).unwrap();
             s.seed += 1; // independent samples
             let r = render(&scene, &s).unwrap();
             assert_eq!(r.stats.majorant_violations, 0);
-            compare_films(&mut family, &format!("{kind} vs global {}", model.name()), &r.film, &global.film);
+            let what = format!("{kind} two_stage={two_stage} vs global {}", model.name());
+            compare_films(&mut family, &what, &r.film, &global.film);
         }
     }
     family.finish();

@@ -81,6 +81,10 @@ pub struct MediumArgs {
     /// Majorant grid resolution, N or NX,NY,NZ (default: `majorant::DEFAULT_GRID_RES`).
     #[arg(long, default_value = "16", value_parser = parse_res)]
     pub majorant_res: [usize; 3],
+    /// Two-stage thinning: settle tentative collisions against the pointwise age bound before
+    /// looking the density up (same image distribution, fewer lookups): true or false.
+    #[arg(long, default_value_t = crate::majorant::DEFAULT_TWO_STAGE, action = clap::ArgAction::Set)]
+    pub two_stage: bool,
 }
 
 impl MediumArgs {
@@ -123,7 +127,7 @@ impl MediumArgs {
         };
         let field = DensityField::new(bounds, field.scale() * self.scale, field.source().clone())
             .map_err(|e| anyhow::anyhow!("--scale: {e}"))?;
-        let spec = MajorantSpec { kind: self.majorant, res: self.majorant_res };
+        let spec = MajorantSpec { kind: self.majorant, res: self.majorant_res, two_stage: self.two_stage };
         Medium::new(field, self.model, self.first_flight, spec).map_err(anyhow::Error::msg)
     }
 }

@@ -37,7 +37,7 @@ pub fn run(args: BenchFlightsArgs) -> Result<()> {
     let media: Vec<Medium> = MajorantKind::ALL
         .into_iter()
         .map(|kind| {
-            let spec = MajorantSpec { kind, res: args.medium.majorant_res };
+            let spec = MajorantSpec { kind, res: args.medium.majorant_res, two_stage: args.medium.two_stage };
             Medium::new(base.field().clone(), base.model(), base.first_flight(), spec)
                 .map_err(anyhow::Error::msg)
         })

@@ -93,6 +93,9 @@ pub struct QuickOverrides {
     reference_spp: Option<u32>,
 }
 
+/// The method suffix that turns on two-stage thinning.
+pub const TWO_STAGE_SUFFIX: &str = "+two-stage";
+
 /// One method: a label and the structure it builds.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MethodSpec {
@@ -103,16 +106,21 @@ pub struct MethodSpec {
 }
 
 impl MethodSpec {
-    /// Parses `structure`, `structure@N` or `structure@NX,NY,NZ`.
+    /// Parses `structure`, `structure@N` or `structure@NX,NY,NZ`, each optionally followed by
+    /// `+two-stage` (two-stage thinning, [`MajorantSpec::two_stage`]).
     pub fn parse(s: &str) -> Result<Self> {
-        let (kind, res) = match s.split_once('@') {
+        let (base, two_stage) = match s.strip_suffix(TWO_STAGE_SUFFIX) {
+            Some(base) => (base, true),
+            None => (s, false),
+        };
+        let (kind, res) = match base.split_once('@') {
             Some((k, r)) => {
                 (k, Some(crate::cli::args::parse_res(r).map_err(|e| anyhow!("method '{s}': {e}"))?))
             }
-            None => (s, None),
+            None => (base, None),
         };
         let kind: MajorantKind = kind.parse().map_err(|e: String| anyhow!("method '{s}': {e}"))?;
-        let mut spec = MajorantSpec::new(kind);
+        let mut spec = MajorantSpec::new(kind).with_two_stage(two_stage);
         if let Some(res) = res {
             spec.res = res;
         }
@@ -254,6 +262,24 @@ min_slice_seconds = 0.0
         assert_eq!(methods[1].spec.res, [16, 16, 16]);
         let quick = f.run_config(true).unwrap();
         assert_eq!((quick.slices, quick.min_slice_seconds, quick.repeats), (1, 0.0, 2));
+    }
+
+    #[test]
+    fn method_labels_name_structure_resolution_and_two_stage() {
+        let m = MethodSpec::parse("grid-b-direct@8,4,2+two-stage").unwrap();
+        assert_eq!(
+            m.spec,
+            MajorantSpec::new(MajorantKind::GridBDirect).with_res([8, 4, 2]).with_two_stage(true)
+        );
+        assert_eq!(m.label, "grid-b-direct@8,4,2+two-stage");
+        assert_eq!(
+            MethodSpec::parse("global+two-stage").unwrap().spec,
+            MajorantSpec::new(MajorantKind::Global).with_two_stage(true)
+        );
+        assert!(!MethodSpec::parse("grid-a@16").unwrap().spec.two_stage);
+        for bad in ["grid-a+two-stage@16", "grid-a@16+three-stage", "+two-stage"] {
+            assert!(MethodSpec::parse(bad).is_err(), "{bad}");
+        }
     }
 
     #[test]

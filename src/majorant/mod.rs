@@ -118,6 +118,9 @@ impl std::str::FromStr for MajorantKind {
 /// under 10% of the grid's bytes (method B's table included).
 pub const DEFAULT_GRID_RES: [usize; 3] = [16, 16, 16];
 
+/// Whether renders use two-stage thinning unless told otherwise.
+pub const DEFAULT_TWO_STAGE: bool = false;
+
 /// Which structure to build, and at what resolution (ignored by `global`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct MajorantSpec {
@@ -125,12 +128,27 @@ pub struct MajorantSpec {
     pub kind: MajorantKind,
     /// Cells per axis for the grid structures.
     pub res: [usize; 3],
+    /// Two-stage thinning: trackers settle tentative collisions against the pointwise bound
+    /// σ(τ_max, s) before looking τ up (see [`delta_track`](crate::tracking::delta_track) and
+    /// [`ratio_track`](crate::tracking::ratio_track)). Same structure, same tentative
+    /// collisions, same free-flight decisions; fewer lookups where σ depends on the age.
+    pub two_stage: bool,
 }
 
 impl MajorantSpec {
-    /// `kind` at the default resolution.
+    /// `kind` at the default resolution, one-stage (the seed's trackers).
     pub fn new(kind: MajorantKind) -> Self {
-        Self { kind, res: DEFAULT_GRID_RES }
+        Self { kind, res: DEFAULT_GRID_RES, two_stage: false }
+    }
+
+    /// This spec at resolution `res`.
+    pub fn with_res(self, res: [usize; 3]) -> Self {
+        Self { res, ..self }
+    }
+
+    /// This spec with two-stage thinning on or off.
+    pub fn with_two_stage(self, two_stage: bool) -> Self {
+        Self { two_stage, ..self }
     }
 }
 

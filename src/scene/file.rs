@@ -300,16 +300,22 @@ pub struct MajorantSection {
     /// Cells per axis.
     #[serde(default = "majorant_res")]
     pub res: Resolution,
+    /// Two-stage thinning (see `MajorantSpec::two_stage`).
+    #[serde(default = "two_stage")]
+    pub two_stage: bool,
 }
 
 impl Default for MajorantSection {
     fn default() -> Self {
-        Self { structure: grid_a(), res: majorant_res() }
+        Self { structure: grid_a(), res: majorant_res(), two_stage: two_stage() }
     }
 }
 
 fn grid_a() -> String {
     "grid-a".into()
+}
+fn two_stage() -> bool {
+    crate::majorant::DEFAULT_TWO_STAGE
 }
 fn majorant_res() -> Resolution {
     Resolution::Axes(DEFAULT_GRID_RES)
@@ -508,7 +514,7 @@ impl MediumSection {
         };
         let first_flight = parse::<FirstFlight>("first_flight", &self.first_flight)?;
         let kind = parse::<MajorantKind>("[medium.majorant] structure", &self.majorant.structure)?;
-        let spec = MajorantSpec { kind, res: self.majorant.res.axes() };
+        let spec = MajorantSpec { kind, res: self.majorant.res.axes(), two_stage: self.majorant.two_stage };
         Medium::new(field, model, first_flight, spec).map_err(anyhow::Error::msg)
     }
 }

@@ -24,12 +24,17 @@ pub enum FlightEvent {
 
 /// Samples the first real collision of the flight `span` (age `s_offset + t` at parameter t).
 ///
+/// With `TWO_STAGE`, a tentative collision whose acceptance threshold u·σ̄ already exceeds the
+/// pointwise bound σ(τ_max, s) ≥ σ is rejected without looking τ up: the decision is the one a
+/// lookup would have given (u·σ̄ ≥ bound ≥ σ), from the same random number, so both modes
+/// return the same event for the same sampler state and differ only in lookups.
+///
 /// Conditional on the ray and the offset, the hazard h(t) = σ(τ(x(t)), s_offset + t) is a fixed
 /// function of t, so the first collision is the first arrival of an inhomogeneous Poisson
 /// process and thinning a majorant process σ̄(t) ≥ h(t) is exact, whatever σ̄ looks like as
 /// long as it is fixed before sampling (it may depend on the offset and the cell layout).
 #[inline]
-pub fn delta_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
+pub fn delta_track<const TWO_STAGE: bool, L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
     law: L,
     field: &F,
     majorant: &M,
@@ -39,9 +44,14 @@ pub fn delta_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
 ) -> FlightEvent {
     stats.flights += 1;
     let mut event = FlightEvent::Escaped;
-    for_each_tentative_collision(law, field, majorant, span, sampler, stats, |c, sampler, stats| {
-        // Accept as real with probability σ/σ̄.
-        if sampler.next_f32() * c.sigma_maj < c.sigma {
+    for_each_tentative_collision(law, field, majorant, span, sampler, stats, |c, probe, sampler, stats| {
+        // Accept as real with probability σ/σ̄: real iff u·σ̄ < σ.
+        let threshold = sampler.next_f32() * c.sigma_maj;
+        if TWO_STAGE && threshold >= probe.age_bound(&c) {
+            stats.null_collisions += 1;
+            return Control::Continue;
+        }
+        if threshold < probe.sigma(&c, c.sigma_maj, stats) {
             stats.real_collisions += 1;
             event = FlightEvent::Collision { t: c.t, s: c.s };
             Control::Stop

@@ -37,6 +37,7 @@ pub struct Medium {
     model: FreePathModel,
     first_flight: FirstFlight,
     majorant: Majorant,
+    two_stage: bool,
 }
 
 impl Medium {
@@ -51,7 +52,7 @@ impl Medium {
         model.validate(first_flight)?;
         let laws = [model.scatter_law(), model.first_flight_law(first_flight)];
         let majorant = Majorant::build(spec, &field, &laws).map_err(|e: MajorantError| e.to_string())?;
-        Ok(Self { field, model, first_flight, majorant })
+        Ok(Self { field, model, first_flight, majorant, two_stage: spec.two_stage })
     }
 
     /// The density field.
@@ -72,6 +73,11 @@ impl Medium {
     /// The majorant structure.
     pub fn majorant(&self) -> &Majorant {
         &self.majorant
+    }
+
+    /// Whether the trackers use two-stage thinning ([`MajorantSpec::two_stage`]).
+    pub fn two_stage(&self) -> bool {
+        self.two_stage
     }
 
     /// The law and age offset (age = offset + t) of a flight along `ray` that starts as
@@ -111,7 +117,11 @@ impl Medium {
             return FlightEvent::Escaped;
         };
         dispatch_law!(law, l => dispatch_field!(&self.field, f => dispatch_majorant!(&self.majorant, m =>
-            delta_track(l, &f, m, &span, sampler, stats))))
+        if self.two_stage {
+            delta_track::<true, _, _, _>(l, &f, m, &span, sampler, stats)
+        } else {
+            delta_track::<false, _, _, _>(l, &f, m, &span, sampler, stats)
+        })))
     }
 
     /// Estimates by ratio tracking the transmittance along `ray` up to `t_max`.
@@ -128,6 +138,10 @@ impl Medium {
             return 1.0;
         };
         dispatch_law!(law, l => dispatch_field!(&self.field, f => dispatch_majorant!(&self.majorant, m =>
-            ratio_track(l, &f, m, &span, sampler, stats))))
+        if self.two_stage {
+            ratio_track::<true, _, _, _>(l, &f, m, &span, sampler, stats)
+        } else {
+            ratio_track::<false, _, _, _>(l, &f, m, &span, sampler, stats)
+        })))
     }
 }

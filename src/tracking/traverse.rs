@@ -1,8 +1,10 @@
 //! The one traversal every tracker shares: sample the tentative collisions of the majorant
 //! process along a ray, segment by segment, and hand each to a callback (pbrt-v4's
 //! `SampleT_maj`, in Rust). Delta tracking accepts or rejects them; ratio tracking multiplies
-//! its weight. Counting lookups, tentative collisions, segments and majorant violations lives
-//! here, once.
+//! its weight. The callback decides whether a tentative collision needs σ at all: it gets a
+//! [`Probe`] that looks the density up on demand, so a tracker that can settle a collision from
+//! a bound alone (two-stage thinning) skips the lookup. Counting lookups, tentative collisions,
+//! segments and majorant violations lives here and in the probe, once.
 
 use crate::density::TauField;
 use crate::free_path::ExtinctionLaw;
@@ -33,10 +35,40 @@ pub struct TentativeCollision {
     pub t: f32,
     /// Age s = s_offset + t.
     pub s: f32,
-    /// σ(τ(x(t)), s) there.
-    pub sigma: f32,
-    /// The segment's majorant σ̄ ≥ σ.
+    /// The segment's majorant σ̄ ≥ σ: the rate of the process that produced this point.
     pub sigma_maj: f32,
+    /// The largest τ on the segment, for the pointwise bound [`Probe::age_bound`].
+    pub tau_max: f32,
+}
+
+/// Evaluates σ at tentative collisions of one flight, on demand.
+pub struct Probe<'a, L, F> {
+    law: L,
+    field: &'a F,
+    ray: Ray,
+}
+
+impl<L: ExtinctionLaw, F: TauField> Probe<'_, L, F> {
+    /// σ(τ(x(t)), s) at `c`: one density lookup. `bound` is the majorant the caller thins
+    /// against; σ above it is counted as a violation.
+    #[inline(always)]
+    pub fn sigma(&self, c: &TentativeCollision, bound: f32, stats: &mut TrackStats) -> f32 {
+        stats.lookups += 1;
+        let sigma = self.law.sigma(self.field.tau(self.ray.at(c.t)), c.s);
+        if sigma > bound {
+            stats.majorant_violations += 1;
+        }
+        sigma
+    }
+
+    /// σ(τ_max, s) at `c` (rounding guard included), never above the segment's σ̄: a bound on
+    /// σ at this very point that needs no lookup, since every law is non-decreasing in τ. It is
+    /// much tighter than σ̄ where the age dependence is strong (σ ≈ τ² s just after a
+    /// scattering under `gamma2`), which is where age-free majorants waste their lookups.
+    #[inline(always)]
+    pub fn age_bound(&self, c: &TentativeCollision) -> f32 {
+        self.law.bound(c.tau_max, c.s, c.s).min(c.sigma_maj)
+    }
 }
 
 /// Whether the traversal goes on after a tentative collision.
@@ -69,9 +101,10 @@ where
     L: ExtinctionLaw,
     F: TauField,
     M: MajorantStructure,
-    C: FnMut(TentativeCollision, &mut Sampler, &mut TrackStats) -> Control,
+    C: FnMut(TentativeCollision, &Probe<'_, L, F>, &mut Sampler, &mut TrackStats) -> Control,
 {
     let FlightSpan { ray, s_offset, .. } = *span;
+    let probe = Probe { law, field, ray };
     let mut depth = sample_exp1(sampler);
     for seg in majorant.segments(&ray, span.t_min, span.t_max, law, s_offset) {
         stats.segments += 1;
@@ -89,14 +122,9 @@ where
             }
             t += depth / seg.sigma_maj;
             stats.tentative_collisions += 1;
-            stats.lookups += 1;
-            let s = s_offset + t;
-            let sigma = law.sigma(field.tau(ray.at(t)), s);
-            if sigma > seg.sigma_maj {
-                stats.majorant_violations += 1;
-            }
-            let event = TentativeCollision { t, s, sigma, sigma_maj: seg.sigma_maj };
-            if on_collision(event, sampler, stats) == Control::Stop {
+            let event =
+                TentativeCollision { t, s: s_offset + t, sigma_maj: seg.sigma_maj, tau_max: seg.tau_max };
+            if on_collision(event, &probe, sampler, stats) == Control::Stop {
                 return true;
             }
             depth = sample_exp1(sampler);

@@ -15,7 +15,19 @@ pub const MODELS: [FreePathModel; 3] =
 /// A medium over `field` with a structure of kind `kind` at a resolution that is *not* aligned
 /// with the density grid (so cells straddle voxels, the harder case for bounds).
 pub fn medium(field: &DensityField, model: FreePathModel, ff: FirstFlight, kind: MajorantKind) -> Medium {
-    Medium::new(field.clone(), model, ff, MajorantSpec { kind, res: [5, 7, 6] }).unwrap()
+    staged_medium(field, model, ff, kind, false)
+}
+
+/// [`medium`] with two-stage thinning on or off.
+pub fn staged_medium(
+    field: &DensityField,
+    model: FreePathModel,
+    ff: FirstFlight,
+    kind: MajorantKind,
+    two_stage: bool,
+) -> Medium {
+    let spec = MajorantSpec::new(kind).with_res([5, 7, 6]).with_two_stage(two_stage);
+    Medium::new(field.clone(), model, ff, spec).unwrap()
 }
 
 /// A small, contrasted octave-noise field (E = 3, K = 6) over a non-unit box.
