@@ -31,6 +31,9 @@ pub struct RenderArgs {
     /// Majorant grid resolution, N or NX,NY,NZ.
     #[arg(long, value_parser = parse_res)]
     pub majorant_res: Option<[usize; 3]>,
+    /// Two-stage thinning, true or false (fewer lookups, same image distribution).
+    #[arg(long)]
+    pub two_stage: Option<bool>,
     /// Image size WIDTHxHEIGHT.
     #[arg(long, value_parser = parse_image_size)]
     pub res: Option<(u32, u32)>,
@@ -74,6 +77,9 @@ fn build(args: &RenderArgs) -> Result<LoadedScene> {
     };
     if let Some(kind) = args.majorant {
         file.medium.majorant.structure = kind.name().into();
+    }
+    if let Some(two_stage) = args.two_stage {
+        file.medium.majorant.two_stage = two_stage;
     }
     if let Some(res) = args.majorant_res {
         file.medium.majorant.res = Resolution::Axes(res);
@@ -120,12 +126,13 @@ pub fn run(args: RenderArgs) -> Result<()> {
     settings.progress = !args.quiet;
     let scene = &loaded.scene;
     eprintln!(
-        "rendering {}x{}, {} free paths, first flight {}, majorant {} ({} bytes), integrator {}, {}",
+        "rendering {}x{}, {} free paths, first flight {}, majorant {}{} ({} bytes), integrator {}, {}",
         scene.camera.width,
         scene.camera.height,
         scene.medium.model().name(),
         scene.medium.first_flight().name(),
         scene.medium.majorant().kind(),
+        if scene.medium.two_stage() { " two-stage" } else { "" },
         scene.medium.majorant().bytes(),
         settings.integrator.name(),
         match settings.stop {
