@@ -62,6 +62,9 @@ pub struct RunConfig {
     /// The method that renders the reference.
     #[serde(default = "reference")]
     pub reference: String,
+    /// The integrator, `volpath` or `analog`, replacing the scene's (None: the scene's).
+    #[serde(default)]
+    pub integrator: Option<String>,
     /// Plots to draw: `paths-vs-time`, `convergence`, `speedup-heatmap`, `speedup-lines`,
     /// `speedup-bars`, `resolution`.
     #[serde(default)]
@@ -169,6 +172,9 @@ impl ExperimentFile {
         if r.e.is_empty() != r.k.is_empty() {
             bail!("E and K sweep together: give both or neither");
         }
+        if let Some(name) = &r.integrator {
+            name.parse::<crate::integrator::IntegratorKind>().map_err(|e| anyhow!("integrator: {e}"))?;
+        }
         for p in &r.plots {
             if !PLOTS.contains(&p.as_str()) {
                 bail!("unknown plot '{p}' (expected one of {})", PLOTS.join(", "));
@@ -214,6 +220,9 @@ impl RunConfig {
             | CameraSection::Orthographic { width, height, .. } => {
                 (*width, *height) = (self.width, self.height);
             }
+        }
+        if let Some(name) = &self.integrator {
+            f.render.integrator = name.clone();
         }
         if let Some((e_new, k_new)) = point {
             match &mut f.medium.density {
@@ -292,6 +301,7 @@ min_slice_seconds = 0.0
             (r#"methods = ["global", "grid-a@16"]"#, r#"methods = ["global", "grid-z"]"#, "grid-z"),
             ("K = [5.0]", "", "E and K"),
             (r#"plots = ["speedup-lines"]"#, r#"plots = ["pie"]"#, "unknown plot"),
+            ("repeats = 2", "repeats = 2\nintegrator = \"bdpt\"", "unknown integrator 'bdpt'"),
         ];
         for (from, to, want) in cases {
             let text = BASE.replacen(from, to, 1);
