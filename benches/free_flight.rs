@@ -1,7 +1,8 @@
 //! Free-flight sampling throughput per majorant structure on the seed's medium (E = 10,
 //! K = 10 octave noise, 128³, trilinear, gamma2, reciprocal first flights): criterion times a
 //! batch of flights from `tracking::workload` (half from inside after a scattering, half
-//! camera-like from outside), and the density lookups per flight are printed beside it.
+//! camera-like from outside), and the density lookups per flight are printed beside it. Each
+//! structure runs one-stage and with two-stage thinning (`+two-stage`).
 //!
 //! `cargo bench --bench free_flight` (flights/s = batch / time per iteration).
 
@@ -22,17 +23,18 @@ fn free_flights(c: &mut Criterion) {
     let work = flight_workload(bounds, BATCH, 42);
     let mut group = c.benchmark_group("free_flight_seed_E10_K10");
     group.throughput(Throughput::Elements(BATCH as u64));
-    for kind in MajorantKind::ALL {
+    for (kind, two_stage) in MajorantKind::ALL.into_iter().flat_map(|k| [(k, false), (k, true)]) {
+        let name = format!("{}{}", kind.name(), if two_stage { "+two-stage" } else { "" });
         let m = Medium::new(
             field.clone(),
             FreePathModel::Gamma2,
             FirstFlight::Reciprocal,
-            MajorantSpec::new(kind),
+            MajorantSpec::new(kind).with_two_stage(two_stage),
         )
         .expect("medium");
         let mut stats = TrackStats::default();
         let mut round = 0u64;
-        group.bench_function(BenchmarkId::from_parameter(kind.name()), |b| {
+        group.bench_function(BenchmarkId::from_parameter(&name), |b| {
             b.iter(|| {
                 round += 1;
                 for (i, f) in work.iter().enumerate() {
@@ -42,8 +44,7 @@ fn free_flights(c: &mut Criterion) {
             })
         });
         eprintln!(
-            "{}: {:.3} lookups/flight, {:.3} nulls/flight, {:.2} segments/flight, {} violations",
-            kind.name(),
+            "{name}: {:.3} lookups/flight, {:.3} nulls/flight, {:.2} segments/flight, {} violations",
             stats.lookups as f64 / stats.flights.max(1) as f64,
             stats.nulls_per_flight(),
             stats.segments as f64 / stats.flights.max(1) as f64,
