@@ -162,31 +162,42 @@ fn volpath_agrees_with_the_analog_reference_per_pixel() {
 #[test]
 fn every_structure_agrees_with_global_per_pixel() {
     let pixels = 6 * 5 * 3;
-    // Every structure one-stage, and two-stage thinning on the baseline and on method A (its
-    // ratio-tracked shadow rays are a different, thinner estimator, so images must agree too).
-    let variants = [
-        (MajorantKind::GridA, false),
-        (MajorantKind::GridB, false),
-        (MajorantKind::GridBDirect, false),
-        (MajorantKind::Global, true),
-        (MajorantKind::GridA, true),
-    ];
-    let mut family = TestFamily::new(0.01, MODELS.len() * variants.len() * pixels);
+    let mut family = TestFamily::new(0.01, MODELS.len() * 3 * pixels);
     for model in MODELS {
         let base = lit_scene(model, MajorantKind::Global);
         let mut s = settings(IntegratorKind::VolPath, 1024, true);
         let global = render(&base, &s).unwrap();
-        for (kind, two_stage) in variants {
-            let spec = MajorantSpec::new(kind).with_res([5, 7, 6]).with_two_stage(two_stage);
-            let scene = base.with_majorant(spec).unwrap();
+        for kind in [MajorantKind::GridA, MajorantKind::GridB, MajorantKind::GridBDirect] {
+            let scene = base.with_majorant(MajorantSpec::new(kind).with_res([5, 7, 6])).unwrap();
             s.seed += 1; // independent samples
             let r = render(&scene, &s).unwrap();
             assert_eq!(r.stats.majorant_violations, 0);
-            let what = format!("{kind} two_stage={two_stage} vs global {}", model.name());
-            compare_films(&mut family, &what, &r.film, &global.film);
+            compare_films(&mut family, &format!("{kind} vs global {}", model.name()), &r.film, &global.film);
         }
     }
     family.finish();
+}
+
+/// Two-stage thinning only skips lookups whose outcome the bound already decides, from the same
+/// random numbers: whole images must come out bit-identical, with fewer lookups.
+#[test]
+fn two_stage_renders_the_same_image_bit_for_bit() {
+    for model in MODELS {
+        for kind in MajorantKind::ALL {
+            let base = lit_scene(model, kind);
+            let one = base.with_majorant(MajorantSpec::new(kind).with_res([5, 7, 6])).unwrap();
+            let two =
+                base.with_majorant(MajorantSpec::new(kind).with_res([5, 7, 6]).with_two_stage(true)).unwrap();
+            let s = settings(IntegratorKind::VolPath, 256, true);
+            let (r1, r2) = (render(&one, &s).unwrap(), render(&two, &s).unwrap());
+            assert_eq!(r1.film.pixels, r2.film.pixels, "{kind} {}", model.name());
+            assert_eq!(r1.stats.tentative_collisions, r2.stats.tentative_collisions);
+            assert!(r2.stats.lookups <= r1.stats.lookups);
+            if model != kiri::free_path::FreePathModel::Exponential {
+                assert!(r2.stats.lookups < r1.stats.lookups, "{kind} {}: no lookup skipped", model.name());
+            }
+        }
+    }
 }
 
 #[test]

@@ -8,7 +8,7 @@ use kiri::sampler::Sampler;
 use kiri::stats::{MeanVar, TestFamily, z_test};
 use kiri::tracking::TrackStats;
 
-use crate::common::{self, MODELS, reference::OpticalDepth, staged_medium, starts, test_box, test_rays};
+use crate::common::{self, MODELS, medium, reference::OpticalDepth, starts, test_box, test_rays};
 
 const N: u64 = 20_000;
 
@@ -20,13 +20,13 @@ fn ratio_tracking_matches_closed_forms_and_quadrature() {
         ("trilinear", common::noise_field(Lookup::Trilinear)),
     ];
     let rays = test_rays();
-    let cases = fields.len() * MODELS.len() * MajorantKind::ALL.len() * 2 * rays.len() * starts().len();
+    let cases = fields.len() * MODELS.len() * MajorantKind::ALL.len() * rays.len() * starts().len();
     let mut family = TestFamily::new(0.01, cases);
     let mut i = 0;
     for (name, field) in &fields {
         for model in MODELS {
-            for (kind, two_stage) in MajorantKind::ALL.into_iter().flat_map(|k| [(k, false), (k, true)]) {
-                let m = staged_medium(field, model, FirstFlight::Reciprocal, kind, two_stage);
+            for kind in MajorantKind::ALL {
+                let m = medium(field, model, FirstFlight::Reciprocal, kind);
                 for (r, ray) in rays.iter().enumerate() {
                     for start in starts() {
                         i += 1;
@@ -47,7 +47,7 @@ fn ratio_tracking_matches_closed_forms_and_quadrature() {
                         let p = z_test(est.mean(), est.std_error(), expected);
                         family.check(
                             &format!(
-                                "{name} {} {kind} two_stage={two_stage} ray{r} {start:?}: T̂={:.5} T={expected:.5}",
+                                "{name} {} {kind} ray{r} {start:?}: T̂={:.5} T={expected:.5}",
                                 model.name(),
                                 est.mean()
                             ),

@@ -81,8 +81,8 @@ pub struct MediumArgs {
     /// Majorant grid resolution, N or NX,NY,NZ (default: `majorant::DEFAULT_GRID_RES`).
     #[arg(long, default_value = "16", value_parser = parse_res)]
     pub majorant_res: [usize; 3],
-    /// Two-stage thinning: settle tentative collisions against the pointwise age bound before
-    /// looking the density up (same image distribution, fewer lookups): true or false.
+    /// Two-stage thinning of free flights: settle tentative collisions against the pointwise age
+    /// bound before looking the density up (same results bit for bit, fewer lookups): true or false.
     #[arg(long, default_value_t = crate::majorant::DEFAULT_TWO_STAGE, action = clap::ArgAction::Set)]
     pub two_stage: bool,
 }

@@ -31,7 +31,7 @@ pub struct RenderArgs {
     /// Majorant grid resolution, N or NX,NY,NZ.
     #[arg(long, value_parser = parse_res)]
     pub majorant_res: Option<[usize; 3]>,
-    /// Two-stage thinning, true or false (fewer lookups, same image distribution).
+    /// Two-stage thinning of free flights, true or false (fewer lookups, the same image bit for bit).
     #[arg(long)]
     pub two_stage: Option<bool>,
     /// Image size WIDTHxHEIGHT.

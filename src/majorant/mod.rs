@@ -128,10 +128,11 @@ pub struct MajorantSpec {
     pub kind: MajorantKind,
     /// Cells per axis for the grid structures.
     pub res: [usize; 3],
-    /// Two-stage thinning: trackers settle tentative collisions against the pointwise bound
-    /// σ(τ_max, s) before looking τ up (see [`delta_track`](crate::tracking::delta_track) and
-    /// [`ratio_track`](crate::tracking::ratio_track)). Same structure, same tentative
-    /// collisions, same free-flight decisions; fewer lookups where σ depends on the age.
+    /// Two-stage thinning of free flights: delta tracking settles a tentative collision against
+    /// the pointwise bound σ(τ_max, s) before looking τ up (see
+    /// [`delta_track`](crate::tracking::delta_track)). Same random numbers, same decisions, so
+    /// the same image bit for bit; fewer lookups where σ depends on the age. Shadow rays are
+    /// unaffected (see [`ratio_track`](crate::tracking::ratio_track) for why).
     pub two_stage: bool,
 }
 

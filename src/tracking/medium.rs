@@ -75,7 +75,7 @@ impl Medium {
         &self.majorant
     }
 
-    /// Whether the trackers use two-stage thinning ([`MajorantSpec::two_stage`]).
+    /// Whether free flights use two-stage thinning ([`MajorantSpec::two_stage`]).
     pub fn two_stage(&self) -> bool {
         self.two_stage
     }
@@ -138,10 +138,6 @@ impl Medium {
             return 1.0;
         };
         dispatch_law!(law, l => dispatch_field!(&self.field, f => dispatch_majorant!(&self.majorant, m =>
-        if self.two_stage {
-            ratio_track::<true, _, _, _>(l, &f, m, &span, sampler, stats)
-        } else {
-            ratio_track::<false, _, _, _>(l, &f, m, &span, sampler, stats)
-        })))
+            ratio_track(l, &f, m, &span, sampler, stats))))
     }
 }

@@ -12,28 +12,23 @@ use super::traverse::{Control, FlightSpan, for_each_tentative_collision};
 pub const RR_THRESHOLD: f32 = 0.05;
 /// Probability that the roulette ends the estimate.
 pub const RR_KILL: f32 = 0.75;
-/// Two-stage ratio tracking thins a tentative collision only where the pointwise bound is
-/// below this fraction of σ̄.
-pub const TWO_STAGE_BELOW: f32 = 0.9;
 
 /// Estimates the transmittance over the flight `span` (age `s_offset + t` at parameter t): T̂ = Π (1 − σ(xᵢ, sᵢ)/σ̄ᵢ) over the tentative collisions of the majorant
 /// process. Unbiased for any majorant; if a bound ever fails the weight can turn negative,
 /// which stays unbiased (it is counted as a violation all the same).
 ///
-/// With `TWO_STAGE`, the majorant process is first thinned, without lookups, down to the
-/// pointwise bound μ(t) = σ(τ_max, s(t)) wherever that is below [`TWO_STAGE_BELOW`]·σ̄: a point
-/// survives with probability μ/σ̄, the survivors form a Poisson process of rate μ ≥ σ, and ratio
-/// tracking over them (weight factor 1 − σ/μ) is unbiased by the same argument as over σ̄. Only
-/// survivors are looked up. Where μ is close to σ̄ the thinning would cost a random number and
-/// save little, so there the point is used as is; which rate applies is decided by (t, s)
-/// alone, before any random number, so the rate is a fixed function of t as the argument needs.
+/// There is no two-stage variant: the weight needs σ at every point. (Thinning the points
+/// first, without lookups, down to the pointwise bound μ = σ(τ_max, s) and weighting the
+/// survivors by 1 − σ/μ is unbiased too, and was tried: it saved lookups but its tighter
+/// majorant made the estimates noisier — 2–8 % more pixel variance in the seed's medium — for
+/// no measurable gain in time.)
 ///
 /// Once the weight falls below [`RR_THRESHOLD`], Russian roulette ends the estimate with
 /// probability [`RR_KILL`] and otherwise divides the weight by 1 − [`RR_KILL`] (pbrt-v4's
 /// choice): still unbiased, and a shadow ray through a dense medium stops after a few mean
 /// free paths instead of counting every tentative collision to the boundary.
 #[inline]
-pub fn ratio_track<const TWO_STAGE: bool, L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
+pub fn ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
     law: L,
     field: &F,
     majorant: &M,
@@ -45,17 +40,7 @@ pub fn ratio_track<const TWO_STAGE: bool, L: ExtinctionLaw, F: TauField, M: Majo
     let mut weight = 1.0f32;
     for_each_tentative_collision(law, field, majorant, span, sampler, stats, |c, probe, sampler, stats| {
         stats.null_collisions += 1;
-        let mut rate = c.sigma_maj;
-        if TWO_STAGE {
-            let bound = probe.age_bound(&c);
-            if bound < TWO_STAGE_BELOW * c.sigma_maj {
-                if sampler.next_f32() * c.sigma_maj >= bound {
-                    return Control::Continue;
-                }
-                rate = bound;
-            }
-        }
-        weight *= 1.0 - probe.sigma(&c, rate, stats) / rate;
+        weight *= 1.0 - probe.sigma(&c, c.sigma_maj, stats) / c.sigma_maj;
         if weight.abs() < RR_THRESHOLD {
             if sampler.next_f32() < RR_KILL {
                 weight = 0.0;
