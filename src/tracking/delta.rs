@@ -51,7 +51,7 @@ pub fn delta_track<const TWO_STAGE: bool, L: ExtinctionLaw, F: TauField, M: Majo
             stats.null_collisions += 1;
             return Control::Continue;
         }
-        if threshold < probe.sigma(&c, c.sigma_maj, stats) {
+        if threshold < probe.sigma(&c, stats) {
             stats.real_collisions += 1;
             event = FlightEvent::Collision { t: c.t, s: c.s };
             Control::Stop

@@ -40,7 +40,7 @@ pub fn ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
     let mut weight = 1.0f32;
     for_each_tentative_collision(law, field, majorant, span, sampler, stats, |c, probe, sampler, stats| {
         stats.null_collisions += 1;
-        weight *= 1.0 - probe.sigma(&c, c.sigma_maj, stats) / c.sigma_maj;
+        weight *= 1.0 - probe.sigma(&c, stats) / c.sigma_maj;
         if weight.abs() < RR_THRESHOLD {
             if sampler.next_f32() < RR_KILL {
                 weight = 0.0;

@@ -49,13 +49,13 @@ pub struct Probe<'a, L, F> {
 }
 
 impl<L: ExtinctionLaw, F: TauField> Probe<'_, L, F> {
-    /// σ(τ(x(t)), s) at `c`: one density lookup. `bound` is the majorant the caller thins
-    /// against; σ above it is counted as a violation.
+    /// σ(τ(x(t)), s) at `c`: one density lookup; σ above the segment's σ̄ is counted as a
+    /// violation.
     #[inline(always)]
-    pub fn sigma(&self, c: &TentativeCollision, bound: f32, stats: &mut TrackStats) -> f32 {
+    pub fn sigma(&self, c: &TentativeCollision, stats: &mut TrackStats) -> f32 {
         stats.lookups += 1;
         let sigma = self.law.sigma(self.field.tau(self.ray.at(c.t)), c.s);
-        if sigma > bound {
+        if sigma > c.sigma_maj {
             stats.majorant_violations += 1;
         }
         sigma
