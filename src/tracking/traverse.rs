@@ -3,8 +3,8 @@
 //! `SampleT_maj`, in Rust). Delta tracking accepts or rejects them; ratio tracking multiplies
 //! its weight. The callback decides whether a tentative collision needs σ at all: it gets a
 //! [`Probe`] that looks the density up on demand, so a tracker that can settle a collision from
-//! a bound alone (two-stage delta tracking) skips the lookup. Counting lookups, tentative collisions,
-//! segments and majorant violations lives here and in the probe, once.
+//! a bound alone (two-stage delta tracking) skips the lookup. Counting lookups, tentative
+//! collisions, segments and majorant violations lives here and in the probe, once.
 
 use crate::density::TauField;
 use crate::free_path::ExtinctionLaw;
