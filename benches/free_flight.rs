@@ -1,6 +1,6 @@
 //! Free-flight sampling throughput per majorant structure on the seed's medium (E = 10,
 //! K = 10 octave noise, 128³, trilinear, gamma2, reciprocal first flights): criterion times a
-//! batch of flights from `tracking::workload` (half from inside after a scattering, half
+//! batch of flights from `experiment::workload` (half from inside after a scattering, half
 //! camera-like from outside), and the density lookups per flight are printed beside it. Each
 //! structure runs one-stage and with two-stage thinning (`+two-stage`).
 //!
@@ -8,12 +8,12 @@
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use kiri::density::{Lookup, OctaveMedium};
+use kiri::experiment::workload::flight_workload;
 use kiri::free_path::{FirstFlight, FreePathModel};
 use kiri::geometry::{Aabb, Vec3};
 use kiri::majorant::{MajorantKind, MajorantSpec};
 use kiri::sampler::Sampler;
-use kiri::tracking::workload::flight_workload;
-use kiri::tracking::{Medium, TrackStats};
+use kiri::tracking::{Medium, TrackStats, TrackingOptions};
 
 const BATCH: usize = 20_000;
 
@@ -24,14 +24,15 @@ fn free_flights(c: &mut Criterion) {
     let mut group = c.benchmark_group("free_flight_seed_E10_K10");
     group.throughput(Throughput::Elements(BATCH as u64));
     for (kind, two_stage) in MajorantKind::ALL.into_iter().flat_map(|k| [(k, false), (k, true)]) {
-        let name = format!("{}{}", kind.name(), if two_stage { "+two-stage" } else { "" });
+        let name = format!("{}{}", kind, if two_stage { "+two-stage" } else { "" });
         let m = Medium::new(
             field.clone(),
             FreePathModel::Gamma2,
             FirstFlight::Reciprocal,
-            MajorantSpec::new(kind).with_two_stage(two_stage),
+            MajorantSpec::new(kind),
         )
-        .expect("medium");
+        .expect("medium")
+        .with_tracking(TrackingOptions { two_stage });
         let mut stats = TrackStats::default();
         let mut round = 0u64;
         group.bench_function(BenchmarkId::from_parameter(&name), |b| {

@@ -10,6 +10,47 @@ pub const MAX_IMAGE_SIDE: u32 = 16_384;
 /// fit a workstation's memory and the render would abort instead of failing clearly.
 pub const MAX_PIXELS: u64 = 1 << 26;
 
+/// What makes a camera request degenerate.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum CameraError {
+    /// NaN or infinite origin, target or up.
+    #[error("camera origin, target and up must be finite")]
+    NotFinite,
+    /// A side of the image is 0 or absurdly large.
+    #[error("image size {width}x{height} is invalid: each side must be 1 to {MAX_IMAGE_SIDE}")]
+    ImageSide {
+        /// Width asked for.
+        width: u32,
+        /// Height asked for.
+        height: u32,
+    },
+    /// More pixels than a film can hold.
+    #[error("image size {width}x{height} is too large: at most {MAX_PIXELS} pixels")]
+    TooManyPixels {
+        /// Width asked for.
+        width: u32,
+        /// Height asked for.
+        height: u32,
+    },
+    /// No view direction.
+    #[error("camera origin and target coincide at {0}")]
+    OriginIsTarget(Vec3),
+    /// Up cannot orient the image.
+    #[error("camera up {up} is zero or parallel to the view direction {forward}")]
+    BadUp {
+        /// The up vector given.
+        up: Vec3,
+        /// The view direction.
+        forward: Vec3,
+    },
+    /// Field of view outside (0°, 180°).
+    #[error("camera fov must be in (0, 180) degrees, got {0}")]
+    Fov(f32),
+    /// Orthographic view width not finite and positive.
+    #[error("orthographic view width must be finite and > 0, got {0}")]
+    ViewWidth(f32),
+}
+
 /// The projection.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Projection {
@@ -50,26 +91,24 @@ impl Camera {
         projection: Projection,
         width: u32,
         height: u32,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, CameraError> {
         if !(origin.is_finite() && target.is_finite() && up.is_finite()) {
-            return Err("camera origin, target and up must be finite".into());
+            return Err(CameraError::NotFinite);
         }
         if !(1..=MAX_IMAGE_SIDE).contains(&width) || !(1..=MAX_IMAGE_SIDE).contains(&height) {
-            return Err(format!(
-                "image size {width}x{height} is invalid: each side must be 1 to {MAX_IMAGE_SIDE}"
-            ));
+            return Err(CameraError::ImageSide { width, height });
         }
         if width as u64 * height as u64 > MAX_PIXELS {
-            return Err(format!("image size {width}x{height} is too large: at most {MAX_PIXELS} pixels"));
+            return Err(CameraError::TooManyPixels { width, height });
         }
         let dir = target - origin;
         if dir.length_squared() <= 1e-20 {
-            return Err(format!("camera origin and target coincide at {origin}"));
+            return Err(CameraError::OriginIsTarget(origin));
         }
         let forward = dir.normalize();
         let right = forward.cross(up);
         if right.length_squared() <= 1e-12 * up.length_squared().max(1e-30) || up.length_squared() == 0.0 {
-            return Err(format!("camera up {up} is zero or parallel to the view direction {forward}"));
+            return Err(CameraError::BadUp { up, forward });
         }
         let right = right.normalize();
         let true_up = right.cross(forward);
@@ -77,13 +116,13 @@ impl Camera {
         let half_w = match projection {
             Projection::Perspective { fov_deg } => {
                 if !(fov_deg > 0.0 && fov_deg < 180.0) {
-                    return Err(format!("camera fov must be in (0, 180) degrees, got {fov_deg}"));
+                    return Err(CameraError::Fov(fov_deg));
                 }
                 (0.5 * fov_deg.to_radians()).tan()
             }
             Projection::Orthographic { view_width } => {
                 if !(view_width.is_finite() && view_width > 0.0) {
-                    return Err(format!("orthographic view width must be finite and > 0, got {view_width}"));
+                    return Err(CameraError::ViewWidth(view_width));
                 }
                 0.5 * view_width
             }
@@ -162,16 +201,42 @@ mod tests {
     #[test]
     fn degenerate_cameras_are_rejected() {
         let p = Projection::Perspective { fov_deg: 40.0 };
-        assert!(Camera::look_at(Vec3::ONE, Vec3::ONE, Vec3::Y, p, 8, 8).unwrap_err().contains("coincide"));
-        assert!(Camera::look_at(Vec3::Y, Vec3::ZERO, Vec3::Y, p, 8, 8).unwrap_err().contains("parallel"));
-        assert!(Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::ZERO, p, 8, 8).unwrap_err().contains("parallel"));
-        assert!(Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, p, 0, 8).unwrap_err().contains("image size"));
+        assert!(
+            Camera::look_at(Vec3::ONE, Vec3::ONE, Vec3::Y, p, 8, 8)
+                .unwrap_err()
+                .to_string()
+                .contains("coincide")
+        );
+        assert!(
+            Camera::look_at(Vec3::Y, Vec3::ZERO, Vec3::Y, p, 8, 8)
+                .unwrap_err()
+                .to_string()
+                .contains("parallel")
+        );
+        assert!(
+            Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::ZERO, p, 8, 8)
+                .unwrap_err()
+                .to_string()
+                .contains("parallel")
+        );
+        assert!(
+            Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, p, 0, 8)
+                .unwrap_err()
+                .to_string()
+                .contains("image size")
+        );
         assert!(
             Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, p, 16_384, 16_384)
                 .unwrap_err()
+                .to_string()
                 .contains("too large")
         );
         let bad_fov = Projection::Perspective { fov_deg: 180.0 };
-        assert!(Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, bad_fov, 8, 8).unwrap_err().contains("fov"));
+        assert!(
+            Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, bad_fov, 8, 8)
+                .unwrap_err()
+                .to_string()
+                .contains("fov")
+        );
     }
 }

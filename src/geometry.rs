@@ -25,6 +25,27 @@ impl Ray {
     }
 }
 
+/// What is wrong with a box given as input.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum BoxError {
+    /// A corner has a NaN or infinite coordinate.
+    #[error("box corners must be finite, got {min} .. {max}")]
+    NotFinite {
+        /// Minimum corner.
+        min: Vec3,
+        /// Maximum corner.
+        max: Vec3,
+    },
+    /// `min < max` fails on some axis.
+    #[error("box must have positive extent on every axis, got min {min} max {max}")]
+    Empty {
+        /// Minimum corner.
+        min: Vec3,
+        /// Maximum corner.
+        max: Vec3,
+    },
+}
+
 /// An axis-aligned box `[min, max]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Aabb {
@@ -45,15 +66,12 @@ impl Aabb {
     }
 
     /// Checks that the box is finite with positive extent on every axis.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), BoxError> {
         if !(self.min.is_finite() && self.max.is_finite()) {
-            return Err(format!("box corners must be finite, got {} .. {}", self.min, self.max));
+            return Err(BoxError::NotFinite { min: self.min, max: self.max });
         }
         if !(self.max.cmpgt(self.min).all()) {
-            return Err(format!(
-                "box must have positive extent on every axis, got min {} max {}",
-                self.min, self.max
-            ));
+            return Err(BoxError::Empty { min: self.min, max: self.max });
         }
         Ok(())
     }

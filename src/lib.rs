@@ -3,11 +3,20 @@
 //! since the last real scattering event (Yagawa, Sekiguchi, Yue, "On Efficient Rendering of
 //! Non-exponential Media", IPSJ SIG-CG 2020).
 //!
-//! The layers, bottom up: [`free_path`] (what σ(τ, s) is), [`density`] (where τ(x) comes from),
-//! [`majorant`] (piecewise bounds along rays: the seed's global, method A and method B),
-//! [`tracking`] (delta and ratio tracking over any structure), [`integrator`] (the
-//! environment-lit volumetric path tracer and its analog reference), [`scene`] (the TOML
-//! format), [`experiment`] (the paper's figures as configuration files) and [`cli`].
+//! The layers, bottom up. A module may use its own layer and those below it, never one above;
+//! `tests/architecture.rs` reads this list and holds every `use crate::…` to it.
+//!
+//! 1. [`geometry`], [`color`], [`sampler`], [`sampling`], [`stats`], [`image_io`]: foundations
+//! 2. [`free_path`]: what σ(τ, s) is
+//! 3. [`density`]: where τ(x) comes from
+//! 4. [`majorant`]: piecewise bounds along rays (the seed's global, method A and method B)
+//! 5. [`tracking`]: delta and ratio tracking over any structure
+//! 6. [`phase`], [`light`], [`camera`], [`film`]: what a path meets and where it lands
+//! 7. [`scene`]: the validated in-memory scene
+//! 8. [`integrator`]: the environment-lit volumetric path tracer, its analog reference, the render loop
+//! 9. [`scene_file`]: the TOML scene format and the one function that reads a scene file
+//! 10. [`experiment`]: the paper's figures as configuration files
+//! 11. [`cli`]: the kiri command line
 //!
 //! Sampling a free flight through the seed's medium with method A:
 //!
@@ -43,6 +52,21 @@
 #![deny(unsafe_code)]
 #![deny(missing_docs)]
 
+/// Implements `Display` for a closed set deriving `clap::ValueEnum` by printing the variant's
+/// value name, so the names users type (CLI and, through the matching serde renames, scene
+/// files) are spelled in exactly one place: the derive attributes.
+#[macro_export]
+macro_rules! display_as_value_name {
+    ($t:ty) => {
+        impl std::fmt::Display for $t {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                let value = clap::ValueEnum::to_possible_value(self).expect("no variant is skipped");
+                f.write_str(value.get_name())
+            }
+        }
+    };
+}
+
 pub mod camera;
 pub mod cli;
 pub mod color;
@@ -57,5 +81,6 @@ pub mod majorant;
 pub mod phase;
 pub mod sampler;
 pub mod scene;
+pub mod scene_file;
 pub mod stats;
 pub mod tracking;

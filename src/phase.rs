@@ -14,7 +14,7 @@
 //! | variant | parameter | meaning |
 //! |---------|-----------|---------|
 //! | `isotropic` | — | p = 1/(4π) |
-//! | `henyey-greenstein` | `g` ∈ (−1, 1) | mean cosine of the deflection; g > 0 forward, g < 0 back |
+//! | `hg` (Henyey–Greenstein) | `g` ∈ (−1, 1) | mean cosine of the deflection; g > 0 forward, g < 0 back |
 
 use glam::Vec3;
 use std::f32::consts::PI;
@@ -44,14 +44,18 @@ pub enum PhaseError {
     InvalidG(f32),
 }
 
-/// The closed set of phase functions.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// The closed set of phase functions, as scene files write them (`[medium.phase] type = "hg"`,
+/// `g = 0.6`).
+#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
 pub enum PhaseFunction {
     /// Scatters equally in all directions: p = 1/(4π).
+    #[default]
     Isotropic,
     /// Henyey–Greenstein with asymmetry `g` = the mean of cos(deflection angle), in (−1, 1).
     /// p(cos θ) = (1 − g²) / (4π (1 + g² + 2g cos θ)^{3/2}) with cos θ = wo · wi (pbrt-v4's
     /// form with its sign convention: g > 0 peaks at wi = −wo, forward scattering).
+    #[serde(rename = "hg")]
     HenyeyGreenstein {
         /// Asymmetry parameter, in (−1, 1).
         g: f32,

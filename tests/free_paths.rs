@@ -41,7 +41,7 @@ fn constant_tau_every_model_convention_and_structure() {
         let m = medium(&field, model, ff, kind);
         let (p, stats) = flight_ks_p(&m, &ray, start, N, 100 + i as u64);
         assert_eq!(stats.majorant_violations, 0);
-        family.check(&format!("constant {} {} {kind} {start:?}", model.name(), ff.name()), p);
+        family.check(&format!("constant {} {} {kind} {start:?}", model, ff), p);
     }
     family.finish();
 }
@@ -63,7 +63,7 @@ fn heterogeneous(lookup: Lookup) {
         let m = medium(&field, model, FirstFlight::Reciprocal, kind);
         let (p, stats) = flight_ks_p(&m, &ray, start, N, 5000 + i as u64);
         assert_eq!(stats.majorant_violations, 0, "{kind} violated its bound");
-        family.check(&format!("{} {} {kind} ray{r} {start:?}", lookup.name(), model.name()), p);
+        family.check(&format!("{} {} {kind} ray{r} {start:?}", lookup, model), p);
     }
     family.finish();
 }
@@ -88,7 +88,7 @@ fn every_first_flight_convention_through_a_grid() {
             for kind in MajorantKind::ALL {
                 let m = medium(&field, model, ff, kind);
                 let (p, _) = flight_ks_p(&m, &ray, FlightStart::Uncorrelated { s0: 0.0 }, N, 9000);
-                family.check(&format!("{} {} {kind}", model.name(), ff.name()), p);
+                family.check(&format!("{} {} {kind}", model, ff), p);
             }
         }
     }
@@ -178,13 +178,7 @@ fn two_stage_flights_are_identical_with_fewer_lookups() {
                                 let mut s2 = Sampler::new(r as u64, j, 11);
                                 let e1 = one.sample_flight(ray, f32::INFINITY, start, &mut s1, &mut st1);
                                 let e2 = two.sample_flight(ray, f32::INFINITY, start, &mut s2, &mut st2);
-                                assert_eq!(
-                                    e1,
-                                    e2,
-                                    "{} {} {kind} ray{r} {start:?} path {j}",
-                                    model.name(),
-                                    ff.name()
-                                );
+                                assert_eq!(e1, e2, "{} {} {kind} ray{r} {start:?} path {j}", model, ff);
                             }
                         }
                     }

@@ -14,6 +14,7 @@ use kiri::majorant::{MajorantKind, MajorantSpec};
 use kiri::phase::PhaseFunction;
 use kiri::scene::Scene;
 use kiri::stats::{MeanVar, TestFamily, z_test};
+use kiri::tracking::TrackingOptions;
 
 use crate::common::{MODELS, medium, noise_field};
 
@@ -78,7 +79,7 @@ fn white_furnace_is_exact_with_the_analog_walk() {
                 let r = render(&scene, &settings(IntegratorKind::Analog, 16, false)).unwrap();
                 assert!(r.stats.real_collisions > 0, "the furnace must scatter");
                 for p in &r.film.pixels {
-                    assert_eq!(p.mean(), [1.0; 3], "{} {} {kind}", model.name(), ff.name());
+                    assert_eq!(p.mean(), [1.0; 3], "{} {} {kind}", model, ff);
                     assert_eq!(p.variance_of_mean(), [0.0; 3], "every sample must be exactly 1");
                 }
             }
@@ -106,10 +107,7 @@ fn white_furnace_with_nee_and_mis_has_mean_one() {
         // Pixels are independent: pool their samples (each pixel mean is over 64 samples).
         let all: MeanVar = r.film.pixels.iter().map(|p| p.mean()[0]).collect();
         let p = z_test(all.mean(), all.std_error(), 1.0);
-        family.check(
-            &format!("furnace volpath {} {} {kind} rr={rr}: mean {:.5}", model.name(), ff.name(), all.mean()),
-            p,
-        );
+        family.check(&format!("furnace volpath {} {} {kind} rr={rr}: mean {:.5}", model, ff, all.mean()), p);
     }
     family.finish();
 }
@@ -149,12 +147,7 @@ fn volpath_agrees_with_the_analog_reference_per_pixel() {
         let scene = lit_scene(model, MajorantKind::GridA);
         let fast = render(&scene, &settings(IntegratorKind::VolPath, 512, true)).unwrap();
         let reference = render(&scene, &settings(IntegratorKind::Analog, 4096, false)).unwrap();
-        compare_films(
-            &mut family,
-            &format!("volpath vs analog {}", model.name()),
-            &fast.film,
-            &reference.film,
-        );
+        compare_films(&mut family, &format!("volpath vs analog {}", model), &fast.film, &reference.film);
     }
     family.finish();
 }
@@ -172,7 +165,7 @@ fn every_structure_agrees_with_global_per_pixel() {
             s.seed += 1; // independent samples
             let r = render(&scene, &s).unwrap();
             assert_eq!(r.stats.majorant_violations, 0);
-            compare_films(&mut family, &format!("{kind} vs global {}", model.name()), &r.film, &global.film);
+            compare_films(&mut family, &format!("{kind} vs global {}", model), &r.film, &global.film);
         }
     }
     family.finish();
@@ -186,15 +179,17 @@ fn two_stage_renders_the_same_image_bit_for_bit() {
         for kind in MajorantKind::ALL {
             let base = lit_scene(model, kind);
             let one = base.with_majorant(MajorantSpec::new(kind).with_res([5, 7, 6])).unwrap();
-            let two =
-                base.with_majorant(MajorantSpec::new(kind).with_res([5, 7, 6]).with_two_stage(true)).unwrap();
+            let two = base
+                .with_majorant(MajorantSpec::new(kind).with_res([5, 7, 6]))
+                .unwrap()
+                .with_tracking(TrackingOptions { two_stage: true });
             let s = settings(IntegratorKind::VolPath, 256, true);
             let (r1, r2) = (render(&one, &s).unwrap(), render(&two, &s).unwrap());
-            assert_eq!(r1.film.pixels, r2.film.pixels, "{kind} {}", model.name());
+            assert_eq!(r1.film.pixels, r2.film.pixels, "{kind} {}", model);
             assert_eq!(r1.stats.tentative_collisions, r2.stats.tentative_collisions);
             assert!(r2.stats.lookups <= r1.stats.lookups);
             if model != kiri::free_path::FreePathModel::Exponential {
-                assert!(r2.stats.lookups < r1.stats.lookups, "{kind} {}: no lookup skipped", model.name());
+                assert!(r2.stats.lookups < r1.stats.lookups, "{kind} {}: no lookup skipped", model);
             }
         }
     }

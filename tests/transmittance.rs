@@ -48,7 +48,7 @@ fn ratio_tracking_matches_closed_forms_and_quadrature() {
                         family.check(
                             &format!(
                                 "{name} {} {kind} ray{r} {start:?}: T̂={:.5} T={expected:.5}",
-                                model.name(),
+                                model,
                                 est.mean()
                             ),
                             p,

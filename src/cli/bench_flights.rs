@@ -1,15 +1,14 @@
 //! `kiri bench-flights`: free-flight throughput of every majorant structure on one medium,
-//! measured side by side in one process, in interleaved slices so machine drift cancels.
-
-use std::time::Instant;
+//! measured side by side in one process, in interleaved slices whose order rotates (the
+//! experiments' measurement), so machine drift cancels in the ratios.
 
 use anyhow::{Result, bail};
 use clap::Args;
 
-use crate::experiment::measure::median;
+use crate::experiment::measure::{RatioSpread, median, rotated, timed_slice};
+use crate::experiment::workload::flight_workload;
 use crate::majorant::{MajorantKind, MajorantSpec};
 use crate::sampler::Sampler;
-use crate::tracking::workload::flight_workload;
 use crate::tracking::{Medium, TrackStats};
 
 use super::args::MediumArgs;
@@ -36,33 +35,31 @@ pub fn run(args: BenchFlightsArgs) -> Result<()> {
     let base = args.medium.build()?;
     let media: Vec<Medium> = MajorantKind::ALL
         .into_iter()
-        .map(|kind| {
-            let spec = MajorantSpec { kind, res: args.medium.majorant_res, two_stage: args.medium.two_stage };
-            Medium::new(base.field().clone(), base.model(), base.first_flight(), spec)
-                .map_err(anyhow::Error::msg)
-        })
-        .collect::<Result<_>>()?;
+        .map(|kind| base.with_majorant(MajorantSpec { kind, res: args.medium.majorant_res }))
+        .collect::<Result<_, _>>()?;
     let work = flight_workload(base.field().bounds(), args.flights, 42);
     let mut rates = vec![Vec::new(); media.len()];
     let mut stats = vec![TrackStats::default(); media.len()];
     for rep in 0..args.repeats {
-        for (k, m) in media.iter().enumerate() {
-            let mut st = TrackStats::default();
-            let start = Instant::now();
-            for (i, f) in work.iter().enumerate() {
-                let mut s = Sampler::new(rep as u64, i as u64, 0);
-                std::hint::black_box(m.sample_flight(&f.ray, f32::INFINITY, f.start, &mut s, &mut st));
-            }
-            rates[k].push(work.len() as f64 / start.elapsed().as_secs_f64());
-            stats[k] += st;
+        for k in rotated(media.len(), rep) {
+            let m = &media[k];
+            let st = &mut stats[k];
+            let seconds = timed_slice(1, 0.0, || {
+                for (i, f) in work.iter().enumerate() {
+                    let mut s = Sampler::new(rep as u64, i as u64, 0);
+                    std::hint::black_box(m.sample_flight(&f.ray, f32::INFINITY, f.start, &mut s, st));
+                }
+            });
+            rates[k].push(work.len() as f64 / seconds);
         }
     }
     println!(
-        "medium: {}; model {}, first flight {}, majorant res {:?}; {} flights x {} interleaved slices, one thread",
+        "medium: {}; model {}, first flight {}, majorant res {:?}{}; {} flights x {} interleaved slices, one thread",
         args.medium.describe(),
-        base.model().name(),
-        base.first_flight().name(),
+        base.model(),
+        base.first_flight(),
         args.medium.majorant_res,
+        if base.tracking().two_stage { ", two-stage" } else { "" },
         args.flights,
         args.repeats
     );
@@ -80,16 +77,16 @@ pub fn run(args: BenchFlightsArgs) -> Result<()> {
     );
     for (k, m) in media.iter().enumerate() {
         let ratios: Vec<f64> = (0..args.repeats).map(|r| rates[k][r] / rates[0][r]).collect();
-        let (lo, hi) = ratios.iter().fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+        let spread = RatioSpread::of(&ratios);
         let st = &stats[k];
         let per = |x: u64| x as f64 / st.flights as f64;
         println!(
             "{:<14} {:>12.0} {:>10.2}x [{:.2}-{:.2}] {:>11.3} {:>13.3} {:>13.3} {:>12} {:>10} {:>7.2}%",
-            m.majorant().kind().name(),
+            m.majorant().kind().to_string(),
             median(&rates[k]),
-            median(&ratios),
-            lo,
-            hi,
+            spread.median,
+            spread.min,
+            spread.max,
             per(st.null_collisions),
             per(st.lookups),
             per(st.segments),

@@ -3,16 +3,12 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use clap::Args;
 
 use crate::integrator::{IntegratorKind, StopCondition, render};
 use crate::majorant::MajorantKind;
-use crate::scene::SceneFile;
-use crate::scene::default_scene::default_scene_file;
-use crate::scene::file::{LoadedScene, Resolution};
-
-use super::args::parse_res;
+use crate::scene_file::{self, LoadedScene, Resolution};
 
 /// Arguments of `kiri render`; flags override the scene file's settings.
 #[derive(Debug, Args)]
@@ -25,11 +21,11 @@ pub struct RenderArgs {
     /// Time limit in seconds (stops at a whole pass).
     #[arg(long)]
     pub time_limit: Option<f64>,
-    /// Majorant structure: global, grid-a, grid-b or grid-b-direct.
-    #[arg(long)]
+    /// Majorant structure.
+    #[arg(long, value_enum)]
     pub majorant: Option<MajorantKind>,
     /// Majorant grid resolution, N or NX,NY,NZ.
-    #[arg(long, value_parser = parse_res)]
+    #[arg(long, value_parser = Resolution::parse)]
     pub majorant_res: Option<[usize; 3]>,
     /// Two-stage thinning of free flights, true or false (fewer lookups, the same image bit for bit).
     #[arg(long)]
@@ -43,8 +39,8 @@ pub struct RenderArgs {
     /// Worker threads (0 = all cores).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Integrator: volpath or analog.
-    #[arg(long)]
+    /// Integrator.
+    #[arg(long, value_enum)]
     pub integrator: Option<IntegratorKind>,
     /// Output EXR (the PNG is written beside it).
     #[arg(short = 'o', long)]
@@ -64,33 +60,22 @@ pub fn parse_image_size(s: &str) -> Result<(u32, u32), String> {
     Ok((p(w)?, p(h)?))
 }
 
-/// Applies the flags that change the scene description itself, then builds it.
+/// Reads the scene (the one scene reader), applies the flags that override it, then builds it.
 fn build(args: &RenderArgs) -> Result<LoadedScene> {
-    let (mut file, dir, name): (SceneFile, PathBuf, String) = match &args.scene {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("cannot read scene file {}", path.display()))?;
-            let file = toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-            (file, path.parent().map(PathBuf::from).unwrap_or_default(), path.display().to_string())
-        }
-        None => (default_scene_file(), PathBuf::from("."), "the built-in default scene".into()),
-    };
+    let mut doc = scene_file::read(args.scene.as_deref())?;
+    let file = &mut doc.file;
     if let Some(kind) = args.majorant {
-        file.medium.majorant.structure = kind.name().into();
+        file.medium.majorant.structure = kind;
     }
     if let Some(two_stage) = args.two_stage {
-        file.medium.majorant.two_stage = two_stage;
+        file.medium.tracking.two_stage = two_stage;
     }
     if let Some(res) = args.majorant_res {
         file.medium.majorant.res = Resolution::Axes(res);
     }
     if let Some((w, h)) = args.res {
-        use crate::scene::file::CameraSection::*;
-        match &mut file.camera {
-            Perspective { width, height, .. } | Orthographic { width, height, .. } => {
-                (*width, *height) = (w, h)
-            }
-        }
+        let (width, height) = file.camera.size_mut();
+        (*width, *height) = (w, h);
     }
     if args.spp.is_some() || args.time_limit.is_some() {
         file.render.spp = args.spp;
@@ -103,13 +88,13 @@ fn build(args: &RenderArgs) -> Result<LoadedScene> {
         file.render.threads = t;
     }
     if let Some(i) = args.integrator {
-        file.render.integrator = i.name().into();
+        file.render.integrator = i;
     }
     if let Some(o) = &args.output {
         file.render.output = o.clone();
     }
     file.render.variance |= args.variance;
-    file.build(&dir).with_context(|| format!("scene {name}"))
+    Ok(doc.build()?)
 }
 
 /// Runs the subcommand.
@@ -129,12 +114,12 @@ pub fn run(args: RenderArgs) -> Result<()> {
         "rendering {}x{}, {} free paths, first flight {}, majorant {}{} ({} bytes), integrator {}, {}",
         scene.camera.width,
         scene.camera.height,
-        scene.medium.model().name(),
-        scene.medium.first_flight().name(),
+        scene.medium.model(),
+        scene.medium.first_flight(),
         scene.medium.majorant().kind(),
-        if scene.medium.two_stage() { " two-stage" } else { "" },
+        if scene.medium.tracking().two_stage { " two-stage" } else { "" },
         scene.medium.majorant().bytes(),
-        settings.integrator.name(),
+        settings.integrator,
         match settings.stop {
             StopCondition::Spp(n) => format!("{n} spp"),
             StopCondition::TimeLimit { seconds, .. } => format!("time limit {seconds} s"),

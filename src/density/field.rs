@@ -2,12 +2,16 @@
 
 use std::sync::Arc;
 
-use crate::geometry::{Aabb, Vec3};
+use crate::geometry::{Aabb, BoxError, Vec3};
 
-use super::VoxelGrid;
+use super::noise::NoiseConfigError;
+use super::{GridError, VoxelGrid};
 
 /// How a grid is read between voxel centres.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
 pub enum Lookup {
     /// Piecewise constant: the voxel containing the point.
     Nearest,
@@ -17,25 +21,32 @@ pub enum Lookup {
     Trilinear,
 }
 
-impl Lookup {
-    /// Name used in the CLI and scene files.
-    pub fn name(self) -> &'static str {
-        match self {
-            Lookup::Nearest => "nearest",
-            Lookup::Trilinear => "trilinear",
-        }
-    }
-}
+crate::display_as_value_name!(Lookup);
 
-impl std::str::FromStr for Lookup {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "nearest" => Ok(Lookup::Nearest),
-            "trilinear" => Ok(Lookup::Trilinear),
-            _ => Err(format!("unknown lookup '{s}' (expected nearest or trilinear)")),
-        }
-    }
+/// What is wrong with a density field request.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum FieldError {
+    /// The box.
+    #[error(transparent)]
+    Bounds(#[from] BoxError),
+    /// Negative or non-finite scale.
+    #[error("density scale must be finite and non-negative, got {0}")]
+    Scale(f32),
+    /// Negative or non-finite constant.
+    #[error("constant density must be finite and non-negative, got {0}")]
+    Constant(f32),
+    /// The voxel grid.
+    #[error(transparent)]
+    Grid(#[from] GridError),
+    /// The octave-noise medium's K.
+    #[error("K must be finite and > 0, got {0}")]
+    K(f32),
+    /// The octave-noise medium's E.
+    #[error("E must be finite and >= 1, got {0}")]
+    E(f32),
+    /// The octave noise's parameters.
+    #[error(transparent)]
+    Noise(#[from] NoiseConfigError),
 }
 
 /// Where the values v(x) come from.
@@ -67,26 +78,26 @@ const FACE_BAND_VOXELS: f32 = 1e-3;
 
 impl DensityField {
     /// A field over `bounds` (validated by the caller) with `scale ≥ 0` applied to `source`.
-    pub fn new(bounds: Aabb, scale: f32, source: DensitySource) -> Result<Self, String> {
+    pub fn new(bounds: Aabb, scale: f32, source: DensitySource) -> Result<Self, FieldError> {
         bounds.validate()?;
         if !(scale.is_finite() && scale >= 0.0) {
-            return Err(format!("density scale must be finite and non-negative, got {scale}"));
+            return Err(FieldError::Scale(scale));
         }
         if let DensitySource::Constant(v) = source
             && !(v.is_finite() && v >= 0.0)
         {
-            return Err(format!("constant density must be finite and non-negative, got {v}"));
+            return Err(FieldError::Constant(v));
         }
         Ok(Self { bounds, scale, source })
     }
 
     /// A constant τ over `bounds`.
-    pub fn constant(bounds: Aabb, tau: f32) -> Result<Self, String> {
+    pub fn constant(bounds: Aabb, tau: f32) -> Result<Self, FieldError> {
         Self::new(bounds, 1.0, DensitySource::Constant(tau))
     }
 
     /// A grid scaled by `scale` over `bounds`.
-    pub fn grid(bounds: Aabb, scale: f32, grid: VoxelGrid, lookup: Lookup) -> Result<Self, String> {
+    pub fn grid(bounds: Aabb, scale: f32, grid: VoxelGrid, lookup: Lookup) -> Result<Self, FieldError> {
         Self::new(bounds, scale, DensitySource::Grid { grid: Arc::new(grid), lookup })
     }
 

@@ -7,7 +7,7 @@ use thiserror::Error;
 pub const MAX_VOXELS: usize = 1 << 31;
 
 /// What was wrong with grid data.
-#[derive(Debug, Error, PartialEq)]
+#[derive(Clone, Debug, Error, PartialEq)]
 pub enum GridError {
     /// A zero or absurd resolution.
     #[error(

@@ -11,7 +11,7 @@ pub mod noise;
 pub mod octave_medium;
 pub mod vol;
 
-pub use field::{ConstantTau, DensityField, Lookup, NearestTau, TauField, TrilinearTau};
+pub use field::{ConstantTau, DensityField, FieldError, Lookup, NearestTau, TauField, TrilinearTau};
 pub use grid::{GridError, VoxelGrid};
 pub use noise::OctaveNoise;
 pub use octave_medium::OctaveMedium;

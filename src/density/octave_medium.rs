@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use crate::geometry::Aabb;
 
 use super::grid::checked_voxel_count;
-use super::{DensityField, Lookup, OctaveNoise, VoxelGrid};
+use super::{DensityField, FieldError, Lookup, OctaveNoise, VoxelGrid};
 
 /// Parameters of the seed's octave-noise medium.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -33,23 +33,23 @@ impl Default for OctaveMedium {
 
 impl OctaveMedium {
     /// Checks K, E, the resolution and the noise parameters.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         if !(self.k.is_finite() && self.k > 0.0) {
-            return Err(format!("K must be finite and > 0, got {}", self.k));
+            return Err(FieldError::K(self.k));
         }
         if !(self.e.is_finite() && self.e >= 1.0) {
-            return Err(format!("E must be finite and >= 1, got {}", self.e));
+            return Err(FieldError::E(self.e));
         }
-        checked_voxel_count(self.res).map_err(|e| e.to_string())?;
-        self.noise.validate().map_err(|e| e.to_string())
+        checked_voxel_count(self.res)?;
+        Ok(self.noise.validate()?)
     }
 
     /// Samples the noise and builds the field over `bounds`.
-    pub fn build(&self, bounds: Aabb, lookup: Lookup) -> Result<DensityField, String> {
+    pub fn build(&self, bounds: Aabb, lookup: Lookup) -> Result<DensityField, FieldError> {
         self.validate()?;
         let mut p = self.noise.grid(self.res);
         p.par_iter_mut().for_each(|v| *v = v.powf(self.e));
-        let grid = VoxelGrid::new(self.res, p).map_err(|e| e.to_string())?;
+        let grid = VoxelGrid::new(self.res, p)?;
         DensityField::grid(bounds, self.k, grid, lookup)
     }
 }

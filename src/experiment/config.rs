@@ -5,9 +5,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, anyhow, bail};
 use serde::Deserialize;
 
+use crate::integrator::IntegratorKind;
 use crate::majorant::{MajorantKind, MajorantSpec};
-use crate::scene::SceneFile;
-use crate::scene::file::{CameraSection, DensitySection};
+use crate::scene_file::{self, DensitySection, Resolution, SceneDoc};
+use crate::tracking::TrackingOptions;
 
 /// A whole experiment file.
 #[derive(Clone, Debug, Deserialize)]
@@ -64,11 +65,28 @@ pub struct RunConfig {
     pub reference: String,
     /// The integrator, `volpath` or `analog`, replacing the scene's (None: the scene's).
     #[serde(default)]
-    pub integrator: Option<String>,
-    /// Plots to draw: `paths-vs-time`, `convergence`, `speedup-heatmap`, `speedup-lines`,
-    /// `speedup-bars`, `resolution`.
+    pub integrator: Option<IntegratorKind>,
+    /// Plots to draw.
     #[serde(default)]
-    pub plots: Vec<String>,
+    pub plots: Vec<PlotKind>,
+}
+
+/// The plots an experiment can ask for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PlotKind {
+    /// Constructed paths vs each method's render time, per point (Fig. 4).
+    PathsVsTime,
+    /// RMSE against the reference vs render time, per point (needs `reference_spp`).
+    Convergence,
+    /// Speed-up over the baseline on the E × K grid, one heat map per method (Fig. 5).
+    SpeedupHeatmap,
+    /// Speed-up vs K, one line per E, one plot per method (Fig. 5).
+    SpeedupLines,
+    /// Speed-up bars per point, median with min–max (Fig. 6).
+    SpeedupBars,
+    /// Speed-up vs majorant grid resolution, one line per point.
+    Resolution,
 }
 
 fn one() -> u32 {
@@ -99,35 +117,36 @@ pub struct QuickOverrides {
 /// The method suffix that turns on two-stage thinning.
 pub const TWO_STAGE_SUFFIX: &str = "+two-stage";
 
-/// One method: a label and the structure it builds.
+/// One method: a label, the structure it builds and how it tracks.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MethodSpec {
     /// As written in the file (`grid-a@16`).
     pub label: String,
     /// The structure.
     pub spec: MajorantSpec,
+    /// The tracking options.
+    pub tracking: TrackingOptions,
 }
 
 impl MethodSpec {
     /// Parses `structure`, `structure@N` or `structure@NX,NY,NZ`, each optionally followed by
-    /// `+two-stage` (two-stage thinning, [`MajorantSpec::two_stage`]).
+    /// `+two-stage` (two-stage thinning, [`TrackingOptions::two_stage`]).
     pub fn parse(s: &str) -> Result<Self> {
         let (base, two_stage) = match s.strip_suffix(TWO_STAGE_SUFFIX) {
             Some(base) => (base, true),
             None => (s, false),
         };
         let (kind, res) = match base.split_once('@') {
-            Some((k, r)) => {
-                (k, Some(crate::cli::args::parse_res(r).map_err(|e| anyhow!("method '{s}': {e}"))?))
-            }
+            Some((k, r)) => (k, Some(Resolution::parse(r).map_err(|e| anyhow!("method '{s}': {e}"))?)),
             None => (base, None),
         };
-        let kind: MajorantKind = kind.parse().map_err(|e: String| anyhow!("method '{s}': {e}"))?;
-        let mut spec = MajorantSpec::new(kind).with_two_stage(two_stage);
+        let kind = <MajorantKind as clap::ValueEnum>::from_str(kind, false)
+            .map_err(|_| anyhow!("method '{s}': unknown majorant structure '{kind}'"))?;
+        let mut spec = MajorantSpec::new(kind);
         if let Some(res) = res {
             spec.res = res;
         }
-        Ok(Self { label: s.to_string(), spec })
+        Ok(Self { label: s.to_string(), spec, tracking: TrackingOptions { two_stage } })
     }
 }
 
@@ -172,31 +191,16 @@ impl ExperimentFile {
         if r.e.is_empty() != r.k.is_empty() {
             bail!("E and K sweep together: give both or neither");
         }
-        if let Some(name) = &r.integrator {
-            name.parse::<crate::integrator::IntegratorKind>().map_err(|e| anyhow!("integrator: {e}"))?;
-        }
-        for p in &r.plots {
-            if !PLOTS.contains(&p.as_str()) {
-                bail!("unknown plot '{p}' (expected one of {})", PLOTS.join(", "));
-            }
-        }
         Ok(r)
     }
 
-    /// The base scene file and the folder its relative paths resolve against.
-    pub fn base_scene(&self, experiment_path: &Path) -> Result<(SceneFile, PathBuf)> {
+    /// The base scene, read by the one scene reader; `experiment_path` is this file's path
+    /// (the scene's path is relative to it).
+    pub fn base_scene(&self, experiment_path: &Path) -> Result<SceneDoc> {
         let dir = experiment_path.parent().unwrap_or(Path::new("."));
-        let path = dir.join(&self.scene);
-        let text = std::fs::read_to_string(&path)
-            .with_context(|| format!("scene: cannot read {}", path.display()))?;
-        let file: SceneFile = toml::from_str(&text).map_err(|e| anyhow!("{}: {e}", path.display()))?;
-        Ok((file, path.parent().unwrap_or(Path::new(".")).to_path_buf()))
+        scene_file::read(Some(&dir.join(&self.scene))).context("scene")
     }
 }
-
-/// Every plot name an experiment may ask for.
-pub const PLOTS: [&str; 6] =
-    ["paths-vs-time", "convergence", "speedup-heatmap", "speedup-lines", "speedup-bars", "resolution"];
 
 impl RunConfig {
     /// The methods, parsed.
@@ -212,17 +216,15 @@ impl RunConfig {
         self.e.iter().flat_map(|&e| self.k.iter().map(move |&k| Some((e, k)))).collect()
     }
 
-    /// The base scene with this run's image size and, for a sweep point, its E and K.
-    pub fn scene_for(&self, base: &SceneFile, point: Option<(f32, f32)>) -> Result<SceneFile> {
-        let mut f = base.clone();
-        match &mut f.camera {
-            CameraSection::Perspective { width, height, .. }
-            | CameraSection::Orthographic { width, height, .. } => {
-                (*width, *height) = (self.width, self.height);
-            }
-        }
-        if let Some(name) = &self.integrator {
-            f.render.integrator = name.clone();
+    /// The base scene with this run's image size and integrator and, for a sweep point, its
+    /// E and K.
+    pub fn scene_for(&self, base: &SceneDoc, point: Option<(f32, f32)>) -> Result<SceneDoc> {
+        let mut doc = base.clone();
+        let f = &mut doc.file;
+        let (width, height) = f.camera.size_mut();
+        (*width, *height) = (self.width, self.height);
+        if let Some(integrator) = self.integrator {
+            f.render.integrator = integrator;
         }
         if let Some((e_new, k_new)) = point {
             match &mut f.medium.density {
@@ -230,7 +232,7 @@ impl RunConfig {
                 _ => bail!("an E/K sweep needs a scene whose [medium.density] is of type \"noise\""),
             }
         }
-        Ok(f)
+        Ok(doc)
     }
 }
 
@@ -276,16 +278,12 @@ min_slice_seconds = 0.0
     #[test]
     fn method_labels_name_structure_resolution_and_two_stage() {
         let m = MethodSpec::parse("grid-b-direct@8,4,2+two-stage").unwrap();
-        assert_eq!(
-            m.spec,
-            MajorantSpec::new(MajorantKind::GridBDirect).with_res([8, 4, 2]).with_two_stage(true)
-        );
+        assert_eq!(m.spec, MajorantSpec::new(MajorantKind::GridBDirect).with_res([8, 4, 2]));
+        assert!(m.tracking.two_stage);
         assert_eq!(m.label, "grid-b-direct@8,4,2+two-stage");
-        assert_eq!(
-            MethodSpec::parse("global+two-stage").unwrap().spec,
-            MajorantSpec::new(MajorantKind::Global).with_two_stage(true)
-        );
-        assert!(!MethodSpec::parse("grid-a@16").unwrap().spec.two_stage);
+        let g = MethodSpec::parse("global+two-stage").unwrap();
+        assert_eq!((g.spec, g.tracking.two_stage), (MajorantSpec::new(MajorantKind::Global), true));
+        assert!(!MethodSpec::parse("grid-a@16").unwrap().tracking.two_stage);
         for bad in ["grid-a+two-stage@16", "grid-a@16+three-stage", "+two-stage"] {
             assert!(MethodSpec::parse(bad).is_err(), "{bad}");
         }
@@ -300,8 +298,8 @@ min_slice_seconds = 0.0
             (r#"methods = ["global", "grid-a@16"]"#, r#"methods = ["global"]"#, "baseline"),
             (r#"methods = ["global", "grid-a@16"]"#, r#"methods = ["global", "grid-z"]"#, "grid-z"),
             ("K = [5.0]", "", "E and K"),
-            (r#"plots = ["speedup-lines"]"#, r#"plots = ["pie"]"#, "unknown plot"),
-            ("repeats = 2", "repeats = 2\nintegrator = \"bdpt\"", "unknown integrator 'bdpt'"),
+            (r#"plots = ["speedup-lines"]"#, r#"plots = ["pie"]"#, "unknown variant `pie`"),
+            ("repeats = 2", "repeats = 2\nintegrator = \"bdpt\"", "unknown variant `bdpt`"),
         ];
         for (from, to, want) in cases {
             let text = BASE.replacen(from, to, 1);

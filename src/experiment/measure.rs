@@ -92,7 +92,10 @@ pub fn measure_point(
 ) -> Result<PointResult> {
     let scenes: Vec<Scene> = methods
         .iter()
-        .map(|m| scene.with_majorant(m.spec).map_err(|e| anyhow!("method {}: {e}", m.label)))
+        .map(|m| {
+            let s = scene.with_majorant(m.spec).map_err(|e| anyhow!("method {}: {e}", m.label))?;
+            Ok(s.with_tracking(m.tracking))
+        })
         .collect::<Result<_>>()?;
     let mut results: Vec<MethodResult> = methods
         .iter()
@@ -113,17 +116,9 @@ pub fn measure_point(
         let mut renderers: Vec<Renderer> = scenes.iter().map(|sc| Renderer::new(sc, &s)).collect();
         let mut seconds = vec![0.0f64; methods.len()];
         for slice in 0..cfg.slices {
-            // Rotate who goes first, so no method always runs with a warm (or cold) cache.
-            for j in 0..methods.len() {
-                let m = (j + slice) % methods.len();
+            for m in rotated(methods.len(), slice) {
                 let r = &mut renderers[m];
-                let start = Instant::now();
-                let mut passes = 0;
-                while passes < cfg.passes_per_slice || start.elapsed().as_secs_f64() < cfg.min_slice_seconds {
-                    r.pass();
-                    passes += 1;
-                }
-                seconds[m] += start.elapsed().as_secs_f64();
+                seconds[m] += timed_slice(cfg.passes_per_slice, cfg.min_slice_seconds, || r.pass());
                 let rmse = reference.map_or(f64::NAN, |f| rmse(r.film(), f));
                 results[m].slices.push(SlicePoint {
                     repeat,
@@ -142,6 +137,49 @@ pub fn measure_point(
         }
     }
     Ok(PointResult { point: None, methods: results })
+}
+
+/// The methods `0..n` in the order they take their turns in round `round`: rotated by `round`,
+/// so that no method always runs first, with a warm (or cold) cache, or right after the same
+/// neighbour.
+pub fn rotated(n: usize, round: usize) -> impl Iterator<Item = usize> {
+    (0..n).map(move |j| (j + round) % n.max(1))
+}
+
+/// Runs `step` at least `min_steps` times and on until `min_seconds` have passed; returns the
+/// seconds it took. Equal-time slices keep cheap steps from being measured in bursts short
+/// enough for one hiccup of the machine to skew a ratio.
+pub fn timed_slice(min_steps: u32, min_seconds: f64, mut step: impl FnMut()) -> f64 {
+    let start = Instant::now();
+    let mut steps = 0;
+    while steps < min_steps || start.elapsed().as_secs_f64() < min_seconds {
+        step();
+        steps += 1;
+    }
+    start.elapsed().as_secs_f64()
+}
+
+/// The spread of per-repeat speed-ups: each ratio comes from one interleaved run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RatioSpread {
+    /// Median over repeats.
+    pub median: f64,
+    /// Smallest.
+    pub min: f64,
+    /// Largest.
+    pub max: f64,
+}
+
+impl RatioSpread {
+    /// The spread of `ratios` (NaN when empty).
+    pub fn of(ratios: &[f64]) -> Self {
+        let (min, max) =
+            ratios.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+        if ratios.is_empty() {
+            return Self { median: f64::NAN, min: f64::NAN, max: f64::NAN };
+        }
+        Self { median: median(ratios), min, max }
+    }
 }
 
 /// Root-mean-square error over every pixel and channel of `a` against `b`.
@@ -179,4 +217,99 @@ pub fn slice_bar(total: u64) -> ProgressBar {
         .expect("valid template"),
     );
     bar
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::ExperimentFile;
+
+    #[test]
+    fn rotation_visits_every_method_once_per_round_and_changes_who_goes_first() {
+        for n in 1..5 {
+            for round in 0..7 {
+                let mut order: Vec<usize> = rotated(n, round).collect();
+                assert_eq!(order[0], round % n);
+                order.sort();
+                assert_eq!(order, (0..n).collect::<Vec<_>>());
+            }
+        }
+    }
+
+    #[test]
+    fn timed_slice_runs_the_minimum_and_lasts_the_minimum() {
+        let mut steps = 0;
+        let t = timed_slice(3, 0.0, || steps += 1);
+        assert_eq!(steps, 3);
+        assert!(t >= 0.0);
+        let mut steps = 0;
+        let t = timed_slice(1, 0.02, || {
+            steps += 1;
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        });
+        assert!(t >= 0.02 && steps >= 4, "{t} s, {steps} steps");
+    }
+
+    #[test]
+    fn spread_median_and_rmse() {
+        let s = RatioSpread::of(&[3.0, 1.0, 2.0, 10.0]);
+        assert_eq!((s.median, s.min, s.max), (2.5, 1.0, 10.0));
+        assert!(RatioSpread::of(&[]).median.is_nan());
+        assert!(median(&[]).is_nan());
+        assert_eq!(median(&[4.0, 1.0, 9.0]), 4.0);
+        let mut a = Film::new(2, 1);
+        let mut b = Film::new(2, 1);
+        a.pixels[0].add(crate::color::Rgb::splat(1.0));
+        a.pixels[1].add(crate::color::Rgb::splat(1.0));
+        b.pixels[0].add(crate::color::Rgb::splat(1.0));
+        b.pixels[1].add(crate::color::Rgb::splat(3.0));
+        // One pixel off by 2 in each channel: sqrt(3·4 / 6).
+        assert!((rmse(&a, &b) - 2f64.sqrt()).abs() < 1e-12);
+        assert_eq!(rmse(&a, &a), 0.0);
+    }
+
+    /// A tiny measured point: every method renders, the counts add up, and a method that is the
+    /// baseline under another label measures the same paths.
+    #[test]
+    fn measure_point_counts_every_slice_and_path() {
+        let text = r#"
+name = "t"
+scene = "../scenes/furnace.toml"
+[run]
+width = 6
+height = 4
+methods = ["global", "grid-a@4", "grid-a@4+two-stage"]
+slices = 3
+passes_per_slice = 2
+repeats = 2
+"#;
+        let exp: ExperimentFile = toml::from_str(text).unwrap();
+        let cfg = exp.run_config(false).unwrap();
+        let methods = cfg.methods().unwrap();
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/t.toml");
+        let base = exp.base_scene(&path).unwrap();
+        let doc = cfg.scene_for(&base, None).unwrap();
+        let loaded = doc.build().unwrap();
+        let reference = {
+            let mut r = Renderer::new(&loaded.scene, &loaded.settings);
+            r.pass();
+            r.finish().0
+        };
+        let bar = ProgressBar::hidden();
+        let result =
+            measure_point(&loaded.scene, &loaded.settings, &methods, &cfg, Some(&reference), &bar).unwrap();
+        assert_eq!(result.methods.len(), 3);
+        for m in &result.methods {
+            assert_eq!(m.slices.len(), cfg.repeats * cfg.slices, "{}", m.method.label);
+            assert_eq!(m.rates.len(), cfg.repeats);
+            // 6×4 pixels, 2 passes per slice, 3 slices, 2 repeats.
+            assert_eq!(m.paths, 24 * 2 * 3 * 2);
+            assert!(m.slices.iter().all(|s| s.rmse.is_finite() && s.seconds > 0.0));
+            assert_eq!(m.stats.majorant_violations, 0);
+        }
+        // Two-stage thinning changes lookups, never the decisions: same real collisions.
+        let (a, b) = (&result.methods[1].stats, &result.methods[2].stats);
+        assert_eq!(a.real_collisions, b.real_collisions);
+        assert!(b.lookups <= a.lookups);
+    }
 }

@@ -4,15 +4,22 @@
 //! octave-noise medium's E and K, and how to measure; no experiment forks the integrator.
 //!
 //! - [`config`]: the file format.
+//! - [`run`]: one run — the sweep's points, reference renders, measurement, the run folder.
 //! - [`measure`]: methods measured side by side in one process, in short interleaved slices
 //!   whose order rotates, so machine drift cancels in the ratios.
 //! - [`report`]: the dated run folder — raw CSV, `summary.md`, machine and commit.
-//! - [`plot`]: SVG and PNG plots (plotters, with a bundled font).
+//! - [`figures`] and [`plot`]: which plots a run draws, and drawing them (SVG and PNG, with a
+//!   bundled font).
+//! - [`workload`]: the reproducible flights `kiri bench-flights` and the criterion bench time.
 
 pub mod config;
+pub mod figures;
 pub mod measure;
 pub mod plot;
 pub mod report;
+pub mod run;
+pub mod workload;
 
-pub use config::{ExperimentFile, MethodSpec, RunConfig};
+pub use config::{ExperimentFile, MethodSpec, PlotKind, RunConfig};
 pub use measure::{MethodResult, PointResult, measure_point};
+pub use run::{RunOutcome, default_out_dir, run_experiment};

@@ -17,4 +17,4 @@ pub mod model;
 pub use law::{
     Davis, DavisReciprocal, Exponential, ExtinctionLaw, Gamma2, Gamma2Reciprocal, Law, Monotonicity,
 };
-pub use model::{FirstFlight, FreePathModel};
+pub use model::{DEFAULT_DAVIS_A, FirstFlight, FreePathModel, ModelError};

@@ -1,18 +1,23 @@
 //! The user-facing choices: which free-path model, and what the first flight's age means.
 
+use serde::{Deserialize, Serialize};
+
 use super::Law;
 
-/// A free-path model, named as in the CLI and scene files.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// A free-path model, as scene files write it (`[medium.model] type = "davis"`, `a = 2`).
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
 pub enum FreePathModel {
     /// `exponential`: σ = τ, the classic medium every other renderer handles.
     Exponential,
     /// `gamma2`: the seed paper's Eq. (19), σ = τ² s / (τ s + 1); negatively correlated
     /// particles, constant-τ free paths Gamma(2, τ) distributed.
+    #[default]
     Gamma2,
     /// `davis`: σ = τ / (1 + τ s / a), a > 0; positively correlated (clustered) particles.
     Davis {
         /// Shape a > 0 (the `reciprocal` first flight needs a > 1).
+        #[serde(default = "default_davis_a")]
         a: f32,
     },
 }
@@ -20,7 +25,8 @@ pub enum FreePathModel {
 /// What the age `s` is on a flight that does not start at a real scattering event — from the
 /// camera, or from anything else not correlated with the medium's particles. The seed paper
 /// leaves this open; it changes images, so Kiri makes it explicit.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
 pub enum FirstFlight {
     /// `reciprocal` (default): the medium's entry point is uncorrelated with the particles
     /// (Bitterli et al. 2018). The flight uses the mean-free-path-weighted survival
@@ -38,47 +44,51 @@ pub enum FirstFlight {
 impl FirstFlight {
     /// All conventions, for tests and sweeps.
     pub const ALL: [FirstFlight; 3] = [FirstFlight::Reciprocal, FirstFlight::Entry, FirstFlight::Origin];
-
-    /// Name used in the CLI and scene files.
-    pub fn name(self) -> &'static str {
-        match self {
-            FirstFlight::Reciprocal => "reciprocal",
-            FirstFlight::Entry => "entry",
-            FirstFlight::Origin => "origin",
-        }
-    }
 }
 
-impl std::str::FromStr for FirstFlight {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        Self::ALL.into_iter().find(|c| c.name() == s).ok_or_else(|| {
-            format!("unknown first-flight convention '{s}' (expected reciprocal, entry or origin)")
-        })
+crate::display_as_value_name!(FirstFlight);
+
+/// The shape of `davis` when none is given: a = 2.
+pub const DEFAULT_DAVIS_A: f32 = 2.0;
+
+fn default_davis_a() -> f32 {
+    DEFAULT_DAVIS_A
+}
+
+/// What is wrong with a model's parameters.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum ModelError {
+    /// Davis shape not finite and positive.
+    #[error("davis shape a must be finite and > 0, got {0}")]
+    DavisShape(f32),
+    /// The reciprocal first flight is undefined without a finite mean free path.
+    #[error(
+        "the reciprocal first flight needs a finite mean free path, i.e. davis a > 1 (got {0}); \
+         use first-flight 'entry' or 'origin', or a larger a"
+    )]
+    ReciprocalNeedsMeanFreePath(f32),
+}
+
+impl std::fmt::Display for FreePathModel {
+    /// The scene file's `type` name, with the shape for `davis` (`davis:2`, as the CLI takes it).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FreePathModel::Exponential => f.write_str("exponential"),
+            FreePathModel::Gamma2 => f.write_str("gamma2"),
+            FreePathModel::Davis { a } => write!(f, "davis:{a}"),
+        }
     }
 }
 
 impl FreePathModel {
-    /// Name used in the CLI and scene files.
-    pub fn name(self) -> &'static str {
-        match self {
-            FreePathModel::Exponential => "exponential",
-            FreePathModel::Gamma2 => "gamma2",
-            FreePathModel::Davis { .. } => "davis",
-        }
-    }
-
     /// Checks the model's parameters, and that `first_flight` is defined for it.
-    pub fn validate(self, first_flight: FirstFlight) -> Result<(), String> {
+    pub fn validate(self, first_flight: FirstFlight) -> Result<(), ModelError> {
         if let FreePathModel::Davis { a } = self {
             if !(a.is_finite() && a > 0.0) {
-                return Err(format!("davis shape a must be finite and > 0, got {a}"));
+                return Err(ModelError::DavisShape(a));
             }
             if first_flight == FirstFlight::Reciprocal && a <= 1.0 {
-                return Err(format!(
-                    "the reciprocal first flight needs a finite mean free path, i.e. davis a > 1 (got {a}); \
-                     use first-flight 'entry' or 'origin', or a larger a"
-                ));
+                return Err(ModelError::ReciprocalNeedsMeanFreePath(a));
             }
         }
         Ok(())
@@ -99,27 +109,6 @@ impl FreePathModel {
             (FirstFlight::Reciprocal, FreePathModel::Gamma2) => Law::Gamma2Reciprocal,
             (FirstFlight::Reciprocal, FreePathModel::Davis { a }) => Law::DavisReciprocal(a),
             _ => self.scatter_law(),
-        }
-    }
-}
-
-impl std::str::FromStr for FreePathModel {
-    type Err = String;
-    /// Parses `exponential`, `gamma2`, `davis` (a = 2) or `davis:A`.
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "exponential" => Ok(FreePathModel::Exponential),
-            "gamma2" => Ok(FreePathModel::Gamma2),
-            "davis" => Ok(FreePathModel::Davis { a: 2.0 }),
-            _ => match s.strip_prefix("davis:") {
-                Some(a) => a
-                    .parse::<f32>()
-                    .map(|a| FreePathModel::Davis { a })
-                    .map_err(|_| format!("davis shape in '{s}' is not a number")),
-                None => Err(format!(
-                    "unknown free-path model '{s}' (expected exponential, gamma2, davis or davis:A)"
-                )),
-            },
         }
     }
 }

@@ -9,7 +9,11 @@ pub mod volpath;
 pub use render::{RenderResult, RenderSettings, Renderer, StopCondition, render};
 
 /// Which estimator to run.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
+#[value(rename_all = "lower")]
 pub enum IntegratorKind {
     /// `volpath`: delta-tracked free flights, NEE with ratio-tracked transmittance, MIS with
     /// phase sampling, optional Russian roulette.
@@ -20,26 +24,7 @@ pub enum IntegratorKind {
     Analog,
 }
 
-impl IntegratorKind {
-    /// Name used in the CLI and scene files.
-    pub fn name(self) -> &'static str {
-        match self {
-            IntegratorKind::VolPath => "volpath",
-            IntegratorKind::Analog => "analog",
-        }
-    }
-}
-
-impl std::str::FromStr for IntegratorKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "volpath" => Ok(IntegratorKind::VolPath),
-            "analog" => Ok(IntegratorKind::Analog),
-            _ => Err(format!("unknown integrator '{s}' (expected volpath or analog)")),
-        }
-    }
-}
+crate::display_as_value_name!(IntegratorKind);
 
 /// Per-path options shared by the integrators.
 #[derive(Clone, Copy, Debug, PartialEq)]

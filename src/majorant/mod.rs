@@ -69,8 +69,9 @@ pub trait MajorantStructure: Sync {
     fn bytes(&self) -> usize;
 }
 
-/// The structure names the CLI, scene files and reports use.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+/// The structures, named as the CLI, scene files and reports spell them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
 pub enum MajorantKind {
     /// `global`: plain delta tracking, the baseline.
     Global,
@@ -86,40 +87,14 @@ impl MajorantKind {
     /// All kinds, baseline first.
     pub const ALL: [MajorantKind; 4] =
         [MajorantKind::Global, MajorantKind::GridA, MajorantKind::GridB, MajorantKind::GridBDirect];
-
-    /// Name used in the CLI and scene files.
-    pub fn name(self) -> &'static str {
-        match self {
-            MajorantKind::Global => "global",
-            MajorantKind::GridA => "grid-a",
-            MajorantKind::GridB => "grid-b",
-            MajorantKind::GridBDirect => "grid-b-direct",
-        }
-    }
 }
 
-impl std::fmt::Display for MajorantKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl std::str::FromStr for MajorantKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        Self::ALL.into_iter().find(|k| k.name() == s).ok_or_else(|| {
-            format!("unknown majorant structure '{s}' (expected global, grid-a, grid-b or grid-b-direct)")
-        })
-    }
-}
+crate::display_as_value_name!(MajorantKind);
 
 /// Default grid resolution per axis for the grid structures. Chosen by the resolution sweep
 /// of the experiments on the seed's medium; at a 128³ density grid every structure stays
 /// under 10% of the grid's bytes (method B's table included).
 pub const DEFAULT_GRID_RES: [usize; 3] = [16, 16, 16];
-
-/// Whether renders use two-stage thinning unless told otherwise.
-pub const DEFAULT_TWO_STAGE: bool = false;
 
 /// Which structure to build, and at what resolution (ignored by `global`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -128,33 +103,22 @@ pub struct MajorantSpec {
     pub kind: MajorantKind,
     /// Cells per axis for the grid structures.
     pub res: [usize; 3],
-    /// Two-stage thinning of free flights: delta tracking settles a tentative collision against
-    /// the pointwise bound σ(τ_max, s) before looking τ up (see
-    /// [`delta_track`](crate::tracking::delta_track)). Same random numbers, same decisions, so
-    /// the same image bit for bit; fewer lookups where σ depends on the age. Shadow rays are
-    /// unaffected (see [`ratio_track`](crate::tracking::ratio_track) for why).
-    pub two_stage: bool,
 }
 
 impl MajorantSpec {
-    /// `kind` at the default resolution, one-stage (the seed's trackers).
+    /// `kind` at the default resolution.
     pub fn new(kind: MajorantKind) -> Self {
-        Self { kind, res: DEFAULT_GRID_RES, two_stage: false }
+        Self { kind, res: DEFAULT_GRID_RES }
     }
 
     /// This spec at resolution `res`.
     pub fn with_res(self, res: [usize; 3]) -> Self {
         Self { res, ..self }
     }
-
-    /// This spec with two-stage thinning on or off.
-    pub fn with_two_stage(self, two_stage: bool) -> Self {
-        Self { two_stage, ..self }
-    }
 }
 
 /// What was wrong with a majorant request.
-#[derive(Debug, Error, PartialEq, Eq)]
+#[derive(Clone, Debug, Error, PartialEq, Eq)]
 pub enum MajorantError {
     /// Zero or absurd grid resolution.
     #[error("majorant grid resolution {0:?} is invalid: each axis needs 1 to 1024 cells")]

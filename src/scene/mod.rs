@@ -1,16 +1,13 @@
-//! Scenes: the validated, in-memory description the integrators render ([`Scene`]), and its
-//! typed TOML file format ([`file`]; documented key by key in `docs/scene-format.md`).
-
-pub mod default_scene;
-pub mod file;
+//! The validated, in-memory scene the integrators render: one medium in a box, lit by the
+//! environment, seen by a camera. Building one from a file is [`crate::scene_file`]'s job, a
+//! layer above the integrators, so nothing here knows of TOML or of render settings.
 
 use crate::camera::Camera;
 use crate::color::Rgb;
 use crate::light::Light;
+use crate::majorant::MajorantSpec;
 use crate::phase::PhaseFunction;
-use crate::tracking::Medium;
-
-pub use file::{SceneFile, load_scene};
+use crate::tracking::{Medium, MediumError, TrackingOptions};
 
 /// Everything an integrator needs: one medium in a box, lit by the environment.
 #[derive(Clone, Debug)]
@@ -30,9 +27,12 @@ pub struct Scene {
 impl Scene {
     /// The same scene with its medium's majorant structure rebuilt as `spec` (for comparisons
     /// and sweeps that must differ only in the structure).
-    pub fn with_majorant(&self, spec: crate::majorant::MajorantSpec) -> Result<Scene, String> {
-        let m = &self.medium;
-        let medium = Medium::new(m.field().clone(), m.model(), m.first_flight(), spec)?;
-        Ok(Scene { medium, ..self.clone() })
+    pub fn with_majorant(&self, spec: MajorantSpec) -> Result<Scene, MediumError> {
+        Ok(Scene { medium: self.medium.with_majorant(spec)?, ..self.clone() })
+    }
+
+    /// The same scene tracked with `tracking`.
+    pub fn with_tracking(&self, tracking: TrackingOptions) -> Scene {
+        Scene { medium: self.medium.clone().with_tracking(tracking), ..self.clone() }
     }
 }

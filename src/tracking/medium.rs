@@ -2,7 +2,7 @@
 //! built majorant structure.
 
 use crate::density::DensityField;
-use crate::free_path::{FirstFlight, FreePathModel, Law};
+use crate::free_path::{FirstFlight, FreePathModel, Law, ModelError};
 use crate::geometry::Ray;
 use crate::majorant::{Majorant, MajorantError, MajorantSpec};
 use crate::sampler::Sampler;
@@ -29,6 +29,38 @@ pub enum FlightStart {
     },
 }
 
+/// How flights are tracked through the majorant structure (choices that change the work, never
+/// the distribution).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TrackingOptions {
+    /// Two-stage thinning of free flights: delta tracking settles a tentative collision against
+    /// the pointwise bound σ(τ_max, s) before looking τ up (see [`delta_track`]). Same random
+    /// numbers, same decisions, so the same image bit for bit; fewer lookups where σ depends on
+    /// the age. Shadow rays are unaffected (see [`ratio_track`] for why).
+    pub two_stage: bool,
+}
+
+/// Two-stage thinning is off unless asked for: with voxel grids the lookups it skips are cache
+/// hits, so it saves little time.
+pub const DEFAULT_TWO_STAGE: bool = false;
+
+impl Default for TrackingOptions {
+    fn default() -> Self {
+        Self { two_stage: DEFAULT_TWO_STAGE }
+    }
+}
+
+/// What makes a medium impossible to build.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum MediumError {
+    /// The free-path model or its first-flight convention.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// The majorant structure.
+    #[error(transparent)]
+    Majorant(#[from] MajorantError),
+}
+
 /// A non-exponential medium filling its density field's box. Flights leaving the box never
 /// re-enter it (a box is convex), so whether s carries on outside does not arise.
 #[derive(Clone, Debug)]
@@ -37,22 +69,33 @@ pub struct Medium {
     model: FreePathModel,
     first_flight: FirstFlight,
     majorant: Majorant,
-    two_stage: bool,
+    tracking: TrackingOptions,
 }
 
 impl Medium {
     /// Builds the majorant structure `spec` for `field` and the laws that `model` and
-    /// `first_flight` use.
+    /// `first_flight` use; tracking uses the default [`TrackingOptions`].
     pub fn new(
         field: DensityField,
         model: FreePathModel,
         first_flight: FirstFlight,
         spec: MajorantSpec,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, MediumError> {
         model.validate(first_flight)?;
         let laws = [model.scatter_law(), model.first_flight_law(first_flight)];
-        let majorant = Majorant::build(spec, &field, &laws).map_err(|e: MajorantError| e.to_string())?;
-        Ok(Self { field, model, first_flight, majorant, two_stage: spec.two_stage })
+        let majorant = Majorant::build(spec, &field, &laws)?;
+        Ok(Self { field, model, first_flight, majorant, tracking: TrackingOptions::default() })
+    }
+
+    /// The same medium tracked with `tracking`.
+    pub fn with_tracking(self, tracking: TrackingOptions) -> Self {
+        Self { tracking, ..self }
+    }
+
+    /// The same density, model and convention over a newly built structure `spec` (for
+    /// comparisons that must differ only in the structure); tracking options are kept.
+    pub fn with_majorant(&self, spec: MajorantSpec) -> Result<Self, MediumError> {
+        Ok(Medium::new(self.field.clone(), self.model, self.first_flight, spec)?.with_tracking(self.tracking))
     }
 
     /// The density field.
@@ -75,9 +118,9 @@ impl Medium {
         &self.majorant
     }
 
-    /// Whether free flights use two-stage thinning ([`MajorantSpec::two_stage`]).
-    pub fn two_stage(&self) -> bool {
-        self.two_stage
+    /// How flights are tracked.
+    pub fn tracking(&self) -> TrackingOptions {
+        self.tracking
     }
 
     /// The law and age offset (age = offset + t) of a flight along `ray` that starts as
@@ -117,7 +160,7 @@ impl Medium {
             return FlightEvent::Escaped;
         };
         dispatch_law!(law, l => dispatch_field!(&self.field, f => dispatch_majorant!(&self.majorant, m =>
-        if self.two_stage {
+        if self.tracking.two_stage {
             delta_track::<true, _, _, _>(l, &f, m, &span, sampler, stats)
         } else {
             delta_track::<false, _, _, _>(l, &f, m, &span, sampler, stats)

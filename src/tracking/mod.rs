@@ -11,10 +11,9 @@ pub mod medium;
 pub mod ratio;
 pub mod stats;
 pub mod traverse;
-pub mod workload;
 
 pub use delta::{FlightEvent, delta_track};
-pub use medium::{FlightStart, Medium};
+pub use medium::{DEFAULT_TWO_STAGE, FlightStart, Medium, MediumError, TrackingOptions};
 pub use ratio::ratio_track;
 pub use stats::TrackStats;
 pub use traverse::FlightSpan;

@@ -6,7 +6,7 @@ use kiri::density::{DensityField, Lookup, OctaveMedium, OctaveNoise};
 use kiri::free_path::{FirstFlight, FreePathModel};
 use kiri::geometry::{Aabb, Vec3};
 use kiri::majorant::{MajorantKind, MajorantSpec};
-use kiri::tracking::Medium;
+use kiri::tracking::{Medium, TrackingOptions};
 
 /// The models every test sweeps: the classic one, the seed's, and the clustered family.
 pub const MODELS: [FreePathModel; 3] =
@@ -26,8 +26,8 @@ pub fn staged_medium(
     kind: MajorantKind,
     two_stage: bool,
 ) -> Medium {
-    let spec = MajorantSpec::new(kind).with_res([5, 7, 6]).with_two_stage(two_stage);
-    Medium::new(field.clone(), model, ff, spec).unwrap()
+    let spec = MajorantSpec::new(kind).with_res([5, 7, 6]);
+    Medium::new(field.clone(), model, ff, spec).unwrap().with_tracking(TrackingOptions { two_stage })
 }
 
 /// A small, contrasted octave-noise field (E = 3, K = 6) over a non-unit box.

@@ -4,9 +4,7 @@
 
 use std::path::Path;
 
-use anyhow::{Result, anyhow};
-
-use crate::light::{EnvMapping, Envmap, FileFormat, RgbImage};
+use crate::light::{EnvMapping, Envmap, EnvmapError, FileFormat, RgbImage};
 
 use super::SceneFile;
 
@@ -14,11 +12,11 @@ use super::SceneFile;
 static BUNDLED_PROBE: &[u8] = include_bytes!("../../assets/envmaps/sunset.exr");
 
 /// The bundled light probe as an environment map.
-pub fn bundled_probe(scale: f32, rotation_deg: f32) -> Result<Envmap> {
+pub fn bundled_probe(scale: f32, rotation_deg: f32) -> Result<Envmap, EnvmapError> {
     let name = Path::new("<bundled sunset.exr>");
     let image = RgbImage::decode(BUNDLED_PROBE, FileFormat::Exr, name)?;
     Envmap::new(image, EnvMapping::Equirectangular, scale, rotation_deg)
-        .map_err(|e| anyhow!("bundled probe: {e}"))
+        .map_err(|problem| EnvmapError::Invalid { path: name.to_owned(), problem })
 }
 
 /// The default scene's file text; `[render]` holds the preview settings (about a minute on

@@ -1,11 +1,11 @@
-//! A reproducible set of flights for benchmarks and reports: rays from uniformly random points
-//! of the medium's box in isotropic directions (flights after a scattering event, s₀ = 0), and
-//! camera-like first flights from a sphere around the box towards random points inside it.
+//! A reproducible set of flights for `kiri bench-flights` and the criterion bench: half are
+//! flights after a scattering event (s₀ = 0) between two uniformly random points of the
+//! medium's box, half are camera-like first flights from a uniformly random point of a sphere
+//! around the box (radius 1.5 diagonals) towards a uniformly random point inside it.
 
-use crate::geometry::{Ray, Vec3};
+use crate::geometry::{Aabb, Ray, Vec3};
 use crate::sampler::Sampler;
-
-use super::FlightStart;
+use crate::tracking::FlightStart;
 
 /// One flight of a workload.
 #[derive(Clone, Copy, Debug)]
@@ -18,7 +18,7 @@ pub struct WorkloadFlight {
 
 /// `n` flights over `bounds`, half from inside (scattered) and half from outside (first
 /// flights), deterministic in `seed`.
-pub fn flight_workload(bounds: crate::geometry::Aabb, n: usize, seed: u64) -> Vec<WorkloadFlight> {
+pub fn flight_workload(bounds: Aabb, n: usize, seed: u64) -> Vec<WorkloadFlight> {
     (0..n)
         .map(|i| {
             let mut s = Sampler::new(seed, i as u64, 0);

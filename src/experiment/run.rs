@@ -1,0 +1,100 @@
+//! One run of an experiment file: for every point of the sweep, the optional reference render
+//! and the side-by-side measurement of every method; then the run folder — raw CSV, summary,
+//! plots.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+
+use crate::integrator::Renderer;
+
+use super::config::{ExperimentFile, MethodSpec};
+use super::figures::draw_plots;
+use super::measure::{PointResult, measure_point, slice_bar};
+use super::report::{
+    Provenance, SummaryDoc, best_resolution_table, summary_rows, summary_table, write_slices_csv,
+    write_summary_csv, write_summary_md,
+};
+
+/// Offset of the reference render's seed from the measured renders', so that its noise is
+/// independent of theirs.
+const REFERENCE_SEED_OFFSET: u64 = 1_000_003;
+
+/// What a finished run wrote and found.
+#[derive(Debug)]
+pub struct RunOutcome {
+    /// The run folder.
+    pub out: PathBuf,
+    /// The summary table, as printed.
+    pub table: String,
+    /// The best-resolution table, for resolution sweeps.
+    pub best: Option<String>,
+    /// Where and on what it ran.
+    pub provenance: Provenance,
+    /// Every point's measurements.
+    pub points: Vec<PointResult>,
+}
+
+/// The default run folder: `runs/<date>-<name>[-quick]` beside the experiment file.
+pub fn default_out_dir(experiment_path: &Path, name: &str, quick: bool) -> PathBuf {
+    let dir = experiment_path.parent().unwrap_or(Path::new(".")).join("runs");
+    let stamp = chrono::Utc::now().format("%Y-%m-%d-%H%M");
+    dir.join(format!("{stamp}-{name}{}", if quick { "-quick" } else { "" }))
+}
+
+/// Runs the experiment file at `path` (with its `[quick]` sizes when `quick`) and writes its
+/// run folder `out`.
+pub fn run_experiment(path: &Path, quick: bool, out: &Path) -> Result<RunOutcome> {
+    let exp = ExperimentFile::load(path)?;
+    let what = || format!("experiment {}", path.display());
+    let cfg = exp.run_config(quick).with_context(what)?;
+    let methods = cfg.methods().with_context(what)?;
+    let reference = MethodSpec::parse(&cfg.reference).context("reference")?;
+    let base = exp.base_scene(path).with_context(what)?;
+    let provenance = Provenance::collect();
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+
+    let points = cfg.points();
+    let bar = slice_bar((points.len() * cfg.repeats * cfg.slices * methods.len()) as u64);
+    let mut results = Vec::new();
+    for point in &points {
+        let loaded = cfg.scene_for(&base, *point)?.build()?;
+        bar.set_message(point.map_or("scene".into(), |(e, k)| format!("E={e} K={k}")));
+        let reference_film = if cfg.reference_spp > 0 {
+            let scene = loaded.scene.with_majorant(reference.spec)?.with_tracking(reference.tracking);
+            let mut settings = loaded.settings;
+            settings.seed = settings.seed.wrapping_add(REFERENCE_SEED_OFFSET);
+            let mut r = Renderer::new(&scene, &settings);
+            for _ in 0..cfg.reference_spp {
+                r.pass();
+            }
+            Some(r.finish().0)
+        } else {
+            None
+        };
+        let mut result =
+            measure_point(&loaded.scene, &loaded.settings, &methods, &cfg, reference_film.as_ref(), &bar)?;
+        result.point = *point;
+        results.push(result);
+    }
+    bar.finish_and_clear();
+
+    let rows = summary_rows(&results);
+    write_slices_csv(&out.join("slices.csv"), &results)?;
+    write_summary_csv(&out.join("summary.csv"), &rows)?;
+    let plots = draw_plots(out, &cfg, &results)?;
+    let best = best_resolution_table(&results);
+    let config = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let title = format!("{}{}", exp.name, if quick { " (quick)" } else { "" });
+    let doc = SummaryDoc {
+        title: &title,
+        description: &exp.description,
+        provenance: &provenance,
+        config: &config,
+        rows: &rows,
+        best: best.as_deref(),
+        plots: &plots,
+    };
+    write_summary_md(&out.join("summary.md"), &doc)?;
+    Ok(RunOutcome { out: out.to_path_buf(), table: summary_table(&rows), best, provenance, points: results })
+}

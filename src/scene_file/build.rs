@@ -1,0 +1,222 @@
+//! From a parsed scene file to what the renderer takes: the validated [`Scene`] and the
+//! [`RenderSettings`] of its `[render]` section. The same conversion builds the medium that the
+//! command line's medium flags describe ([`MediumSection::build`]), so a flag and a scene key
+//! cannot mean different things.
+
+use std::path::{Path, PathBuf};
+
+use crate::camera::{Camera, Projection};
+use crate::color::Rgb;
+use crate::density::{DensityField, OctaveMedium, OctaveNoise, read_vol};
+use crate::geometry::{Aabb, Vec3};
+use crate::integrator::{PathOptions, RenderSettings, StopCondition};
+use crate::light::{Envmap, Light};
+use crate::majorant::MajorantSpec;
+use crate::scene::Scene;
+use crate::tracking::{Medium, TrackingOptions};
+
+use super::default_scene::bundled_probe;
+use super::error::{AtKey, KeyError, range};
+use super::format::{CameraSection, DensitySection, LightSection, MediumSection, RenderSection, SceneFile};
+
+/// A scene and the render settings its file asks for.
+#[derive(Clone, Debug)]
+pub struct LoadedScene {
+    /// The scene.
+    pub scene: Scene,
+    /// `[render]` as settings.
+    pub settings: RenderSettings,
+    /// Where the EXR goes.
+    pub output: PathBuf,
+    /// Whether to write the variance EXR.
+    pub variance: bool,
+    /// PNG exposure in stops.
+    pub exposure: f32,
+    /// Warnings to show (clamped envmap texels…).
+    pub warnings: Vec<String>,
+}
+
+fn vec3(a: [f32; 3]) -> Vec3 {
+    Vec3::from(a)
+}
+
+impl SceneFile {
+    /// Validates everything and builds the scene; relative paths are resolved against `dir`.
+    pub fn build(&self, dir: &Path) -> Result<LoadedScene, KeyError> {
+        let mut warnings = Vec::new();
+        let camera = self.camera.build().at("[camera]")?;
+        let medium = self.medium.build(dir)?;
+        let albedo = self.medium.albedo.rgb();
+        if !(albedo.is_finite() && albedo.cmpge(Rgb::ZERO).all() && albedo.cmple(Rgb::ONE).all()) {
+            return Err(range("[medium] albedo", format!("each channel must be in [0, 1], got {albedo}")));
+        }
+        let phase = self.medium.phase;
+        phase.validate().at("[medium.phase]")?;
+        let light = self.light.build(dir, &mut warnings)?;
+        let settings = self.render.settings()?;
+        Ok(LoadedScene {
+            scene: Scene { camera, medium, albedo, phase, light },
+            settings,
+            output: self.render.output.clone(),
+            variance: self.render.variance,
+            exposure: self.render.exposure,
+            warnings,
+        })
+    }
+}
+
+impl RenderSection {
+    /// The render settings (no progress bar: the CLI turns it on).
+    pub fn settings(&self) -> Result<RenderSettings, KeyError> {
+        let stop = match (self.spp, self.time_limit) {
+            (Some(0), _) => return Err(range("[render] spp", "spp must be at least 1".into())),
+            (_, Some(t)) if !(t.is_finite() && t > 0.0) => {
+                return Err(range(
+                    "[render] time_limit",
+                    format!("time_limit must be a positive number of seconds, got {t}"),
+                ));
+            }
+            (spp, Some(seconds)) => StopCondition::TimeLimit { seconds, max_spp: spp.unwrap_or(u32::MAX) },
+            (Some(n), None) => StopCondition::Spp(n),
+            (None, None) => StopCondition::Spp(64),
+        };
+        if self.max_depth == 0 {
+            return Err(range("[render] max_depth", "max_depth must be at least 1".into()));
+        }
+        if self.threads > 4096 {
+            return Err(range(
+                "[render] threads",
+                format!("threads = {} is absurd (0 means all cores)", self.threads),
+            ));
+        }
+        if !self.exposure.is_finite() {
+            return Err(range("[render] exposure", "exposure must be finite".into()));
+        }
+        Ok(RenderSettings {
+            stop,
+            seed: self.seed,
+            threads: self.threads,
+            integrator: self.integrator,
+            path: PathOptions { max_depth: self.max_depth, russian_roulette: self.russian_roulette },
+            progress: false,
+        })
+    }
+}
+
+impl CameraSection {
+    /// The camera.
+    pub fn build(&self) -> Result<Camera, crate::camera::CameraError> {
+        match *self {
+            CameraSection::Perspective { origin, target, up, fov, width, height } => Camera::look_at(
+                vec3(origin),
+                vec3(target),
+                vec3(up),
+                Projection::Perspective { fov_deg: fov },
+                width,
+                height,
+            ),
+            CameraSection::Orthographic { origin, target, up, view_width, width, height } => Camera::look_at(
+                vec3(origin),
+                vec3(target),
+                vec3(up),
+                Projection::Orthographic { view_width },
+                width,
+                height,
+            ),
+        }
+    }
+
+    /// The image size `(width, height)`, for overrides.
+    pub fn size_mut(&mut self) -> (&mut u32, &mut u32) {
+        match self {
+            CameraSection::Perspective { width, height, .. }
+            | CameraSection::Orthographic { width, height, .. } => (width, height),
+        }
+    }
+}
+
+impl MediumSection {
+    /// The box.
+    pub fn bounds(&self) -> Result<Aabb, KeyError> {
+        let b = Aabb::new(vec3(self.box_min), vec3(self.box_max));
+        b.validate().at("[medium] box_min/box_max")?;
+        Ok(b)
+    }
+
+    /// The density field: `[medium.density]` over the box, times `scale`; a `.vol` path is
+    /// resolved against `dir`.
+    pub fn field(&self, dir: &Path) -> Result<DensityField, KeyError> {
+        const KEY: &str = "[medium.density]";
+        let bounds = self.bounds()?;
+        let field = match &self.density {
+            DensitySection::Constant { value } => DensityField::constant(bounds, *value).at(KEY)?,
+            DensitySection::Noise { k, e, res, octaves, seed, base_frequency } => {
+                let noise = OctaveNoise {
+                    seed: *seed,
+                    octaves: *octaves,
+                    base_frequency: *base_frequency,
+                    ..Default::default()
+                };
+                let m = OctaveMedium { k: *k, e: *e, res: res.axes(), noise };
+                m.build(bounds, self.lookup).at(KEY)?
+            }
+            DensitySection::Vol { path } => {
+                let grid = read_vol(&dir.join(path)).at(KEY)?;
+                DensityField::grid(bounds, 1.0, grid, self.lookup).at(KEY)?
+            }
+        };
+        // `scale` multiplies every source; the noise medium's own K is applied first.
+        DensityField::new(bounds, field.scale() * self.scale, field.source().clone()).at("[medium] scale")
+    }
+
+    /// The majorant structure `[medium.majorant]` asks for.
+    pub fn majorant_spec(&self) -> MajorantSpec {
+        MajorantSpec { kind: self.majorant.structure, res: self.majorant.res.axes() }
+    }
+
+    /// The tracking options `[medium.tracking]` asks for.
+    pub fn tracking_options(&self) -> TrackingOptions {
+        TrackingOptions { two_stage: self.tracking.two_stage }
+    }
+
+    /// The medium: field, model, first-flight convention, majorant structure, tracking.
+    pub fn build(&self, dir: &Path) -> Result<Medium, KeyError> {
+        let field = self.field(dir)?;
+        let medium =
+            Medium::new(field, self.model, self.first_flight, self.majorant_spec()).at("[medium]")?;
+        Ok(medium.with_tracking(self.tracking_options()))
+    }
+}
+
+impl LightSection {
+    fn build(&self, dir: &Path, warnings: &mut Vec<String>) -> Result<Light, KeyError> {
+        const KEY: &str = "[light]";
+        let (map, what) = match self {
+            LightSection::Constant { radiance } => {
+                let c = radiance.rgb();
+                if !(c.is_finite() && c.cmpge(Rgb::ZERO).all()) {
+                    return Err(range(
+                        "[light] radiance",
+                        format!("radiance must be finite and non-negative, got {c}"),
+                    ));
+                }
+                return Ok(Light::Constant(c));
+            }
+            LightSection::Envmap { path, mapping, scale, rotation } => {
+                let full = dir.join(path);
+                (Envmap::load(&full, *mapping, *scale, *rotation).at(KEY)?, full.display().to_string())
+            }
+            LightSection::Bundled { scale, rotation } => {
+                (bundled_probe(*scale, *rotation).at(KEY)?, "the bundled probe".into())
+            }
+        };
+        // The bundled probe's 5 clamped texels are known and documented in assets/README.md.
+        if map.invalid_texels() > 0 && !matches!(self, LightSection::Bundled { .. }) {
+            warnings.push(format!(
+                "{what}: {} texels with NaN, infinite or negative values were set to 0",
+                map.invalid_texels()
+            ));
+        }
+        Ok(Light::Envmap(Box::new(map)))
+    }
+}

@@ -1,0 +1,364 @@
+//! The typed TOML scene format: serde structs only, one per section. Every key, type, default
+//! and unit is documented in `docs/scene-format.md`; unknown keys are errors
+//! (`deny_unknown_fields`), variants are chosen by a `type` key, and closed sets (lookup,
+//! model, first flight, structure, integrator, phase) are the library's own enums, so a typo is
+//! rejected while parsing and names the key. Turning a file into a scene is [`super::build`].
+
+use std::path::PathBuf;
+
+use serde::{Deserialize, Deserializer, Serialize};
+
+use crate::color::Rgb;
+use crate::density::{Lookup, OctaveNoise};
+use crate::free_path::{FirstFlight, FreePathModel};
+use crate::integrator::IntegratorKind;
+use crate::light::EnvMapping;
+use crate::majorant::{DEFAULT_GRID_RES, MajorantKind};
+use crate::phase::PhaseFunction;
+use crate::tracking::DEFAULT_TWO_STAGE;
+
+/// A whole scene file.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    /// `[render]`: sampling, stopping and output.
+    #[serde(default)]
+    pub render: RenderSection,
+    /// `[camera]`.
+    pub camera: CameraSection,
+    /// `[medium]`.
+    pub medium: MediumSection,
+    /// `[light]`.
+    pub light: LightSection,
+}
+
+/// `[render]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RenderSection {
+    /// Samples per pixel (with `time_limit`: the cap).
+    pub spp: Option<u32>,
+    /// Seconds; stop after the first whole pass past it.
+    pub time_limit: Option<f64>,
+    /// Seed of every pixel stream.
+    #[serde(default = "one")]
+    pub seed: u64,
+    /// Worker threads, 0 = all cores.
+    #[serde(default)]
+    pub threads: usize,
+    /// `volpath` or `analog`.
+    #[serde(default)]
+    pub integrator: IntegratorKind,
+    /// Maximum real scattering events per path.
+    #[serde(default = "max_depth")]
+    pub max_depth: u32,
+    /// Russian roulette (volpath).
+    #[serde(default = "yes")]
+    pub russian_roulette: bool,
+    /// Output EXR path (the PNG goes beside it), relative to the working directory.
+    #[serde(default = "output")]
+    pub output: PathBuf,
+    /// Also write the per-pixel variance of the estimate as `<output>.variance.exr`.
+    #[serde(default)]
+    pub variance: bool,
+    /// Exposure of the PNG in stops.
+    #[serde(default)]
+    pub exposure: f32,
+}
+
+impl Default for RenderSection {
+    fn default() -> Self {
+        toml::from_str("").expect("every [render] key has a default")
+    }
+}
+
+fn one() -> u64 {
+    1
+}
+fn max_depth() -> u32 {
+    1000
+}
+fn yes() -> bool {
+    true
+}
+fn output() -> PathBuf {
+    "kiri.exr".into()
+}
+fn up() -> [f32; 3] {
+    [0.0, 1.0, 0.0]
+}
+
+/// `[camera]`, chosen by `type`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
+pub enum CameraSection {
+    /// Pinhole.
+    Perspective {
+        /// Eye position.
+        origin: [f32; 3],
+        /// Point looked at.
+        target: [f32; 3],
+        /// Up vector.
+        #[serde(default = "up")]
+        up: [f32; 3],
+        /// Horizontal field of view, degrees.
+        fov: f32,
+        /// Image width, pixels.
+        width: u32,
+        /// Image height, pixels.
+        height: u32,
+    },
+    /// Parallel projection.
+    Orthographic {
+        /// Centre of the view plane.
+        origin: [f32; 3],
+        /// Point looked at.
+        target: [f32; 3],
+        /// Up vector.
+        #[serde(default = "up")]
+        up: [f32; 3],
+        /// Horizontal extent of the view, world units.
+        view_width: f32,
+        /// Image width, pixels.
+        width: u32,
+        /// Image height, pixels.
+        height: u32,
+    },
+}
+
+/// `[medium]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MediumSection {
+    /// Box minimum corner.
+    pub box_min: [f32; 3],
+    /// Box maximum corner.
+    pub box_max: [f32; 3],
+    /// `[medium.density]`.
+    pub density: DensitySection,
+    /// Multiplier of the density values (1/length per unit value).
+    #[serde(default = "unit")]
+    pub scale: f32,
+    /// `nearest` or `trilinear`.
+    #[serde(default)]
+    pub lookup: Lookup,
+    /// Single-scattering albedo: one number or `[r, g, b]`, each in [0, 1].
+    pub albedo: ScalarOrRgb,
+    /// `[medium.phase]`.
+    #[serde(default, deserialize_with = "strict_tagged")]
+    pub phase: PhaseFunction,
+    /// `[medium.model]`.
+    #[serde(default, deserialize_with = "strict_tagged")]
+    pub model: FreePathModel,
+    /// `reciprocal`, `entry` or `origin`.
+    #[serde(default)]
+    pub first_flight: FirstFlight,
+    /// `[medium.majorant]`.
+    #[serde(default)]
+    pub majorant: MajorantSection,
+    /// `[medium.tracking]`.
+    #[serde(default)]
+    pub tracking: TrackingSection,
+}
+
+fn unit() -> f32 {
+    1.0
+}
+
+/// One number for all channels, or three.
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(untagged, expecting = "a number or an array of three numbers [r, g, b]")]
+pub enum ScalarOrRgb {
+    /// Grey.
+    Scalar(f32),
+    /// Per channel.
+    Rgb([f32; 3]),
+}
+
+impl ScalarOrRgb {
+    /// The colour.
+    pub fn rgb(self) -> Rgb {
+        match self {
+            ScalarOrRgb::Scalar(v) => Rgb::splat(v),
+            ScalarOrRgb::Rgb(c) => Rgb::from(c),
+        }
+    }
+}
+
+/// A resolution: one number for all axes, or three.
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(untagged, expecting = "a resolution: a whole number or an array of three [nx, ny, nz]")]
+pub enum Resolution {
+    /// All axes.
+    Cube(usize),
+    /// Per axis.
+    Axes([usize; 3]),
+}
+
+impl Resolution {
+    /// Cells per axis.
+    pub fn axes(self) -> [usize; 3] {
+        match self {
+            Resolution::Cube(n) => [n; 3],
+            Resolution::Axes(a) => a,
+        }
+    }
+
+    /// Parses the command line's and experiment labels' form: `N` (all axes) or `NX,NY,NZ`.
+    pub fn parse(s: &str) -> Result<[usize; 3], String> {
+        let v: Vec<usize> = s
+            .split(',')
+            .map(|c| c.trim().parse::<usize>().map_err(|_| format!("'{c}' in '{s}' is not a whole number")))
+            .collect::<Result<_, _>>()?;
+        match v[..] {
+            [n] => Ok([n; 3]),
+            [x, y, z] => Ok([x, y, z]),
+            _ => Err(format!("expected N or NX,NY,NZ, got '{s}'")),
+        }
+    }
+}
+
+/// `[medium.density]`, chosen by `type`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
+pub enum DensitySection {
+    /// The same value everywhere.
+    Constant {
+        /// The value (times `scale`: τ in 1/length).
+        value: f32,
+    },
+    /// The seed's octave-noise medium, τ = K·p^E (times `scale`).
+    Noise {
+        /// K > 0 (1/length).
+        #[serde(rename = "K")]
+        k: f32,
+        /// E ≥ 1.
+        #[serde(rename = "E")]
+        e: f32,
+        /// Voxels per axis.
+        #[serde(default = "noise_res")]
+        res: Resolution,
+        /// Octaves (1–16).
+        #[serde(default = "octaves")]
+        octaves: u32,
+        /// Noise seed.
+        #[serde(default = "one")]
+        seed: u64,
+        /// Features per box side of the first octave.
+        #[serde(default = "base_frequency")]
+        base_frequency: f32,
+    },
+    /// A Mitsuba 3 `.vol` grid (float32, 1 channel); its bounding box is ignored.
+    Vol {
+        /// File, relative to the scene file.
+        path: PathBuf,
+    },
+}
+
+fn noise_res() -> Resolution {
+    Resolution::Cube(128)
+}
+fn octaves() -> u32 {
+    OctaveNoise::default().octaves
+}
+fn base_frequency() -> f32 {
+    OctaveNoise::default().base_frequency
+}
+
+/// `[medium.majorant]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MajorantSection {
+    /// `global`, `grid-a`, `grid-b` or `grid-b-direct`.
+    #[serde(default = "grid_a")]
+    pub structure: MajorantKind,
+    /// Cells per axis.
+    #[serde(default = "majorant_res")]
+    pub res: Resolution,
+}
+
+impl Default for MajorantSection {
+    fn default() -> Self {
+        Self { structure: grid_a(), res: majorant_res() }
+    }
+}
+
+fn grid_a() -> MajorantKind {
+    MajorantKind::GridA
+}
+fn majorant_res() -> Resolution {
+    Resolution::Axes(DEFAULT_GRID_RES)
+}
+
+/// `[medium.tracking]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrackingSection {
+    /// Two-stage thinning of free flights (see `TrackingOptions::two_stage`).
+    #[serde(default = "two_stage")]
+    pub two_stage: bool,
+}
+
+impl Default for TrackingSection {
+    fn default() -> Self {
+        Self { two_stage: two_stage() }
+    }
+}
+
+fn two_stage() -> bool {
+    DEFAULT_TWO_STAGE
+}
+
+/// `[light]`, chosen by `type`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
+pub enum LightSection {
+    /// Uniform radiance from every direction.
+    Constant {
+        /// Radiance: one number or `[r, g, b]`.
+        radiance: ScalarOrRgb,
+    },
+    /// An HDR image.
+    Envmap {
+        /// `.exr` or `.hdr`, relative to the scene file.
+        path: PathBuf,
+        /// `equirectangular` or `angular`.
+        #[serde(default)]
+        mapping: EnvMapping,
+        /// Radiance multiplier.
+        #[serde(default = "unit")]
+        scale: f32,
+        /// Rotation about +Y, degrees.
+        #[serde(default)]
+        rotation: f32,
+    },
+    /// The light probe compiled into Kiri (see `assets/README.md`).
+    Bundled {
+        /// Radiance multiplier.
+        #[serde(default = "unit")]
+        scale: f32,
+        /// Rotation about +Y, degrees.
+        #[serde(default)]
+        rotation: f32,
+    },
+}
+
+/// Reads a `type`-tagged section into the library's enum and rejects keys its variant does not
+/// take. Serde's derive silently drops extra keys of a variant without fields (`type =
+/// "gamma2"` with `a = 3`), so the section is read as a table, converted, and every key is
+/// checked against what the converted value writes back.
+fn strict_tagged<'de, D, T>(deserializer: D) -> Result<T, D::Error>
+where
+    D: Deserializer<'de>,
+    T: Serialize + for<'a> Deserialize<'a>,
+{
+    use serde::de::Error;
+    let table = toml::Table::deserialize(deserializer)?;
+    let value = T::deserialize(table.clone()).map_err(|e| D::Error::custom(e.message()))?;
+    let written = toml::Table::try_from(&value).map_err(D::Error::custom)?;
+    if let Some(key) = table.keys().find(|k| !written.contains_key(*k)) {
+        let kind = table.get("type").and_then(|t| t.as_str()).unwrap_or("?");
+        return Err(D::Error::custom(format!("unknown key `{key}` for type \"{kind}\"")));
+    }
+    Ok(value)
+}

@@ -1,0 +1,204 @@
+//! The scene reader: every shipped scene reads and builds, keys land where they should, the
+//! closed sets are spelled the same in scene files and on the command line, and bad files are
+//! errors naming the file and the key.
+
+use std::path::{Path, PathBuf};
+
+use clap::ValueEnum;
+use serde::Deserialize;
+
+use super::*;
+use crate::density::Lookup;
+use crate::free_path::{FirstFlight, FreePathModel};
+use crate::integrator::{IntegratorKind, StopCondition};
+use crate::majorant::{MajorantKind, MajorantSpec};
+use crate::phase::PhaseFunction;
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A small scene over a constant medium; tests edit it by substitution.
+const SMALL: &str = r#"
+[render]
+spp = 3
+[camera]
+type = "orthographic"
+origin = [0.0, 0.0, 5.0]
+target = [0.0, 0.0, 0.0]
+view_width = 2.0
+width = 6
+height = 4
+[medium]
+box_min = [-1.0, -1.0, -1.0]
+box_max = [1.0, 1.0, 1.0]
+albedo = [0.5, 0.6, 0.7]
+[medium.density]
+type = "constant"
+value = 2.0
+[light]
+type = "constant"
+radiance = 1.0
+"#;
+
+fn parse_small(text: &str) -> Result<LoadedScene, SceneFileError> {
+    let file = parse(text, "small.toml")?;
+    SceneDoc { file, dir: PathBuf::from("."), name: "small.toml".into() }.build()
+}
+
+fn error_text(e: &SceneFileError) -> String {
+    let mut text = e.to_string();
+    let mut source = std::error::Error::source(e);
+    while let Some(s) = source {
+        text.push_str(": ");
+        text.push_str(&s.to_string());
+        source = s.source();
+    }
+    text
+}
+
+#[test]
+fn every_shipped_scene_and_the_default_read_and_build() {
+    let mut scenes: Vec<PathBuf> = std::fs::read_dir(root().join("scenes"))
+        .expect("scenes/ exists")
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    scenes.sort();
+    assert!(scenes.len() >= 4, "expected the shipped scenes, found {scenes:?}");
+    for path in &scenes {
+        let mut doc = read(Some(path)).unwrap_or_else(|e| panic!("{}: {}", path.display(), error_text(&e)));
+        // Keep the build cheap: the noise grids are the expensive part.
+        if let DensitySection::Noise { res, .. } = &mut doc.file.medium.density {
+            *res = Resolution::Cube(8);
+        }
+        let loaded = doc.build().unwrap_or_else(|e| panic!("{}: {}", path.display(), error_text(&e)));
+        assert_eq!(loaded.scene.medium.majorant().kind(), doc.file.medium.majorant.structure);
+    }
+    // The built-in default is scenes/default.toml, byte for byte.
+    let builtin = read(None).unwrap();
+    let shipped = read(Some(&root().join("scenes/default.toml"))).unwrap();
+    assert_eq!(format!("{:?}", builtin.file), format!("{:?}", shipped.file));
+    assert_eq!(builtin.name, "the built-in default scene");
+}
+
+#[test]
+fn defaults_and_keys_land_where_they_should() {
+    let loaded = parse_small(SMALL).unwrap();
+    let m = &loaded.scene.medium;
+    assert_eq!(m.model(), FreePathModel::Gamma2);
+    assert_eq!(m.first_flight(), FirstFlight::Reciprocal);
+    assert_eq!(m.majorant().kind(), MajorantKind::GridA);
+    assert!(!m.tracking().two_stage);
+    assert_eq!(loaded.scene.phase, PhaseFunction::Isotropic);
+    assert_eq!(loaded.settings.stop, StopCondition::Spp(3));
+    assert_eq!(loaded.settings.integrator, IntegratorKind::VolPath);
+    assert_eq!(loaded.output, PathBuf::from("kiri.exr"));
+    assert_eq!(loaded.scene.albedo, crate::color::Rgb::new(0.5, 0.6, 0.7));
+
+    let text = SMALL.replacen(
+        "[medium.density]",
+        "first_flight = \"origin\"\nlookup = \"nearest\"\n[medium.density]",
+        1,
+    );
+    let text = text.replacen(
+        "[light]",
+        "[medium.model]\ntype = \"davis\"\na = 3\n\
+         [medium.phase]\ntype = \"hg\"\ng = 0.25\n\
+         [medium.majorant]\nstructure = \"grid-b-direct\"\nres = [2, 3, 4]\n\
+         [medium.tracking]\ntwo_stage = true\n[light]",
+        1,
+    );
+    let text = text.replacen("[render]\nspp = 3", "[render]\ntime_limit = 2.5\nintegrator = \"analog\"", 1);
+    let file = parse(&text, "t").unwrap();
+    assert_eq!(file.medium.lookup, Lookup::Nearest);
+    assert_eq!(file.medium.majorant_spec(), MajorantSpec::new(MajorantKind::GridBDirect).with_res([2, 3, 4]));
+    let loaded = parse_small(&text).unwrap();
+    let m = &loaded.scene.medium;
+    assert_eq!(m.model(), FreePathModel::Davis { a: 3.0 });
+    assert_eq!(m.first_flight(), FirstFlight::Origin);
+    assert!(m.tracking().two_stage);
+    assert_eq!(loaded.scene.phase, PhaseFunction::HenyeyGreenstein { g: 0.25 });
+    assert_eq!(loaded.settings.integrator, IntegratorKind::Analog);
+    assert_eq!(loaded.settings.stop, StopCondition::TimeLimit { seconds: 2.5, max_spp: u32::MAX });
+    // davis without a shape takes the documented default.
+    let text = SMALL.replacen("[medium.density]", "first_flight = \"entry\"\n[medium.density]", 1);
+    let text = text.replacen("[light]", "[medium.model]\ntype = \"davis\"\n[light]", 1);
+    assert_eq!(parse_small(&text).unwrap().scene.medium.model(), FreePathModel::Davis { a: 2.0 });
+}
+
+/// Scene files (serde) and the command line (clap) name every closed set identically, and the
+/// names round-trip through Display.
+#[test]
+fn closed_sets_are_spelled_once() {
+    fn check<T: ValueEnum + for<'de> Deserialize<'de> + PartialEq + std::fmt::Debug + std::fmt::Display>() {
+        for v in T::value_variants() {
+            let name = v.to_possible_value().unwrap().get_name().to_string();
+            assert_eq!(v.to_string(), name);
+            let table: toml::Table = toml::from_str(&format!("v = \"{name}\"")).unwrap();
+            let back = T::deserialize(table["v"].clone()).unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(&back, v, "serde reads '{name}' as another variant");
+        }
+    }
+    check::<MajorantKind>();
+    check::<Lookup>();
+    check::<FirstFlight>();
+    check::<IntegratorKind>();
+    assert_eq!(MajorantKind::value_variants(), MajorantKind::ALL);
+    assert_eq!(FirstFlight::value_variants(), FirstFlight::ALL);
+}
+
+#[test]
+fn bad_scenes_name_the_file_and_the_key() {
+    let cases = [
+        ("value = 2.0", "value = -2.0", vec!["small.toml", "[medium.density]", "non-negative"]),
+        ("albedo = [0.5, 0.6, 0.7]", "albedo = 2.0", vec!["[medium] albedo", "[0, 1]"]),
+        ("width = 6", "width = 0", vec!["[camera]", "image size"]),
+        ("spp = 3", "spp = 0", vec!["[render] spp"]),
+        ("spp = 3", "time_limit = -1.0", vec!["[render] time_limit"]),
+        ("radiance = 1.0", "radiance = -1.0", vec!["[light] radiance"]),
+        (
+            "box_max = [1.0, 1.0, 1.0]",
+            "box_max = [1.0, -1.0, 1.0]",
+            vec!["box_min/box_max", "positive extent"],
+        ),
+        ("[light]", "[medium.phase]\ntype = \"hg\"\ng = 1.0\n[light]", vec!["[medium.phase]", "asymmetry"]),
+        (
+            "[light]",
+            "[medium.model]\ntype = \"davis\"\na = 0.5\n[light]",
+            vec!["[medium]", "reciprocal first flight"],
+        ),
+        ("[light]", "[medium.majorant]\nres = 0\n[light]", vec!["[medium]", "resolution"]),
+        ("[light]", "[medium.majorant]\nstructure = \"octree\"\n[light]", vec!["small.toml", "octree"]),
+        ("[medium.density]", "lookup = \"cubic\"\n[medium.density]", vec!["cubic", "nearest"]),
+        ("[medium.density]", "first_flight = \"camera\"\n[medium.density]", vec!["camera", "reciprocal"]),
+        ("[light]", "[medium.model]\ntype = \"gamma3\"\n[light]", vec!["gamma3"]),
+        ("spp = 3", "spp = 3\nintegrator = \"bdpt\"", vec!["bdpt", "volpath"]),
+        // Two-stage thinning is a tracking option, not a majorant key.
+        ("[light]", "[medium.majorant]\ntwo_stage = true\n[light]", vec!["two_stage"]),
+        ("[light]", "[medium.tracking]\ntwo_stages = true\n[light]", vec!["two_stages"]),
+        // A key that only another variant takes is an error, not silently dropped.
+        ("[light]", "[medium.model]\ntype = \"gamma2\"\na = 3\n[light]", vec!["unknown key `a`", "gamma2"]),
+        ("[light]", "[medium.phase]\ntype = \"isotropic\"\ng = 0.3\n[light]", vec!["unknown key `g`"]),
+    ];
+    for (from, to, needles) in cases {
+        assert!(SMALL.contains(from), "{from}");
+        let text = SMALL.replacen(from, to, 1);
+        let err = error_text(&parse_small(&text).expect_err(to));
+        for n in needles {
+            assert!(err.contains(n), "{to}: expected '{n}' in: {err}");
+        }
+    }
+    let missing = root().join("no-such-scene.toml");
+    let err = error_text(&read(Some(&missing)).unwrap_err());
+    assert!(err.contains("cannot read scene file") && err.contains("no-such-scene.toml"), "{err}");
+}
+
+#[test]
+fn resolutions_parse_as_the_command_line_writes_them() {
+    assert_eq!(Resolution::parse("16"), Ok([16; 3]));
+    assert_eq!(Resolution::parse("8, 4,2"), Ok([8, 4, 2]));
+    for bad in ["", "8,4", "a", "-1", "1,2,3,4"] {
+        assert!(Resolution::parse(bad).is_err(), "{bad}");
+    }
+}
