@@ -122,7 +122,8 @@ impl MajorantStructure for NearEndMethodB {
     }
 }
 
-/// The harness must be able to fail: the near-end bound the issue warns about is caught.
+/// The harness must be able to fail: method B bounded at the segment's near end (too low for a
+/// law increasing in s) is caught as biased.
 #[test]
 fn near_end_method_b_is_caught_as_biased() {
     let field = DensityField::constant(test_box(), 4.0).unwrap();
