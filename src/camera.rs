@@ -201,42 +201,23 @@ mod tests {
     #[test]
     fn degenerate_cameras_are_rejected() {
         let p = Projection::Perspective { fov_deg: 40.0 };
-        assert!(
-            Camera::look_at(Vec3::ONE, Vec3::ONE, Vec3::Y, p, 8, 8)
-                .unwrap_err()
-                .to_string()
-                .contains("coincide")
-        );
-        assert!(
-            Camera::look_at(Vec3::Y, Vec3::ZERO, Vec3::Y, p, 8, 8)
-                .unwrap_err()
-                .to_string()
-                .contains("parallel")
-        );
-        assert!(
-            Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::ZERO, p, 8, 8)
-                .unwrap_err()
-                .to_string()
-                .contains("parallel")
-        );
-        assert!(
-            Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, p, 0, 8)
-                .unwrap_err()
-                .to_string()
-                .contains("image size")
-        );
-        assert!(
-            Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, p, 16_384, 16_384)
-                .unwrap_err()
-                .to_string()
-                .contains("too large")
-        );
         let bad_fov = Projection::Perspective { fov_deg: 180.0 };
-        assert!(
-            Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, bad_fov, 8, 8)
-                .unwrap_err()
-                .to_string()
-                .contains("fov")
-        );
+        let cases = [
+            ((Vec3::ONE, Vec3::ONE, Vec3::Y, p, 8, 8), CameraError::OriginIsTarget(Vec3::ONE)),
+            ((Vec3::Y, Vec3::ZERO, Vec3::Y, p, 8, 8), CameraError::BadUp { up: Vec3::Y, forward: -Vec3::Y }),
+            (
+                (Vec3::Z, Vec3::ZERO, Vec3::ZERO, p, 8, 8),
+                CameraError::BadUp { up: Vec3::ZERO, forward: -Vec3::Z },
+            ),
+            ((Vec3::Z, Vec3::ZERO, Vec3::Y, p, 0, 8), CameraError::ImageSide { width: 0, height: 8 }),
+            (
+                (Vec3::Z, Vec3::ZERO, Vec3::Y, p, 16_384, 16_384),
+                CameraError::TooManyPixels { width: 16_384, height: 16_384 },
+            ),
+            ((Vec3::Z, Vec3::ZERO, Vec3::Y, bad_fov, 8, 8), CameraError::Fov(180.0)),
+        ];
+        for ((origin, target, up, projection, w, h), want) in cases {
+            assert_eq!(Camera::look_at(origin, target, up, projection, w, h).unwrap_err(), want);
+        }
     }
 }
