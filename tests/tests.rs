@@ -11,7 +11,9 @@
 //! - `memory`: structure storage against the density grid's, and large grids.
 //! - `render`: white furnace, integrator and structure agreement per pixel, determinism.
 //! - `cli`: the real `kiri` binary, on good and bad input.
+//! - `architecture`: modules use only their own and lower layers of `src/lib.rs`'s list.
 
+mod architecture;
 mod cli;
 mod common;
 mod formats;
