@@ -79,8 +79,11 @@ impl TestFamily {
     /// Ends the family.
     ///
     /// # Panics
-    /// Listing every failed test, if any failed; or if more tests were
-    /// checked than planned, because the correction would then be too lax.
+    /// Listing every failed test, if any failed; or if the number of tests
+    /// checked differs from the number planned. More than planned makes the
+    /// correction too lax; fewer means some planned tests never ran (a loop
+    /// skipped cases, or the count is stale), and a family that silently
+    /// tests less than it claims is no evidence for what it skipped.
     pub fn finish(mut self) {
         self.finished = true;
         let mut failures = std::mem::take(&mut self.failures);
@@ -88,6 +91,13 @@ impl TestFamily {
             failures.push(format!(
                 "family planned {} tests but checked {}; the Šidák correction is invalid",
                 self.planned, self.checked
+            ));
+        } else if self.checked < self.planned {
+            failures.push(format!(
+                "family planned {} tests but checked only {}; {} planned tests never ran",
+                self.planned,
+                self.checked,
+                self.planned - self.checked
             ));
         }
         assert!(
@@ -151,6 +161,16 @@ mod tests {
         let mut fam = TestFamily::new(0.01, 1);
         fam.check("a", 0.5);
         fam.check("b", 0.5);
+        fam.finish();
+    }
+
+    #[test]
+    #[should_panic(expected = "planned 12 tests but checked only 9; 3 planned tests never ran")]
+    fn too_few_checks_fail() {
+        let mut fam = TestFamily::new(0.01, 12);
+        for i in 0..9 {
+            assert!(fam.check(&format!("case {i}"), 0.5));
+        }
         fam.finish();
     }
 
