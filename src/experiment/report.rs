@@ -268,3 +268,271 @@ pub fn write_summary_md(path: &Path, doc: &SummaryDoc) -> Result<()> {
     writeln!(f, "## Configuration\n\n```toml\n{}\n```", config.trim())?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::MethodSpec;
+    use crate::experiment::measure::{MethodResult, SlicePoint};
+    use crate::majorant::{MajorantKind, MajorantSpec};
+    use crate::tracking::TrackStats;
+
+    /// A method measured over `rates.len()` repeats, two slices each.
+    fn method(label: &str, spec: MajorantSpec, rates: &[f64], stats: TrackStats, paths: u64) -> MethodResult {
+        let slices = (0..rates.len())
+            .flat_map(|repeat| {
+                (0..2).map(move |slice| SlicePoint {
+                    repeat,
+                    slice,
+                    seconds: 0.5 * (slice + 1) as f64,
+                    paths: 10 * (slice as u64 + 1),
+                    rmse: f64::NAN,
+                })
+            })
+            .collect();
+        MethodResult {
+            method: MethodSpec { label: label.into(), spec },
+            slices,
+            rates: rates.to_vec(),
+            stats,
+            paths,
+            bytes: 50,
+            density_bytes: 1000,
+        }
+    }
+
+    fn stats(null_collisions: u64, real_collisions: u64, lookups: u64, segments: u64) -> TrackStats {
+        TrackStats { null_collisions, real_collisions, lookups, segments, ..TrackStats::default() }
+    }
+
+    fn grid_a(res: usize) -> MajorantSpec {
+        MajorantSpec::new(MajorantKind::GridA).with_res([res; 3])
+    }
+
+    /// A baseline and one method whose every summary number is known by hand.
+    fn point() -> PointResult {
+        let global = MajorantSpec::new(MajorantKind::Global);
+        PointResult {
+            point: Some((2.5, 10.0)),
+            methods: vec![
+                method("global", global, &[100.0, 200.0, 100.0, 200.0], stats(600, 200, 1000, 300), 100),
+                method("grid-a@16", grid_a(16), &[150.0, 500.0, 200.0, 600.0], stats(100, 50, 250, 400), 50),
+            ],
+        }
+    }
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() <= 1e-12 * b.abs().max(1.0)
+    }
+
+    /// Splits one CSV line into fields, honouring quotes.
+    fn csv_fields(line: &str) -> Vec<String> {
+        let (mut fields, mut field, mut quoted) = (Vec::new(), String::new(), false);
+        let mut chars = line.chars().peekable();
+        while let Some(c) = chars.next() {
+            match c {
+                '"' if quoted && chars.peek() == Some(&'"') => {
+                    field.push('"');
+                    chars.next();
+                }
+                '"' => quoted = !quoted,
+                ',' if !quoted => fields.push(std::mem::take(&mut field)),
+                c => field.push(c),
+            }
+        }
+        fields.push(field);
+        fields
+    }
+
+    /// A scratch folder unique to this process and test, removed by the caller.
+    fn scratch(test: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("kiri-report-{}-{test}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    #[test]
+    fn summary_rows_by_hand() {
+        let rows = summary_rows(&[point()]);
+        assert_eq!(rows.len(), 2);
+        let (base, a) = (&rows[0], &rows[1]);
+        assert_eq!((base.e.as_str(), base.k.as_str(), base.method.as_str()), ("2.5", "10", "global"));
+        assert_eq!(a.method, "grid-a@16");
+        // The baseline against itself.
+        assert_eq!(base.speedup, [1.0; 3]);
+        assert!(close(base.lookup_ratio, 1.0));
+        // Rates: median of an even count is the mean of the middle two.
+        assert!(close(base.rate, 150.0), "{}", base.rate);
+        assert!(close(a.rate, 350.0), "{}", a.rate);
+        // Speed-ups repeat by repeat: 1.5, 2.5, 2, 3 → median 2.25, range 1.5–3.
+        assert!(close(a.speedup[0], 2.25) && close(a.speedup[1], 1.5) && close(a.speedup[2], 3.0), "{a:?}");
+        // 100 nulls / 50 reals; per path over 50 paths; lookups 10 vs 5 per path.
+        assert!(close(a.nulls_per_real, 2.0) && close(base.nulls_per_real, 3.0));
+        assert!(close(a.per_path[0], 2.0) && close(a.per_path[1], 5.0) && close(a.per_path[2], 8.0));
+        assert!(close(base.per_path[1], 10.0));
+        assert!(close(a.lookup_ratio, 2.0), "{}", a.lookup_ratio);
+        assert_eq!((a.violations, a.bytes), (0, 50));
+        assert!(close(a.bytes_share, 0.05));
+    }
+
+    #[test]
+    fn summary_rows_of_the_scene_medium_and_empty_counters() {
+        let mut p = point();
+        p.point = None;
+        p.methods[1].stats = TrackStats { majorant_violations: 3, ..TrackStats::default() };
+        p.methods[1].paths = 0;
+        let rows = summary_rows(&[p]);
+        assert_eq!((rows[1].e.as_str(), rows[1].k.as_str()), ("scene", "scene"));
+        // No real collisions and no paths: counts over a floor of 1, not NaN.
+        assert_eq!(rows[1].nulls_per_real, 0.0);
+        assert_eq!(rows[1].per_path, [0.0; 3]);
+        assert_eq!(rows[1].violations, 3);
+    }
+
+    #[test]
+    fn csv_headers_and_row_counts() {
+        let dir = scratch("csv");
+        let mut second = point();
+        second.point = Some((5.0, 1.0));
+        let points = [point(), second];
+
+        let slices = dir.join("slices.csv");
+        write_slices_csv(&slices, &points).unwrap();
+        let text = std::fs::read_to_string(&slices).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], "E,K,method,repeat,slice,seconds,paths,rmse");
+        // 2 points × 2 methods × 4 repeats × 2 slices.
+        assert_eq!(lines.len(), 1 + 2 * 2 * 4 * 2);
+        assert!(lines[1..].iter().all(|l| csv_fields(l).len() == 8), "{text}");
+        assert_eq!(csv_fields(lines[1])[..5], ["2.5", "10", "global", "0", "0"]);
+        assert_eq!(csv_fields(lines.last().unwrap())[..5], ["5", "1", "grid-a@16", "3", "1"]);
+
+        let summary = dir.join("summary.csv");
+        let rows = summary_rows(&points);
+        write_summary_csv(&summary, &rows).unwrap();
+        let text = std::fs::read_to_string(&summary).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        let header = csv_fields(lines[0]);
+        assert_eq!(header.len(), 15);
+        assert_eq!(header[..4], ["E", "K", "method", "paths_per_s"]);
+        assert_eq!(header[14], "bytes_share_of_grid");
+        assert_eq!(lines.len(), 1 + rows.len());
+        let a = csv_fields(lines[2]);
+        assert_eq!(a.len(), 15);
+        assert_eq!(a[..5], ["2.5", "10", "grid-a@16", "350.0", "2.2500"]);
+        assert_eq!(a[11], "2.0000");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn summary_table_has_a_row_per_method() {
+        let rows = summary_rows(&[point()]);
+        let t = summary_table(&rows);
+        let lines: Vec<&str> = t.lines().collect();
+        assert_eq!(lines.len(), 2 + rows.len());
+        let columns = lines[0].matches('|').count();
+        assert!(lines.iter().all(|l| l.matches('|').count() == columns), "{t}");
+        assert_eq!(
+            lines[3],
+            "| 2.5 | 10 | grid-a@16 | 350 | 2.25× [1.50–3.00] | 2.000 | 2.000 | 5.000 | 8.00 | 2.00× | 0 | 50 (5.00%) |"
+        );
+    }
+
+    #[test]
+    fn summary_md_names_provenance_and_holds_the_table() {
+        let dir = scratch("md");
+        let prov = Provenance {
+            cpu: "Test CPU 9000".into(),
+            cores: 2,
+            commit: "abc1234-dirty".into(),
+            command: "kiri experiment fig.toml --quick".into(),
+            date: "2026-01-02 03:04 UTC".into(),
+        };
+        let rows = summary_rows(&[point()]);
+        let plots = vec!["speedup-bars-E2.5-K10".to_string()];
+        let doc = SummaryDoc {
+            title: "fig",
+            description: "What it shows.",
+            provenance: &prov,
+            config: "name = \"fig\"\n\n",
+            rows: &rows,
+            best: Some("| best table |"),
+            plots: &plots,
+        };
+        let path = dir.join("summary.md");
+        write_summary_md(&path, &doc).unwrap();
+        let md = std::fs::read_to_string(&path).unwrap();
+        for want in [
+            "# fig\n\nWhat it shows.\n",
+            "- date: 2026-01-02 03:04 UTC\n",
+            "- machine: Test CPU 9000 (2 logical cores)\n",
+            "- commit: abc1234-dirty\n",
+            "- command: `kiri experiment fig.toml --quick`\n",
+            summary_table(&rows).as_str(),
+            "## Best grid resolution per (E, K)\n\n| best table |",
+            "![speedup-bars-E2.5-K10](speedup-bars-E2.5-K10.svg)",
+            "## Configuration\n\n```toml\nname = \"fig\"\n```",
+        ] {
+            assert!(md.contains(want), "summary.md lacks {want:?}:\n{md}");
+        }
+        // Without a best table or plots, neither heading appears.
+        let bare = SummaryDoc { best: None, plots: &[], ..doc };
+        write_summary_md(&path, &bare).unwrap();
+        let md = std::fs::read_to_string(&path).unwrap();
+        assert!(!md.contains("## Best grid") && !md.contains("## Plots"), "{md}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn provenance_collects_something() {
+        let p = Provenance::collect();
+        assert!(p.cores >= 1);
+        assert!(!p.cpu.is_empty() && !p.commit.is_empty());
+        assert!(p.date.ends_with(" UTC"), "{}", p.date);
+    }
+
+    /// A point of a sweep: `specs` after a global baseline at rate 100, `rates` their rates.
+    fn sweep_point(e: f32, specs: &[(&str, MajorantSpec)], rates: &[f64]) -> PointResult {
+        let global = MajorantSpec::new(MajorantKind::Global);
+        let mut methods = vec![method("global", global, &[100.0], TrackStats::default(), 1)];
+        for (&(label, spec), &r) in specs.iter().zip(rates) {
+            methods.push(method(label, spec, &[r], TrackStats::default(), 1));
+        }
+        PointResult { point: Some((e, 1.0)), methods }
+    }
+
+    #[test]
+    fn best_resolution_table_picks_the_fastest_resolution() {
+        let specs = [("grid-a@8", grid_a(8)), ("grid-a@16", grid_a(16)), ("grid-a@32", grid_a(32))];
+        let points =
+            [sweep_point(1.0, &specs, &[120.0, 150.0, 90.0]), sweep_point(5.0, &specs, &[80.0, 90.0, 200.0])];
+        let t = best_resolution_table(&points).expect("a resolution sweep");
+        let lines: Vec<&str> = t.lines().collect();
+        assert_eq!(lines.len(), 2 + points.len(), "{t}");
+        assert_eq!(
+            lines[2],
+            "| 1 | 1 | grid-a@16 | 1.50× | grid-a@8: 1.20×, grid-a@16: 1.50×, grid-a@32: 0.90× |"
+        );
+        assert!(lines[3].starts_with("| 5 | 1 | grid-a@32 | 2.00× |"), "{t}");
+    }
+
+    #[test]
+    fn best_resolution_table_keeps_only_the_swept_structure() {
+        let grid_b = MajorantSpec::new(MajorantKind::GridB).with_res([16; 3]);
+        let specs = [("grid-a@8", grid_a(8)), ("grid-b@16", grid_b), ("grid-a@32", grid_a(32))];
+        let t = best_resolution_table(&[sweep_point(1.0, &specs, &[120.0, 500.0, 90.0])]).unwrap();
+        assert!(t.contains("| grid-a@8 | 1.20× | grid-a@8: 1.20×, grid-a@32: 0.90× |"), "{t}");
+        assert!(!t.contains("grid-b"), "{t}");
+    }
+
+    #[test]
+    fn best_resolution_table_needs_a_sweep() {
+        let grid_b = MajorantSpec::new(MajorantKind::GridB).with_res([16; 3]);
+        assert_eq!(best_resolution_table(&[]), None);
+        // The baseline alone, one method, or different structures: no sweep.
+        assert_eq!(best_resolution_table(&[sweep_point(1.0, &[], &[])]), None);
+        assert_eq!(best_resolution_table(&[sweep_point(1.0, &[("grid-a@16", grid_a(16))], &[150.0])]), None);
+        let mixed = [("grid-a@16", grid_a(16)), ("grid-b@16", grid_b)];
+        assert_eq!(best_resolution_table(&[sweep_point(1.0, &mixed, &[150.0, 160.0])]), None);
+    }
+}
