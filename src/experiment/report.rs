@@ -44,6 +44,12 @@ impl Provenance {
     }
 }
 
+/// `s` as one CSV field: quoted (RFC 4180) when it holds a comma, quote or line break — a method
+/// label such as `grid-a@16,16,8` would otherwise split into three columns.
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_string() }
+}
+
 fn point_label(p: Option<(f32, f32)>) -> (String, String) {
     match p {
         Some((e, k)) => (format!("{e}"), format!("{k}")),
@@ -61,7 +67,12 @@ pub fn write_slices_csv(path: &Path, points: &[PointResult]) -> Result<()> {
                 writeln!(
                     out,
                     "{e},{k},{},{},{},{:.6},{},{:.6e}",
-                    m.method.label, s.repeat, s.slice, s.seconds, s.paths, s.rmse
+                    csv_field(&m.method.label),
+                    s.repeat,
+                    s.slice,
+                    s.seconds,
+                    s.paths,
+                    s.rmse
                 )?;
             }
         }
@@ -143,7 +154,7 @@ pub fn write_summary_csv(path: &Path, rows: &[SummaryRow]) -> Result<()> {
             "{},{},{},{:.1},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{},{},{:.5}",
             r.e,
             r.k,
-            r.method,
+            csv_field(&r.method),
             r.rate,
             r.speedup[0],
             r.speedup[1],
@@ -421,6 +432,26 @@ mod tests {
         assert_eq!(a.len(), 15);
         assert_eq!(a[..5], ["2.5", "10", "grid-a@16", "350.0", "2.2500"]);
         assert_eq!(a[11], "2.0000");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Regression: a label with a resolution per axis (`grid-a@16,16,8`, a valid method) used
+    /// to be written bare and split into three CSV columns.
+    #[test]
+    fn csv_quotes_labels_with_commas() {
+        let dir = scratch("quote");
+        let mut p = point();
+        p.methods[1].method.label = "grid-a@16,16,8".into();
+        write_slices_csv(&dir.join("slices.csv"), std::slice::from_ref(&p)).unwrap();
+        write_summary_csv(&dir.join("summary.csv"), &summary_rows(&[p])).unwrap();
+        for (file, columns) in [("slices.csv", 8), ("summary.csv", 15)] {
+            let text = std::fs::read_to_string(dir.join(file)).unwrap();
+            let last = csv_fields(text.lines().last().unwrap());
+            assert_eq!(last.len(), columns, "{file}: {text}");
+            assert_eq!(last[2], "grid-a@16,16,8");
+        }
+        assert_eq!(csv_field("a\"b"), "\"a\"\"b\"");
+        assert_eq!(csv_field("grid-b@8"), "grid-b@8");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
