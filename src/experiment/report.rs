@@ -204,12 +204,20 @@ pub fn summary_table(rows: &[SummaryRow]) -> String {
 
 /// For a resolution sweep (one structure at several resolutions): the best resolution per
 /// point, as a Markdown table, or None when the methods are not such a sweep.
+///
+/// The sweep is every method after the baseline with the first one's structure and thinning
+/// (one- or two-stage); it needs two resolutions at least, so one structure with and without
+/// two-stage thinning at one resolution is not a sweep.
 pub fn best_resolution_table(points: &[PointResult]) -> Option<String> {
     let first = points.first()?;
-    let kind = first.methods.get(1)?.method.spec.kind;
-    let sweep: Vec<usize> =
-        (1..first.methods.len()).filter(|&i| first.methods[i].method.spec.kind == kind).collect();
-    if sweep.len() < 2 {
+    let spec = first.methods.get(1)?.method.spec;
+    let sweep: Vec<usize> = (1..first.methods.len())
+        .filter(|&i| {
+            let s = first.methods[i].method.spec;
+            s.kind == spec.kind && s.two_stage == spec.two_stage
+        })
+        .collect();
+    if !sweep.iter().any(|&i| first.methods[i].method.spec.res != spec.res) {
         return None;
     }
     let mut t = String::from(
@@ -565,5 +573,9 @@ mod tests {
         assert_eq!(best_resolution_table(&[sweep_point(1.0, &[("grid-a@16", grid_a(16))], &[150.0])]), None);
         let mixed = [("grid-a@16", grid_a(16)), ("grid-b@16", grid_b)];
         assert_eq!(best_resolution_table(&[sweep_point(1.0, &mixed, &[150.0, 160.0])]), None);
+        // Regression: one structure with and without two-stage thinning at one resolution (the
+        // two-stage experiment) was taken for a resolution sweep.
+        let two = [("grid-a@16", grid_a(16)), ("grid-a@16+two-stage", grid_a(16).with_two_stage(true))];
+        assert_eq!(best_resolution_table(&[sweep_point(1.0, &two, &[150.0, 160.0])]), None);
     }
 }
