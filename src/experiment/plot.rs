@@ -329,3 +329,174 @@ impl Figure for BarPlot {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A scratch folder unique to this process and test, removed by the caller.
+    fn scratch(test: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("kiri-plot-{}-{test}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    /// Asserts that `<dir>/<stem>.svg` is a whole SVG document showing `text`, and that
+    /// `<dir>/<stem>.png` decodes to SIZE and is not blank.
+    fn assert_written(dir: &Path, stem: &str, text: &str) {
+        let svg = std::fs::read_to_string(dir.join(format!("{stem}.svg"))).unwrap();
+        assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"), "{stem}.svg: {svg}");
+        assert!(svg.contains(text), "{stem}.svg lacks {text:?}");
+        let png = image::open(dir.join(format!("{stem}.png"))).unwrap().to_rgb8();
+        assert_eq!(png.dimensions(), SIZE, "{stem}.png");
+        // A white background with something drawn on it.
+        assert!(png.pixels().any(|p| p.0 != [255; 3]), "{stem}.png is blank");
+    }
+
+    fn line(series: Vec<Series>, log_x: bool, log_y: bool) -> LinePlot {
+        LinePlot {
+            title: "Line title".into(),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            series,
+            log_x,
+            log_y,
+        }
+    }
+
+    fn series(name: &str, points: &[(f64, f64)]) -> Series {
+        Series { name: name.into(), points: points.to_vec() }
+    }
+
+    fn heatmap(rows: usize, cols: usize, value: impl Fn(usize, usize) -> f64) -> Heatmap {
+        Heatmap {
+            title: "Heat title".into(),
+            row_label: "E".into(),
+            col_label: "K".into(),
+            rows: (0..rows).map(|r| format!("r{r}")).collect(),
+            cols: (0..cols).map(|c| format!("c{c}")).collect(),
+            values: (0..rows).map(|r| (0..cols).map(|c| value(r, c)).collect()).collect(),
+        }
+    }
+
+    fn bars(values: &[(f64, f64, f64)]) -> BarPlot {
+        BarPlot {
+            title: "Bar title".into(),
+            y_label: "speed-up".into(),
+            bars: values.iter().enumerate().map(|(i, &(m, lo, hi))| (format!("m{i}"), m, lo, hi)).collect(),
+        }
+    }
+
+    #[test]
+    fn every_plot_kind_writes_svg_and_png() {
+        let dir = scratch("kinds");
+        let a = series("grid-a", &[(0.5, 10.0), (1.0, 25.0), (2.0, 70.0)]);
+        let b = series("global", &[(0.5, 8.0), (1.5, 20.0), (2.5, 40.0)]);
+        save(&line(vec![a.clone(), b.clone()], false, false), &dir, "line").unwrap();
+        assert_written(&dir, "line", "Line title");
+        save(&line(vec![a, b], true, true), &dir, "log").unwrap();
+        assert_written(&dir, "log", "Line title");
+        save(&bars(&[(1.2, 1.1, 1.4), (2.5, 2.0, 3.1), (0.8, 0.7, 0.9)]), &dir, "bars").unwrap();
+        assert_written(&dir, "bars", "2.50×");
+        save(&heatmap(2, 3, |r, c| (r * 3 + c) as f64 * 0.5), &dir, "heat").unwrap();
+        assert_written(&dir, "heat", "2.50×");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn nan_and_non_positive_values_are_left_out_or_greyed() {
+        let dir = scratch("nan");
+        // NaN, infinities, and (on log axes) zero and negative values are skipped.
+        let pts = [(1.0, f64::NAN), (2.0, 0.0), (3.0, -1.0), (f64::INFINITY, 2.0), (4.0, 3.0), (5.0, 9.0)];
+        save(&line(vec![series("rmse", &pts)], false, true), &dir, "log-nan").unwrap();
+        assert_written(&dir, "log-nan", "rmse");
+        save(&line(vec![series("rmse", &pts)], false, false), &dir, "lin-nan").unwrap();
+        assert_written(&dir, "lin-nan", "rmse");
+        // A heat map cell without a value (a point that was not measured) is grey.
+        save(&heatmap(2, 2, |r, c| if r == c { f64::NAN } else { 1.5 }), &dir, "heat-nan").unwrap();
+        assert_written(&dir, "heat-nan", "1.50×");
+        let png = image::open(dir.join("heat-nan.png")).unwrap().to_rgb8();
+        assert!(png.pixels().any(|p| p.0 == [200; 3]), "no grey cell");
+        save(&bars(&[(f64::NAN, f64::NAN, f64::NAN), (1.5, 1.2, 1.8)]), &dir, "bars-nan").unwrap();
+        assert_written(&dir, "bars-nan", "1.50×");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Saves `fig` as `stem`: a valid plot or an error is fine; returns false if it panicked.
+    fn saves_or_errs(fig: &impl Figure, dir: &Path, stem: &str) -> bool {
+        match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| save(fig, dir, stem))) {
+            Ok(Ok(())) => assert_written(dir, stem, "title"),
+            Ok(Err(e)) => eprintln!("{stem}: error {e}"),
+            Err(_) => return false,
+        }
+        true
+    }
+
+    /// Degenerate inputs must give an error or a valid plot, never a panic.
+    #[test]
+    fn degenerate_inputs_do_not_panic() {
+        let dir = scratch("degenerate");
+        let nan = f64::NAN;
+        let lines = [
+            ("line-no-series", line(vec![], false, false)),
+            ("line-empty-series", line(vec![series("a", &[])], true, true)),
+            ("line-one-point", line(vec![series("a", &[(1.0, 2.0)])], false, false)),
+            ("line-one-point-log", line(vec![series("a", &[(1.0, 2.0)])], true, true)),
+            ("line-constant", line(vec![series("a", &[(0.0, 0.0), (0.0, 0.0)])], false, false)),
+            ("line-all-nan", line(vec![series("a", &[(nan, nan), (1.0, nan)])], false, false)),
+            ("line-log-all-non-positive", line(vec![series("a", &[(-1.0, 0.0), (0.0, -3.0)])], true, true)),
+            ("line-huge-range", line(vec![series("a", &[(1e-300, 1e-300), (1e300, 1e300)])], true, true)),
+        ];
+        let bar_plots = [
+            ("bars-none", bars(&[])),
+            ("bars-one", bars(&[(1.5, 1.5, 1.5)])),
+            ("bars-all-nan", bars(&[(nan, nan, nan), (nan, nan, nan)])),
+            ("bars-zero", bars(&[(0.0, 0.0, 0.0)])),
+        ];
+        let heatmaps = [
+            ("heat-empty", heatmap(0, 0, |_, _| 1.0)),
+            ("heat-one-cell", heatmap(1, 1, |_, _| 2.0)),
+            ("heat-all-nan", heatmap(2, 3, |_, _| nan)),
+            ("heat-constant", heatmap(3, 2, |_, _| 1.0)),
+        ];
+        let mut panicked = Vec::new();
+        panicked.extend(lines.iter().filter(|(stem, fig)| !saves_or_errs(fig, &dir, stem)).map(|c| c.0));
+        panicked.extend(bar_plots.iter().filter(|(stem, fig)| !saves_or_errs(fig, &dir, stem)).map(|c| c.0));
+        panicked.extend(heatmaps.iter().filter(|(stem, fig)| !saves_or_errs(fig, &dir, stem)).map(|c| c.0));
+        assert!(panicked.is_empty(), "plotting panicked on {panicked:?}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn ticks_have_about_three_significant_digits() {
+        assert_eq!(tick(0.0), "0");
+        assert_eq!(tick(1234.5), "1234");
+        assert_eq!(tick(1.5), "1.50");
+        assert_eq!(tick(0.0123), "0.0123");
+        assert_eq!(tick(-25.0), "-25.0");
+        assert_eq!(tick(1e-3), "1.00e-3");
+        assert_eq!(tick(2.5e6), "2.50e6");
+    }
+
+    #[test]
+    fn ranges_pad_and_start_at_zero() {
+        assert_eq!(range(std::iter::empty(), false, true), 0.0..1.0);
+        assert_eq!(range([f64::NAN].into_iter(), false, true), 0.0..1.0);
+        // From zero on a linear axis: no padding below 0, 5% above.
+        let r = range([2.0, 10.0].into_iter(), false, true);
+        assert_eq!(r.start, 0.0);
+        assert!((r.end - 10.5).abs() < 1e-12, "{r:?}");
+        // A single value gets a unit span.
+        let r = range([3.0].into_iter(), true, true);
+        assert!(r.start < 3.0 && r.end > 4.0, "{r:?}");
+    }
+
+    #[test]
+    fn the_ramp_runs_from_dark_blue_to_yellow() {
+        assert_eq!(ramp(0.0), RGBColor(48, 18, 99));
+        assert_eq!(ramp(1.0), RGBColor(253, 231, 37));
+        assert_eq!(ramp(0.35), RGBColor(33, 120, 142));
+        assert_eq!(ramp(-1.0), ramp(0.0));
+        assert_eq!(ramp(2.0), ramp(1.0));
+    }
+}
