@@ -210,11 +210,12 @@ pub fn summary_table(rows: &[SummaryRow]) -> String {
 /// two-stage thinning at one resolution is not a sweep.
 pub fn best_resolution_table(points: &[PointResult]) -> Option<String> {
     let first = points.first()?;
-    let spec = first.methods.get(1)?.method.spec;
+    let lead = &first.methods.get(1)?.method;
+    let spec = lead.spec;
     let sweep: Vec<usize> = (1..first.methods.len())
         .filter(|&i| {
-            let s = first.methods[i].method.spec;
-            s.kind == spec.kind && s.two_stage == spec.two_stage
+            let m = &first.methods[i].method;
+            m.spec.kind == spec.kind && m.tracking == lead.tracking
         })
         .collect();
     if !sweep.iter().any(|&i| first.methods[i].method.spec.res != spec.res) {
@@ -294,7 +295,7 @@ mod tests {
     use crate::experiment::MethodSpec;
     use crate::experiment::measure::{MethodResult, SlicePoint};
     use crate::majorant::{MajorantKind, MajorantSpec};
-    use crate::tracking::TrackStats;
+    use crate::tracking::{TrackStats, TrackingOptions};
 
     /// A method measured over `rates.len()` repeats, two slices each.
     fn method(label: &str, spec: MajorantSpec, rates: &[f64], stats: TrackStats, paths: u64) -> MethodResult {
@@ -310,7 +311,11 @@ mod tests {
             })
             .collect();
         MethodResult {
-            method: MethodSpec { label: label.into(), spec },
+            method: MethodSpec {
+                label: label.into(),
+                spec,
+                tracking: TrackingOptions { two_stage: label.ends_with("+two-stage") },
+            },
             slices,
             rates: rates.to_vec(),
             stats,
@@ -575,7 +580,7 @@ mod tests {
         assert_eq!(best_resolution_table(&[sweep_point(1.0, &mixed, &[150.0, 160.0])]), None);
         // Regression: one structure with and without two-stage thinning at one resolution (the
         // two-stage experiment) was taken for a resolution sweep.
-        let two = [("grid-a@16", grid_a(16)), ("grid-a@16+two-stage", grid_a(16).with_two_stage(true))];
+        let two = [("grid-a@16", grid_a(16)), ("grid-a@16+two-stage", grid_a(16))];
         assert_eq!(best_resolution_table(&[sweep_point(1.0, &two, &[150.0, 160.0])]), None);
     }
 }
