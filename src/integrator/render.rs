@@ -103,7 +103,7 @@ impl RenderResult {
 }
 
 /// Renders `scene` (on a pool of `settings.threads` threads when that is not 0).
-pub fn render(scene: &Scene, settings: &RenderSettings) -> anyhow::Result<RenderResult> {
+pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderResult, rayon::ThreadPoolBuildError> {
     if settings.threads == 0 {
         return Ok(render_on_current_pool(scene, settings));
     }
