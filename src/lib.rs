@@ -56,6 +56,7 @@ pub mod light;
 pub mod majorant;
 pub mod phase;
 pub mod sampler;
+pub mod sampling;
 pub mod scene;
 pub mod stats;
 pub mod tracking;

@@ -16,6 +16,7 @@
 //! | `isotropic` | — | p = 1/(4π) |
 //! | `henyey-greenstein` | `g` ∈ (−1, 1) | mean cosine of the deflection; g > 0 forward, g < 0 back |
 
+use crate::sampling::{direction_about_axis, invert_direction_about_axis};
 use glam::Vec3;
 use std::f32::consts::PI;
 
@@ -94,15 +95,13 @@ impl PhaseFunction {
     }
 
     /// Samples `wi` with density exactly p(wo, ·) from `u ∈ [0, 1)²`: `u[0]` sets cos θ by
-    /// inverting the CDF, `u[1]` the azimuth φ = 2πu₁ about `wo`. The mapping is continuous in
+    /// inverting the CDF, `u[1]` the azimuth φ = 2πu₁ about `wo`
+    /// ([`direction_about_axis`]). The mapping is continuous in
     /// g (cos θ = 2u₀ − 1 at g = 0), and invertible by [`invert`](Self::invert).
     #[inline]
     pub fn sample(&self, wo: Vec3, u: [f32; 2]) -> PhaseSample {
         let cos_theta = sample_cos_theta(self.g(), u[0]);
-        let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
-        let (sin_phi, cos_phi) = (2.0 * PI * u[1]).sin_cos();
-        let (b1, b2) = wo.any_orthonormal_pair();
-        let wi = (b1 * (sin_theta * cos_phi) + b2 * (sin_theta * sin_phi) + wo * cos_theta).normalize();
+        let wi = direction_about_axis(wo, cos_theta, u[1]);
         // Evaluate at the final wi so that value and pdf equal eval/pdf bit for bit.
         let value = self.eval(wo, wi);
         PhaseSample { wi, value, pdf: value }
@@ -111,12 +110,9 @@ impl PhaseFunction {
     /// The uniforms for which [`sample`](Self::sample) returns `wi` (up to float rounding; the
     /// azimuth `u[1]` is arbitrary when wi = ±wo).
     pub fn invert(&self, wo: Vec3, wi: Vec3) -> [f32; 2] {
-        let (b1, b2) = wo.any_orthonormal_pair();
         let cos_theta = wo.dot(wi).clamp(-1.0, 1.0);
         let u0 = invert_cos_theta(self.g(), cos_theta);
-        let phi = wi.dot(b2).atan2(wi.dot(b1)) / (2.0 * PI);
-        let u1 = if phi < 0.0 { phi + 1.0 } else { phi };
-        [u0.clamp(0.0, 1.0), u1.min(1.0_f32.next_down())]
+        [u0.clamp(0.0, 1.0), invert_direction_about_axis(wo, wi)]
     }
 }
 
@@ -169,8 +165,8 @@ fn invert_cos_theta(g: f32, cos_theta: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::light::testing::{PolarBins, SphereGrid, chi2_with_probabilities};
     use crate::sampler::Sampler;
+    use crate::stats::sphere::{PolarBins, SphereGrid, chi2_with_probabilities};
     use crate::stats::{MeanVar, TestFamily, z_test};
     use proptest::prelude::*;
 

@@ -729,8 +729,8 @@ fn solid_angle_factors(mapping: EnvMapping, width: usize, height: usize) -> Vec<
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::light::testing::{SphereGrid, chi2_with_probabilities};
     use crate::sampler::Sampler;
+    use crate::stats::sphere::{SphereGrid, chi2_with_probabilities};
     use crate::stats::{TestFamily, z_test};
     use glam::DVec3;
     use std::f64::consts::PI as PI64;
@@ -833,7 +833,7 @@ mod tests {
     /// cell ∩ texel with the reference mapping and Jacobian; angular texels that straddle the
     /// rim (where the integrand jumps to 0) by the midpoint rule on a fine sub-grid instead.
     fn image_cell_probabilities(env: &Envmap, grid: &ImageGrid) -> Vec<f64> {
-        use crate::light::testing::GAUSS_LEGENDRE_5 as GL;
+        use crate::stats::sphere::GAUSS_LEGENDRE_5 as GL;
         let [w, h] = env.size();
         // Rectangles: the common refinement of the texel and cell grids.
         let (nx, ny) = (w.max(grid.cols), h.max(grid.rows));
@@ -1148,7 +1148,7 @@ mod tests {
             let mut s = Sampler::new(12, 0, 0);
             let mut stats = crate::stats::MeanVar::default();
             for _ in 0..n {
-                let d = crate::light::sample_uniform_sphere(s.next_2d());
+                let d = crate::sampling::sample_uniform_sphere(s.next_2d());
                 stats.push(f64::from(env.pdf(d)) * 4.0 * PI64);
             }
             let mut s = Sampler::new(13, 0, 0);
@@ -1249,7 +1249,7 @@ mod tests {
             let n = 10_000;
             let same = (0..n)
                 .filter(|_| {
-                    let m = crate::light::sample_uniform_sphere(s.next_2d());
+                    let m = crate::sampling::sample_uniform_sphere(s.next_2d());
                     let d = rotate_y(m.as_dvec3(), f64::from(deg)).as_vec3();
                     rot.eval(d) == base.eval(m)
                 })

@@ -14,12 +14,16 @@
 //! * [`z_test`] with [`MeanVar`] — checks a Monte Carlo estimator's mean.
 //! * [`histogram`] and [`expected_counts`] — turn samples and a CDF into the
 //!   observed/expected vectors that [`chi2_test`] consumes.
+//! * `sphere` (tests only) — χ² of direction samplers on a grid over the sphere, with expected
+//!   counts integrated from the sampler's pdf; shared by the sampling, light and phase tests.
 
 mod chi2;
 mod family;
 mod histogram;
 mod ks;
 mod mean_var;
+#[cfg(test)]
+pub(crate) mod sphere;
 mod z;
 
 pub use chi2::{Chi2Result, chi2_test};

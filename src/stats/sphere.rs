@@ -1,10 +1,16 @@
-//! Test helpers shared by the light and phase-function tests: χ² tests of direction samplers
-//! on a grid over the sphere, in the spirit of Mitsuba 3's `chi2.py`. The expected count of
-//! every cell is the integral of the sampler's claimed `pdf` over the cell, computed here by
-//! quadrature independently of the sampler, so the test checks that `sample` and `pdf` agree.
+//! χ² tests of direction samplers on a grid over the sphere, in the spirit of Mitsuba 3's
+//! `chi2.py`, shared by the tests of the sampling warps, the lights and the phase functions.
+//! The expected count of every cell is the integral of the sampler's claimed `pdf` over the
+//! cell, computed here by quadrature independently of the sampler, so the test checks that
+//! `sample` and `pdf` agree.
+//!
+//! A sampler under test is a closure from uniforms to `Option<Vec3>` (`None` for a failed
+//! sample), so this harness knows nothing of the types it tests and stays at the bottom of the
+//! crate with the rest of [`crate::stats`]; it draws its uniforms from [`Sampler`], which
+//! depends on nothing in Kiri.
 
+use super::chi2_test;
 use crate::sampler::Sampler;
-use crate::stats::chi2_test;
 use glam::{DVec3, Vec3};
 use std::f64::consts::PI;
 
@@ -160,17 +166,15 @@ pub fn chi2_with_probabilities(
 }
 
 /// χ² test of a sampler against its own pdf (per solid angle), with the expected counts from
-/// [`SphereGrid::cell_probabilities`] on 8 × 8 sub-cells: for smooth pdfs.
+/// [`SphereGrid::cell_probabilities`] on 8 × 8 sub-cells: for smooth pdfs. `sample` returns
+/// `None` for a failed sample, as in [`chi2_with_probabilities`].
 pub fn chi2_sphere(
     grid: &SphereGrid,
     n: usize,
     seed: u64,
-    mut sample: impl FnMut([f32; 2]) -> crate::light::LightSample,
+    sample: impl FnMut([f32; 2]) -> Option<Vec3>,
     pdf: impl Fn(Vec3) -> f64,
 ) -> f64 {
     let probs = grid.cell_probabilities(pdf, 8, 8);
-    chi2_with_probabilities(grid, &probs, n, seed, |u| {
-        let s = sample(u);
-        (s.pdf > 0.0).then_some(s.wi)
-    })
+    chi2_with_probabilities(grid, &probs, n, seed, sample)
 }
