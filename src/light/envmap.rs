@@ -735,7 +735,11 @@ mod tests {
     use glam::DVec3;
     use std::f64::consts::PI as PI64;
 
-    const SUNSET: &str = "/work/shared/data/envmaps/sunset.exr";
+    /// The bundled copy of the sunset probe (1024 × 512, the map `kiri render` uses by default).
+    fn sunset() -> RgbImage {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/envmaps/sunset.exr");
+        RgbImage::read(&path).unwrap_or_else(|e| panic!("the bundled probe must load: {e}"))
+    }
 
     fn image(width: usize, height: usize, f: impl Fn(usize, usize) -> Rgb) -> RgbImage {
         let texels = (0..width * height).map(|i| f(i % width, i / width)).collect();
@@ -964,21 +968,18 @@ mod tests {
             map(noise(32, 16, 1), Equirectangular, -120.0),
         ));
         maps.push(("angular noise 16x16 rotated 200".to_owned(), map(noise(16, 16, 2), Angular, 200.0)));
-        if let Ok(img) = RgbImage::read(SUNSET) {
-            // The real map is equirectangular; its central square doubles as a realistic
-            // angular probe (the content does not matter, only its dynamic range).
-            let side = img.height;
-            let x0 = (img.width - side) / 2;
-            let square = image(side, side, |x, y| img.texels[y * img.width + x0 + x]);
-            maps.push(("sunset.exr".to_owned(), map(img.clone(), Equirectangular, 0.0)));
-            maps.push((
-                "sunset.exr rotated 37, scale 2".to_owned(),
-                Envmap::new(img, Equirectangular, 2.0, 37.0).unwrap(),
-            ));
-            maps.push(("sunset.exr square as angular".to_owned(), map(square, Angular, 0.0)));
-        } else {
-            eprintln!("{SUNSET} not found: skipping the real-map cases");
-        }
+        // The real map is equirectangular; its central square doubles as a realistic angular
+        // probe (the content does not matter, only its dynamic range).
+        let img = sunset();
+        let side = img.height;
+        let x0 = (img.width - side) / 2;
+        let square = image(side, side, |x, y| img.texels[y * img.width + x0 + x]);
+        maps.push(("sunset.exr".to_owned(), map(img.clone(), Equirectangular, 0.0)));
+        maps.push((
+            "sunset.exr rotated 37, scale 2".to_owned(),
+            Envmap::new(img, Equirectangular, 2.0, 37.0).unwrap(),
+        ));
+        maps.push(("sunset.exr square as angular".to_owned(), map(square, Angular, 0.0)));
         maps
     }
 
@@ -1450,14 +1451,22 @@ mod tests {
         assert!((mean(&img.downsample(4)) - mean(&img)).abs() < 1e-9);
     }
 
+    /// The four real probes kept beside the project (`../shared/data/envmaps`) all load as
+    /// 1024 × 512 maps with finite, positive mean luminance. Missing maps fail the test rather
+    /// than skip it: a test that passes without its data tests nothing.
     #[test]
     fn real_maps_load() {
-        let dir = Path::new("/work/shared/data/envmaps");
-        let Ok(entries) = std::fs::read_dir(dir) else {
-            eprintln!("{} not found: skipping", dir.display());
-            return;
-        };
-        for path in entries.map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "exr")) {
+        const MAPS: [&str; 4] = ["courtyard.exr", "forest.exr", "studio.exr", "sunset.exr"];
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/envmaps");
+        assert!(
+            dir.is_dir(),
+            "{} is missing: it must hold the real probes {MAPS:?} this test reads",
+            dir.display()
+        );
+        let missing: Vec<&str> = MAPS.iter().copied().filter(|name| !dir.join(name).is_file()).collect();
+        assert!(missing.is_empty(), "{} lacks {missing:?} (expected all of {MAPS:?})", dir.display());
+        for name in MAPS {
+            let path = dir.join(name);
             let env = Envmap::load(&path, EnvMapping::Equirectangular, 1.0, 0.0).unwrap();
             let [w, h] = env.size();
             let mean: f64 = (0..w * h).map(|i| f64::from(luminance(env.texel(i % w, i / w)))).sum::<f64>()
@@ -1468,8 +1477,8 @@ mod tests {
                 env.size(),
                 env.invalid_texels()
             );
-            assert_eq!(env.size(), [1024, 512]);
-            assert!(mean.is_finite() && mean > 0.0);
+            assert_eq!(env.size(), [1024, 512], "{name}");
+            assert!(mean.is_finite() && mean > 0.0, "{name}: mean luminance {mean}");
         }
     }
 }
