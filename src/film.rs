@@ -1,13 +1,14 @@
 //! The film: per-pixel mean and variance accumulated in f64, and the images written from it —
-//! linear float OpenEXR (the result; optionally its per-pixel variance) and a tone-mapped sRGB
-//! PNG for a quick look.
+//! linear float OpenEXR (the result; optionally its per-pixel variance) and an exposed sRGB
+//! PNG for a quick look. The file formats are [`crate::image_io`]'s; the film decides only
+//! what goes into them.
 
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 
 use crate::color::Rgb;
-use crate::light;
+use crate::image_io;
 
 /// Sums of one pixel's samples.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -83,7 +84,8 @@ impl Film {
 
     /// Writes the linear image as float OpenEXR.
     pub fn write_exr(&self, path: &Path) -> Result<()> {
-        light::write_exr(path, self.width as usize, self.height as usize, &self.means()).map_err(Into::into)
+        image_io::write_exr(path, self.width as usize, self.height as usize, &self.means())
+            .map_err(Into::into)
     }
 
     /// Writes the per-pixel variance of the estimate as float OpenEXR.
@@ -93,26 +95,16 @@ impl Film {
             .iter()
             .map(|p| Rgb::from(p.variance_of_mean().map(|v| v.min(f32::MAX as f64) as f32)))
             .collect();
-        light::write_exr(path, self.width as usize, self.height as usize, &var).map_err(Into::into)
+        image_io::write_exr(path, self.width as usize, self.height as usize, &var).map_err(Into::into)
     }
 
-    /// Writes an 8-bit sRGB PNG: linear values clamped to [0, 1] after `exposure` stops, then
-    /// the sRGB transfer curve.
+    /// Writes an 8-bit sRGB PNG ([`image_io::write_png`]) of the linear image scaled by
+    /// `exposure` stops (2^exposure); values above 1 after that are clipped.
     pub fn write_png(&self, path: &Path, exposure: f32) -> Result<()> {
         let gain = exposure.exp2();
-        let mut img = image::RgbImage::new(self.width, self.height);
-        for (px, c) in img.pixels_mut().zip(self.means()) {
-            let c = c * gain;
-            *px = image::Rgb([srgb8(c.x), srgb8(c.y), srgb8(c.z)]);
-        }
-        img.save(path).with_context(|| format!("cannot write {}", path.display()))
+        let exposed: Vec<Rgb> = self.means().into_iter().map(|c| c * gain).collect();
+        image_io::write_png(path, self.width as usize, self.height as usize, &exposed).map_err(Into::into)
     }
-}
-
-fn srgb8(v: f32) -> u8 {
-    let v = if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
-    let s = if v <= 0.003_130_8 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
-    (s * 255.0 + 0.5) as u8
 }
 
 #[cfg(test)]
@@ -128,13 +120,5 @@ mod tests {
         assert_eq!(p.mean(), [2.5; 3]);
         // Sample variance 5/3, divided by n = 4.
         assert!((p.variance_of_mean()[0] - 5.0 / 12.0).abs() < 1e-12);
-    }
-
-    #[test]
-    fn srgb_endpoints() {
-        assert_eq!(srgb8(0.0), 0);
-        assert_eq!(srgb8(1.0), 255);
-        assert_eq!(srgb8(f32::NAN), 0);
-        assert_eq!(srgb8(0.5), 188);
     }
 }

@@ -51,6 +51,7 @@ pub mod experiment;
 pub mod film;
 pub mod free_path;
 pub mod geometry;
+pub mod image_io;
 pub mod integrator;
 pub mod light;
 pub mod majorant;

@@ -253,7 +253,7 @@ fn render_bad_input_is_a_clear_error() {
 fn envmap_with_bad_texels_warns_and_clamps() {
     // A 2×1 EXR with a negative and a NaN channel.
     let map = tmp("bad-texels.exr");
-    kiri::light::write_exr(
+    kiri::image_io::write_exr(
         &map,
         2,
         1,

@@ -1,11 +1,24 @@
 //! Image-based environment lights, importance-sampled by luminance × solid angle.
 //!
-//! | parameter      | meaning                                                     | default |
-//! |----------------|-------------------------------------------------------------|---------|
-//! | file           | `.exr` (first RGB(A) layer) or Radiance `.hdr`; case-insensitive extension | — |
-//! | `mapping`      | [`EnvMapping::Equirectangular`] or [`EnvMapping::Angular`]  | equirectangular |
-//! | `scale`        | multiplies every texel (unitless, ≥ 0)                      | 1 |
-//! | `rotation_deg` | rotation of the map about +Y, in degrees (see [`Envmap::new`]) | 0 |
+//! In a scene file (`docs/scene-format.md`):
+//!
+//! ```toml
+//! [light]
+//! type = "envmap"
+//! path = "sky.exr"
+//! mapping = "equirectangular"
+//! scale = 1.0
+//! rotation = 0.0
+//! ```
+//!
+//! | key        | meaning                                                              | default |
+//! |------------|----------------------------------------------------------------------|---------|
+//! | `path`     | `.exr` (first RGB(A) layer) or Radiance `.hdr`, relative to the scene file | — |
+//! | `mapping`  | `"equirectangular"` or `"angular"` ([`EnvMapping`])                  | equirectangular |
+//! | `scale`    | multiplies every texel (unitless, ≥ 0)                               | 1 |
+//! | `rotation` | rotation of the map about +Y, in degrees (see [`Envmap::new`])       | 0 |
+//!
+//! The format is chosen by the extension, case-insensitively ([`RgbImage::read`]).
 //!
 //! **Lookup** is nearest-texel: the map is piecewise constant over texels, and the sampling
 //! distribution is built over exactly the same texels, so [`Envmap::pdf`] is proportional to
@@ -39,16 +52,17 @@
 //! rim, so these texels weigh little and failures shrink fast with resolution: 1.3 % of the
 //! samples of a black 8 × 8 map, 0.3 % for 16 × 16 noise, ~10⁻⁶ for a 512 × 512 probe (21 % for
 //! a 1 × 1 map, the disc's complement). So an angular map's pdf integrates to 1 minus the
-//! failure rate, and every estimator that skips failed samples stays unbiased. Texels entirely outside the disc are black and never sampled. A map
-//! that is black everywhere is sampled by solid angle alone (≈ uniformly over the sphere).
+//! failure rate, and every estimator that skips failed samples stays unbiased. Texels entirely
+//! outside the disc are black and never sampled. A map that is black everywhere is sampled by
+//! solid angle alone (≈ uniformly over the sphere).
 
 use super::LightSample;
 use super::distribution::Distribution2D;
 use crate::color::{Rgb, luminance};
+use crate::image_io::{ImageError, ImageProblem, RgbImage};
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 use std::f32::consts::PI;
-use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
 /// How an image covers the sphere of directions (see the [module docs](self)).
@@ -62,38 +76,15 @@ pub enum EnvMapping {
     Angular,
 }
 
-/// What is wrong with an image given to [`Envmap::new`] (or with its parameters).
+/// What is wrong with an image given to [`Envmap::new`], or with the map's parameters.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum ImageProblem {
-    /// Width or height is 0.
-    #[error("the image is empty ({width} × {height} texels)")]
-    ZeroSize {
-        /// Width in texels.
-        width: usize,
-        /// Height in texels.
-        height: usize,
-    },
-    /// The texel buffer does not hold width × height texels.
-    #[error("{width} × {height} image has {len} texels")]
-    LengthMismatch {
-        /// Width in texels.
-        width: usize,
-        /// Height in texels.
-        height: usize,
-        /// Length of the texel buffer.
-        len: usize,
-    },
+pub enum EnvmapProblem {
+    /// The image is unusable whatever it maps (empty, too large, a buffer of the wrong length).
+    #[error(transparent)]
+    Image(#[from] ImageProblem),
     /// An angular map must be square.
     #[error("an angular map must be square, got {width} × {height} texels")]
     AngularNotSquare {
-        /// Width in texels.
-        width: usize,
-        /// Height in texels.
-        height: usize,
-    },
-    /// The image has more texels than Kiri will allocate for a map.
-    #[error("the image is too large ({width} × {height} texels; at most {MAX_TEXELS})")]
-    TooLarge {
         /// Width in texels.
         width: usize,
         /// Height in texels.
@@ -107,231 +98,22 @@ pub enum ImageProblem {
     InvalidRotation(f32),
 }
 
-/// Why an environment map could not be read or written. Every variant names the file.
+/// Why an environment map could not be loaded. Every variant names the file.
 #[derive(Debug, thiserror::Error)]
 pub enum EnvmapError {
-    /// The file extension is neither `.exr` nor `.hdr`.
-    #[error("environment map {}: unsupported file type {ext:?} (expected .exr or .hdr)", path.display())]
-    UnsupportedFormat {
-        /// The file.
-        path: PathBuf,
-        /// Its extension ("" if none).
-        ext: String,
-    },
-    /// The file could not be read (missing, permissions…).
-    #[error("environment map {}: cannot read the file: {error}", path.display())]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The underlying error.
-        error: std::io::Error,
-    },
-    /// The file is not a valid image of its format.
-    #[error("environment map {}: not a valid {format} image: {message}", path.display())]
-    Decode {
-        /// The file.
-        path: PathBuf,
-        /// "OpenEXR" or "Radiance HDR".
-        format: &'static str,
-        /// The decoder's message.
-        message: String,
-    },
-    /// The image was decoded but cannot be used as a map.
+    /// The image file could not be read; the [`ImageError`] names the file and says why.
+    // Not `#[source]`: the message already contains the image error's, and a source would
+    // print it twice in an error chain.
+    #[error("environment map {0}")]
+    Read(ImageError),
+    /// The image was read but cannot be used as a map.
     #[error("environment map {}: {problem}", path.display())]
     Invalid {
         /// The file.
         path: PathBuf,
         /// What is wrong.
-        problem: ImageProblem,
+        problem: EnvmapProblem,
     },
-    /// Writing an image failed.
-    #[error("cannot write image {}: {message}", path.display())]
-    Write {
-        /// The file.
-        path: PathBuf,
-        /// What went wrong.
-        message: String,
-    },
-}
-
-/// Most texels an image may have (2²⁸, 3 GiB of f32 RGB): a guard against corrupt headers.
-pub const MAX_TEXELS: usize = 1 << 28;
-
-/// Image file formats an environment map can be read from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum FileFormat {
-    /// OpenEXR: the first layer with R, G and B channels (any sample type, read as f32; alpha
-    /// is ignored, not multiplied in).
-    Exr,
-    /// Radiance RGBE (`.hdr`).
-    Hdr,
-}
-
-impl FileFormat {
-    /// The format named by the extension of `path` (case-insensitive).
-    pub fn from_path(path: &Path) -> Result<Self, EnvmapError> {
-        let ext = path.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_default();
-        match ext.to_ascii_lowercase().as_str() {
-            "exr" => Ok(FileFormat::Exr),
-            "hdr" => Ok(FileFormat::Hdr),
-            _ => Err(EnvmapError::UnsupportedFormat { path: path.to_owned(), ext }),
-        }
-    }
-
-    fn name(self) -> &'static str {
-        match self {
-            FileFormat::Exr => "OpenEXR",
-            FileFormat::Hdr => "Radiance HDR",
-        }
-    }
-}
-
-/// A linear RGB f32 image, row-major from the top-left texel.
-#[derive(Clone, Debug, PartialEq)]
-pub struct RgbImage {
-    /// Width in texels.
-    pub width: usize,
-    /// Height in texels.
-    pub height: usize,
-    /// `width × height` texels; texel `(x, y)` is `texels[y·width + x]`.
-    pub texels: Vec<Rgb>,
-}
-
-impl RgbImage {
-    /// Reads an image from `path`, the format chosen by the extension ([`FileFormat::from_path`]).
-    /// Errors (never panics) for an unknown extension, an unreadable, corrupt or empty file.
-    pub fn read(path: impl AsRef<Path>) -> Result<Self, EnvmapError> {
-        let path = path.as_ref();
-        let format = FileFormat::from_path(path)?;
-        let bytes = std::fs::read(path).map_err(|error| EnvmapError::Io { path: path.to_owned(), error })?;
-        Self::decode(&bytes, format, path)
-    }
-
-    /// Decodes an image held in memory (e.g. a map bundled with `include_bytes!`); `path` only
-    /// names it in errors.
-    pub fn decode(bytes: &[u8], format: FileFormat, path: &Path) -> Result<Self, EnvmapError> {
-        let decode_error =
-            |message: String| EnvmapError::Decode { path: path.to_owned(), format: format.name(), message };
-        // Decoders of untrusted files have had panicking bugs; a corrupt map must be an error,
-        // not a crash of the whole render.
-        let decoded = std::panic::catch_unwind(|| match format {
-            FileFormat::Exr => decode_exr(bytes),
-            FileFormat::Hdr => decode_hdr(bytes),
-        })
-        .map_err(|_| decode_error("the decoder panicked (corrupt file?)".to_owned()))?;
-        let image = decoded.map_err(|e| match e {
-            DecodeFailure::Message(m) => decode_error(m),
-            DecodeFailure::Problem(problem) => EnvmapError::Invalid { path: path.to_owned(), problem },
-        })?;
-        image.check().map_err(|problem| EnvmapError::Invalid { path: path.to_owned(), problem })?;
-        Ok(image)
-    }
-
-    /// Checks that the image is non-empty, not too large, and its buffer has the right length.
-    pub fn check(&self) -> Result<(), ImageProblem> {
-        let (width, height) = (self.width, self.height);
-        if width == 0 || height == 0 {
-            return Err(ImageProblem::ZeroSize { width, height });
-        }
-        if width.checked_mul(height).is_none_or(|n| n > MAX_TEXELS) {
-            return Err(ImageProblem::TooLarge { width, height });
-        }
-        if self.texels.len() != width * height {
-            return Err(ImageProblem::LengthMismatch { width, height, len: self.texels.len() });
-        }
-        Ok(())
-    }
-
-    /// Box-filters the image by an integer `factor`: each output texel is the plain mean of the
-    /// (up to) `factor × factor` input texels it covers, so the output is `⌈W/f⌉ × ⌈H/f⌉` and
-    /// partial boxes at the right and bottom edges average the texels they have. The mean is
-    /// unweighted: for an equirectangular map the rows of one box differ in solid angle, which
-    /// matters only in the rows next to the poles. `factor ≤ 1` returns a copy.
-    pub fn downsample(&self, factor: usize) -> RgbImage {
-        if factor <= 1 {
-            return self.clone();
-        }
-        let (w, h) = (self.width.div_ceil(factor), self.height.div_ceil(factor));
-        let mut texels = Vec::with_capacity(w * h);
-        for y in 0..h {
-            for x in 0..w {
-                let mut sum = glam::DVec3::ZERO;
-                let mut count = 0usize;
-                for yy in y * factor..((y + 1) * factor).min(self.height) {
-                    for xx in x * factor..((x + 1) * factor).min(self.width) {
-                        sum += self.texels[yy * self.width + xx].as_dvec3();
-                        count += 1;
-                    }
-                }
-                texels.push((sum / count as f64).as_vec3());
-            }
-        }
-        RgbImage { width: w, height: h, texels }
-    }
-}
-
-/// How decoding failed: a decoder message or a problem with a decoded size.
-enum DecodeFailure {
-    Message(String),
-    Problem(ImageProblem),
-}
-
-fn decode_exr(bytes: &[u8]) -> Result<RgbImage, DecodeFailure> {
-    use exr::prelude::*;
-    // The size comes from the file header, so refuse absurd sizes before allocating.
-    let image = read()
-        .no_deep_data()
-        .largest_resolution_level()
-        .rgba_channels(
-            |size: Vec2<usize>, _: &RgbaChannels| {
-                let (width, height) = (size.width(), size.height());
-                let n = width.checked_mul(height).filter(|&n| n <= MAX_TEXELS);
-                (width, height, vec![Rgb::ZERO; n.unwrap_or(0)])
-            },
-            |(width, _, texels): &mut (usize, usize, Vec<Rgb>),
-             pos: Vec2<usize>,
-             (r, g, b, _a): (f32, f32, f32, f32)| {
-                if let Some(t) = texels.get_mut(pos.y() * *width + pos.x()) {
-                    *t = Rgb::new(r, g, b);
-                }
-            },
-        )
-        .first_valid_layer()
-        .all_attributes()
-        .from_buffered(Cursor::new(bytes))
-        .map_err(|e| DecodeFailure::Message(e.to_string()))?;
-    let (width, height, texels) = image.layer_data.channel_data.pixels;
-    if texels.len() != width * height {
-        return Err(DecodeFailure::Problem(ImageProblem::TooLarge { width, height }));
-    }
-    Ok(RgbImage { width, height, texels })
-}
-
-fn decode_hdr(bytes: &[u8]) -> Result<RgbImage, DecodeFailure> {
-    let reader = image::ImageReader::with_format(Cursor::new(bytes), image::ImageFormat::Hdr);
-    let decoded = reader.decode().map_err(|e| DecodeFailure::Message(e.to_string()))?;
-    let rgb = decoded.into_rgb32f();
-    let (width, height) = (rgb.width() as usize, rgb.height() as usize);
-    let texels = rgb.pixels().map(|p| Rgb::new(p.0[0], p.0[1], p.0[2])).collect();
-    Ok(RgbImage { width, height, texels })
-}
-
-/// Writes a `width × height` RGB image (row-major from the top-left, as [`RgbImage`]) as a
-/// losslessly compressed f32 OpenEXR file: for bundling a downsampled map, and for tests.
-pub fn write_exr(
-    path: impl AsRef<Path>,
-    width: usize,
-    height: usize,
-    texels: &[Rgb],
-) -> Result<(), EnvmapError> {
-    let path = path.as_ref();
-    let image = RgbImage { width, height, texels: texels.to_vec() };
-    image.check().map_err(|problem| EnvmapError::Invalid { path: path.to_owned(), problem })?;
-    exr::prelude::write_rgb_file(path, width, height, |x, y| {
-        let c = texels[y * width + x];
-        (c.x, c.y, c.z)
-    })
-    .map_err(|e| EnvmapError::Write { path: path.to_owned(), message: e.to_string() })
 }
 
 /// An environment map: radiance from every direction looked up in an image, with a sampling
@@ -367,17 +149,17 @@ impl Envmap {
         mapping: EnvMapping,
         scale: f32,
         rotation_deg: f32,
-    ) -> Result<Self, ImageProblem> {
+    ) -> Result<Self, EnvmapProblem> {
         image.check()?;
         let RgbImage { width, height, mut texels } = image;
         if mapping == EnvMapping::Angular && width != height {
-            return Err(ImageProblem::AngularNotSquare { width, height });
+            return Err(EnvmapProblem::AngularNotSquare { width, height });
         }
         if !(scale.is_finite() && scale >= 0.0) {
-            return Err(ImageProblem::InvalidScale(scale));
+            return Err(EnvmapProblem::InvalidScale(scale));
         }
         if !rotation_deg.is_finite() {
-            return Err(ImageProblem::InvalidRotation(rotation_deg));
+            return Err(EnvmapProblem::InvalidRotation(rotation_deg));
         }
 
         // Sanitise texels.
@@ -427,7 +209,7 @@ impl Envmap {
         rotation_deg: f32,
     ) -> Result<Self, EnvmapError> {
         let path = path.as_ref();
-        let image = RgbImage::read(path)?;
+        let image = RgbImage::read(path).map_err(EnvmapError::Read)?;
         Self::new(image, mapping, scale, rotation_deg)
             .map_err(|problem| EnvmapError::Invalid { path: path.to_owned(), problem })
     }
@@ -729,6 +511,8 @@ fn solid_angle_factors(mapping: EnvMapping, width: usize, height: usize) -> Vec<
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::image_io::testing::{image, tmp_path};
+    use crate::image_io::write_exr;
     use crate::sampler::Sampler;
     use crate::stats::sphere::{SphereGrid, chi2_with_probabilities};
     use crate::stats::{TestFamily, z_test};
@@ -741,22 +525,13 @@ mod tests {
         RgbImage::read(&path).unwrap_or_else(|e| panic!("the bundled probe must load: {e}"))
     }
 
-    fn image(width: usize, height: usize, f: impl Fn(usize, usize) -> Rgb) -> RgbImage {
-        let texels = (0..width * height).map(|i| f(i % width, i / width)).collect();
-        RgbImage { width, height, texels }
-    }
-
     fn map(img: RgbImage, mapping: EnvMapping, rotation_deg: f32) -> Envmap {
         Envmap::new(img, mapping, 1.0, rotation_deg).unwrap()
     }
 
-    /// A file path in the temp dir unique to this process and test.
-    fn tmp_path(name: &str) -> PathBuf {
-        std::env::temp_dir().join(format!("kiri-light-{}-{name}", std::process::id()))
-    }
-
-    /// The brief's mapping formulas, re-implemented independently in f64: map-space direction
-    /// and dω/(ds dt) at image coordinates (s, t), `None` outside an angular map's disc.
+    /// The mapping formulas of the module docs, re-implemented independently in f64: map-space
+    /// direction and dω/(ds dt) at image coordinates (s, t), `None` outside an angular map's
+    /// disc.
     fn reference_direction(mapping: EnvMapping, s: f64, t: f64) -> Option<(DVec3, f64)> {
         match mapping {
             EnvMapping::Equirectangular => {
@@ -1219,7 +994,7 @@ mod tests {
         assert_eq!(env.texel(0, 3), Rgb::ONE, "a rim texel is kept");
         assert!(matches!(
             Envmap::new(image(4, 2, |_, _| Rgb::ONE), EnvMapping::Angular, 1.0, 0.0),
-            Err(ImageProblem::AngularNotSquare { width: 4, height: 2 })
+            Err(EnvmapProblem::AngularNotSquare { width: 4, height: 2 })
         ));
     }
 
@@ -1325,65 +1100,32 @@ mod tests {
         let eq = EnvMapping::Equirectangular;
         assert!(matches!(
             Envmap::new(image(0, 0, |_, _| Rgb::ONE), eq, 1.0, 0.0),
-            Err(ImageProblem::ZeroSize { .. })
+            Err(EnvmapProblem::Image(ImageProblem::ZeroSize { .. }))
         ));
         assert!(matches!(
             Envmap::new(RgbImage { width: 2, height: 2, texels: vec![Rgb::ONE; 3] }, eq, 1.0, 0.0),
-            Err(ImageProblem::LengthMismatch { len: 3, .. })
+            Err(EnvmapProblem::Image(ImageProblem::LengthMismatch { len: 3, .. }))
         ));
-        assert!(matches!(Envmap::new(one(), eq, -1.0, 0.0), Err(ImageProblem::InvalidScale(_))));
-        assert!(matches!(Envmap::new(one(), eq, f32::NAN, 0.0), Err(ImageProblem::InvalidScale(_))));
-        assert!(matches!(Envmap::new(one(), eq, 1.0, f32::INFINITY), Err(ImageProblem::InvalidRotation(_))));
-        let e = write_exr(tmp_path("empty.exr"), 0, 0, &[]).unwrap_err();
-        assert!(e.to_string().contains("empty.exr") && e.to_string().contains("empty"), "{e}");
+        assert!(matches!(Envmap::new(one(), eq, -1.0, 0.0), Err(EnvmapProblem::InvalidScale(_))));
+        assert!(matches!(Envmap::new(one(), eq, f32::NAN, 0.0), Err(EnvmapProblem::InvalidScale(_))));
+        assert!(matches!(Envmap::new(one(), eq, 1.0, f32::INFINITY), Err(EnvmapProblem::InvalidRotation(_))));
     }
 
     #[test]
     fn loader_errors_name_the_file() {
+        // Read errors are the image reader's (tested in `image_io`), prefixed with what the
+        // file was for.
         let missing = tmp_path("does-not-exist.exr");
         let e = Envmap::load(&missing, EnvMapping::Equirectangular, 1.0, 0.0).unwrap_err();
         eprintln!("{e}");
-        assert!(matches!(e, EnvmapError::Io { .. }) && e.to_string().contains("does-not-exist.exr"), "{e}");
-
-        for ext in ["exr", "hdr", "EXR"] {
-            let text = tmp_path(&format!("text.{ext}"));
-            std::fs::write(&text, "this is not an image\n").unwrap();
-            let e = Envmap::load(&text, EnvMapping::Equirectangular, 1.0, 0.0).unwrap_err();
-            eprintln!("{e}");
-            assert!(
-                matches!(e, EnvmapError::Decode { .. }) && e.to_string().contains(&format!("text.{ext}")),
-                "{e}"
-            );
-            std::fs::remove_file(&text).unwrap();
-        }
-
-        for name in ["map.png", "map", "map.exr.txt"] {
-            let e = Envmap::load(tmp_path(name), EnvMapping::Equirectangular, 1.0, 0.0).unwrap_err();
-            eprintln!("{e}");
-            assert!(
-                matches!(e, EnvmapError::UnsupportedFormat { .. }) && e.to_string().contains(name),
-                "{e}"
-            );
-        }
-
-        // A Radiance header announcing a 0 × 0 image.
-        let empty = tmp_path("empty.hdr");
-        std::fs::write(&empty, "#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 0 +X 0\n").unwrap();
-        let e = Envmap::load(&empty, EnvMapping::Equirectangular, 1.0, 0.0).unwrap_err();
-        eprintln!("{e}");
-        assert!(e.to_string().contains("empty.hdr"), "{e}");
-        std::fs::remove_file(&empty).unwrap();
-
-        // A truncated EXR.
-        let path = tmp_path("truncated.exr");
-        let img = image(64, 32, |x, y| Rgb::new(x as f32, y as f32, 0.5));
-        write_exr(&path, img.width, img.height, &img.texels).unwrap();
-        let bytes = std::fs::read(&path).unwrap();
-        std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
-        let e = Envmap::load(&path, EnvMapping::Equirectangular, 1.0, 0.0).unwrap_err();
-        eprintln!("{e}");
-        assert!(matches!(e, EnvmapError::Decode { .. }) && e.to_string().contains("truncated.exr"), "{e}");
-        std::fs::remove_file(&path).unwrap();
+        assert!(matches!(e, EnvmapError::Read(ImageError::Io { .. })), "{e}");
+        assert!(
+            e.to_string().starts_with("environment map ") && e.to_string().contains("does-not-exist.exr"),
+            "{e}"
+        );
+        let e = Envmap::load(tmp_path("map.png"), EnvMapping::Equirectangular, 1.0, 0.0).unwrap_err();
+        assert!(matches!(e, EnvmapError::Read(ImageError::UnsupportedFormat { .. })), "{e}");
+        assert!(e.to_string().contains("map.png"), "{e}");
 
         // A non-square file as an angular map.
         let path = tmp_path("wide.exr");
@@ -1391,64 +1133,26 @@ mod tests {
         let e = Envmap::load(&path, EnvMapping::Angular, 1.0, 0.0).unwrap_err();
         eprintln!("{e}");
         assert!(
-            matches!(e, EnvmapError::Invalid { problem: ImageProblem::AngularNotSquare { .. }, .. }),
+            matches!(e, EnvmapError::Invalid { problem: EnvmapProblem::AngularNotSquare { .. }, .. }),
             "{e}"
         );
         assert!(e.to_string().contains("wide.exr") && e.to_string().contains("square"), "{e}");
         std::fs::remove_file(&path).unwrap();
     }
 
+    /// A map loaded from a file has the file's texels, sanitised.
     #[test]
-    fn exr_round_trip_is_exact() {
-        let path = tmp_path("round-trip.EXR");
+    fn load_reads_and_sanitises_the_file() {
+        let path = tmp_path("load.exr");
         let mut img = image(7, 3, |x, y| Rgb::new(x as f32 * 0.37, y as f32 + 1e-3, 1e4 / (1.0 + x as f32)));
         img.texels[4] = Rgb::new(-1.0, f32::NAN, 2.0);
         write_exr(&path, img.width, img.height, &img.texels).unwrap();
-        let read = RgbImage::read(&path).unwrap();
-        assert_eq!((read.width, read.height), (7, 3));
-        for (a, b) in read.texels.iter().zip(&img.texels) {
-            assert!(a == b || (a.y.is_nan() && b.y.is_nan()), "{a} vs {b}");
-        }
         let env = Envmap::load(&path, EnvMapping::Equirectangular, 1.0, 0.0).unwrap();
+        assert_eq!(env.size(), [7, 3]);
         assert_eq!(env.invalid_texels(), 1);
         assert_eq!(env.texel(4, 0), Rgb::new(0.0, 0.0, 2.0));
         assert_eq!(env.texel(6, 2), img.texels[20]);
         std::fs::remove_file(&path).unwrap();
-    }
-
-    #[test]
-    fn hdr_round_trip_within_rgbe_precision() {
-        let path = tmp_path("round-trip.hdr");
-        let img = image(9, 4, |x, y| Rgb::new(0.1 + x as f32, 1.0 + y as f32 * 10.0, 0.5));
-        let pixels: Vec<image::Rgb<f32>> = img.texels.iter().map(|c| image::Rgb([c.x, c.y, c.z])).collect();
-        let file = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
-        image::codecs::hdr::HdrEncoder::new(file).encode(&pixels, img.width, img.height).unwrap();
-        let env = Envmap::load(&path, EnvMapping::Equirectangular, 1.0, 0.0).unwrap();
-        assert_eq!(env.size(), [9, 4]);
-        for y in 0..4 {
-            for x in 0..9 {
-                let (a, b) = (env.texel(x, y), img.texels[y * 9 + x]);
-                // RGBE keeps 8 mantissa bits of the largest channel.
-                assert!((a - b).abs().max_element() <= b.max_element() / 128.0, "({x}, {y}): {a} vs {b}");
-            }
-        }
-        std::fs::remove_file(&path).unwrap();
-    }
-
-    #[test]
-    fn downsample_box_filters() {
-        let img = image(5, 3, |x, y| Rgb::splat((x + 10 * y) as f32));
-        let small = img.downsample(2);
-        assert_eq!((small.width, small.height), (3, 2));
-        assert_eq!(small.texels[0], Rgb::splat((0.0 + 1.0 + 10.0 + 11.0) / 4.0));
-        assert_eq!(small.texels[2], Rgb::splat((4.0 + 14.0) / 2.0), "partial box at the right edge");
-        assert_eq!(small.texels[5], Rgb::splat(24.0), "corner box with one texel");
-        assert_eq!(img.downsample(1), img);
-        // The mean radiance is preserved when the factor divides the size.
-        let img = image(8, 4, |x, y| Rgb::splat((x * y) as f32));
-        let mean =
-            |i: &RgbImage| i.texels.iter().map(|c| f64::from(c.x)).sum::<f64>() / i.texels.len() as f64;
-        assert!((mean(&img.downsample(4)) - mean(&img)).abs() < 1e-9);
     }
 
     /// The four real probes kept beside the project (`../shared/data/envmaps`) all load as

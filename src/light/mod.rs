@@ -5,7 +5,8 @@
 //! [`envmap`], the piecewise-constant distributions it samples from are in [`distribution`]).
 //! Both offer the same triplet as every sampler in Kiri:
 //! [`Light::sample`] (takes uniforms, returns a [`LightSample`]), [`Light::pdf`] and
-//! [`Light::eval`]. The uniform-sphere warp of a constant light is [`crate::sampling`]'s.
+//! [`Light::eval`]. Image files are read by [`crate::image_io`]; the uniform-sphere warp of a
+//! constant light is [`crate::sampling`]'s.
 //!
 //! **Direction convention.** Every direction given to or returned by a light points *from the
 //! scene towards the sky*, i.e. towards where the light comes from — the `wi` of a phase
@@ -20,7 +21,7 @@ pub mod envmap;
 mod prefetch;
 
 pub use distribution::{Distribution2D, Sample2D};
-pub use envmap::{EnvMapping, Envmap, EnvmapError, FileFormat, ImageProblem, RgbImage, write_exr};
+pub use envmap::{EnvMapping, Envmap, EnvmapError, EnvmapProblem};
 
 use crate::color::Rgb;
 use crate::sampling::{UNIFORM_SPHERE_PDF, sample_uniform_sphere};

@@ -6,7 +6,8 @@ use std::path::Path;
 
 use anyhow::{Result, anyhow};
 
-use crate::light::{EnvMapping, Envmap, FileFormat, RgbImage};
+use crate::image_io::{FileFormat, RgbImage};
+use crate::light::{EnvMapping, Envmap};
 
 use super::SceneFile;
 
