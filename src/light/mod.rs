@@ -1,12 +1,12 @@
 //! Environment lights: radiance arriving from infinitely far away, as a function of direction.
 //!
 //! Kiri's scenes are lit only by the sky, so a light is either a constant colour or an
-//! environment map ([`Envmap`]; mappings, Jacobians and the sampling scheme are derived in
-//! [`envmap`], the piecewise-constant distributions it samples from are in [`distribution`]).
-//! Both offer the same triplet as every sampler in Kiri:
-//! [`Light::sample`] (takes uniforms, returns a [`LightSample`]), [`Light::pdf`] and
-//! [`Light::eval`]. Image files are read by [`crate::image_io`]; the uniform-sphere warp of a
-//! constant light is [`crate::sampling`]'s.
+//! environment map ([`Envmap`], whose sampling scheme is derived in [`envmap`]; how its image
+//! covers the sphere, with the Jacobians, is in [`mapping`], and the piecewise-constant
+//! distribution it samples from in [`distribution`]). Both offer the same triplet as every
+//! sampler in Kiri: [`Light::sample`] (takes uniforms, returns a [`LightSample`]),
+//! [`Light::pdf`] and [`Light::eval`]. Image files are read by [`crate::image_io`]; the
+//! uniform-sphere warp of a constant light is [`crate::sampling`]'s.
 //!
 //! **Direction convention.** Every direction given to or returned by a light points *from the
 //! scene towards the sky*, i.e. towards where the light comes from — the `wi` of a phase
@@ -18,10 +18,14 @@
 
 pub mod distribution;
 pub mod envmap;
+#[cfg(test)]
+mod envmap_sampling_tests;
+pub mod mapping;
 mod prefetch;
 
 pub use distribution::{Distribution2D, Sample2D};
-pub use envmap::{EnvMapping, Envmap, EnvmapError, EnvmapProblem};
+pub use envmap::{Envmap, EnvmapError, EnvmapProblem};
+pub use mapping::EnvMapping;
 
 use crate::color::Rgb;
 use crate::sampling::{UNIFORM_SPHERE_PDF, sample_uniform_sphere};
