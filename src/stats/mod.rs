@@ -12,7 +12,7 @@
 //! * [`ks_test`] — one-sample Kolmogorov–Smirnov for continuous 1-D samples.
 //! * [`chi2_test`] — Pearson χ² on binned counts, with low-expectation pooling.
 //! * [`z_test`] with [`MeanVar`] — checks a Monte Carlo estimator's mean.
-//! * [`histogram`] and [`expected_counts`] — turn samples and a CDF into the
+//! * [`histogram()`] and [`expected_counts`] — turn samples and a CDF into the
 //!   observed/expected vectors that [`chi2_test`] consumes.
 //! * `sphere` (tests only) — χ² of direction samplers on a grid over the sphere, with expected
 //!   counts integrated from the sampler's pdf; shared by the sampling, light and phase tests.
