@@ -90,6 +90,15 @@ pub enum EnvmapError {
     },
 }
 
+/// An image that cannot be read is a map that cannot be loaded: what `?` on [`RgbImage::read`]
+/// or [`RgbImage::decode`] gives in a map loader (written out, not derived with `#[from]`,
+/// which would also make the image error the source; see [`EnvmapError::Read`]).
+impl From<ImageError> for EnvmapError {
+    fn from(error: ImageError) -> Self {
+        EnvmapError::Read(error)
+    }
+}
+
 /// An environment map: radiance from every direction looked up in an image, with a sampling
 /// distribution proportional to luminance × solid angle over its texels.
 #[derive(Clone, Debug)]
@@ -183,7 +192,7 @@ impl Envmap {
         rotation_deg: f32,
     ) -> Result<Self, EnvmapError> {
         let path = path.as_ref();
-        let image = RgbImage::read(path).map_err(EnvmapError::Read)?;
+        let image = RgbImage::read(path)?;
         Self::new(image, mapping, scale, rotation_deg)
             .map_err(|problem| EnvmapError::Invalid { path: path.to_owned(), problem })
     }
