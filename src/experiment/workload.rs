@@ -5,6 +5,7 @@
 
 use crate::geometry::{Aabb, Ray, Vec3};
 use crate::sampler::Sampler;
+use crate::sampling::sample_uniform_sphere;
 use crate::tracking::FlightStart;
 
 /// One flight of a workload.
@@ -33,10 +34,8 @@ pub fn flight_workload(bounds: Aabb, n: usize, seed: u64) -> Vec<WorkloadFlight>
                 }
             } else {
                 let mut s = Sampler::new(seed, i as u64, 1);
-                let z = 1.0 - 2.0 * s.next_f32();
-                let phi = std::f32::consts::TAU * s.next_f32();
-                let r = (1.0 - z * z).max(0.0).sqrt();
-                let dir = Vec3::new(r * phi.cos(), z, r * phi.sin());
+                let d = sample_uniform_sphere(s.next_2d());
+                let dir = Vec3::new(d.x, d.z, d.y);
                 let centre = 0.5 * (bounds.min + bounds.max);
                 let o = centre + dir * bounds.diagonal() * 1.5;
                 WorkloadFlight { ray: Ray::new(o, target - o), start: FlightStart::Uncorrelated { s0: 0.0 } }

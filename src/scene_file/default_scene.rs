@@ -4,7 +4,8 @@
 
 use std::path::Path;
 
-use crate::light::{EnvMapping, Envmap, EnvmapError, FileFormat, RgbImage};
+use crate::image_io::{FileFormat, RgbImage};
+use crate::light::{EnvMapping, Envmap, EnvmapError};
 
 use super::SceneFile;
 
