@@ -82,7 +82,8 @@ fn trilinear_grid_against_adaptive_quadrature() {
 fn every_first_flight_convention_through_a_grid() {
     let field = common::noise_field(Lookup::Trilinear);
     let ray = test_rays()[1];
-    let mut family = TestFamily::new(FAMILY_ALPHA, MODELS.len() * 3 * 4);
+    let mut family =
+        TestFamily::new(FAMILY_ALPHA, MODELS.len() * FirstFlight::ALL.len() * MajorantKind::ALL.len());
     for model in MODELS {
         for ff in FirstFlight::ALL {
             for kind in MajorantKind::ALL {

@@ -28,6 +28,14 @@ impl GridFrame {
             stride: [1, res[0], res[0] * res[1]],
         }
     }
+
+    /// `res` cells from `min`, `to_grid` cells per world unit along each axis (for frames made
+    /// per traversal, such as a refined cell's sub-grid, where the division is precomputed).
+    #[inline]
+    pub fn with_scale(min: Vec3, to_grid: Vec3, res: [usize; 3]) -> Self {
+        let res = res.map(|r| r as i32);
+        Self { min, to_grid, res, stride: [1, res[0], res[0] * res[1]] }
+    }
 }
 
 /// The traversal state: yields `(t0, t1, cell_index)` for each cell the ray interval crosses,

@@ -15,6 +15,7 @@
 //! [`DensityField::tau_max_in`](crate::density::DensityField::tau_max_in)) and carry only the
 //! rounding guard [`ROUNDING_GUARD`](crate::free_path::law::ROUNDING_GUARD).
 
+pub mod adaptive;
 pub mod dda;
 pub mod global;
 pub mod grid;
@@ -25,11 +26,17 @@ use crate::density::DensityField;
 use crate::free_path::{ExtinctionLaw, Law};
 use crate::geometry::Ray;
 
+pub use adaptive::{AdaptiveGrid, TrackingCosts};
 pub use dda::{Dda, GridFrame};
 pub use global::GlobalMajorant;
 pub use grid::{
     CellBound, GridA, GridB, GridBDirect, GridMajorant, MajorantGrid, MethodA, MethodB, MethodBDirect,
 };
+
+/// `adaptive-a`: a coarse grid refined per cell by the cost model, method A's bound per cell.
+pub type AdaptiveA = AdaptiveGrid<MethodA>;
+/// `adaptive-b-direct`: the same partition with method B's direct far-end bound per cell.
+pub type AdaptiveBDirect = AdaptiveGrid<MethodBDirect>;
 
 /// One piece of a piecewise majorant along a ray: on `t_min ≤ t < t_max`, σ ≤ `sigma_maj`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -81,12 +88,23 @@ pub enum MajorantKind {
     GridB,
     /// `grid-b-direct`: method B's bound computed directly from the segment's age range.
     GridBDirect,
+    /// `adaptive-a`: `res` coarse cells, each refined into up to 8³ sub-cells where the cost
+    /// model says it pays; method A's bound per cell.
+    AdaptiveA,
+    /// `adaptive-b-direct`: the same partition with method B's direct bound per cell.
+    AdaptiveBDirect,
 }
 
 impl MajorantKind {
     /// All kinds, baseline first.
-    pub const ALL: [MajorantKind; 4] =
-        [MajorantKind::Global, MajorantKind::GridA, MajorantKind::GridB, MajorantKind::GridBDirect];
+    pub const ALL: [MajorantKind; 6] = [
+        MajorantKind::Global,
+        MajorantKind::GridA,
+        MajorantKind::GridB,
+        MajorantKind::GridBDirect,
+        MajorantKind::AdaptiveA,
+        MajorantKind::AdaptiveBDirect,
+    ];
 }
 
 crate::display_as_value_name!(MajorantKind);
@@ -136,6 +154,10 @@ pub enum Majorant {
     GridB(GridB),
     /// See [`GridBDirect`].
     GridBDirect(GridBDirect),
+    /// See [`AdaptiveA`].
+    AdaptiveA(AdaptiveA),
+    /// See [`AdaptiveBDirect`].
+    AdaptiveBDirect(AdaptiveBDirect),
 }
 
 impl Majorant {
@@ -148,12 +170,20 @@ impl Majorant {
         if spec.res.iter().any(|&r| r == 0 || r > 1024) {
             return Err(MajorantError::BadResolution(spec.res));
         }
-        let grid = MajorantGrid::new(field, spec.res);
+        let costs = TrackingCosts::default();
         Ok(match spec.kind {
             MajorantKind::Global => unreachable!("handled above"),
-            MajorantKind::GridA => Majorant::GridA(GridA::new(grid)),
-            MajorantKind::GridB => Majorant::GridB(GridB::new(grid, laws)),
-            MajorantKind::GridBDirect => Majorant::GridBDirect(GridBDirect::new(grid)),
+            MajorantKind::GridA => Majorant::GridA(GridA::new(MajorantGrid::new(field, spec.res))),
+            MajorantKind::GridB => Majorant::GridB(GridB::new(MajorantGrid::new(field, spec.res), laws)),
+            MajorantKind::GridBDirect => {
+                Majorant::GridBDirect(GridBDirect::new(MajorantGrid::new(field, spec.res)))
+            }
+            MajorantKind::AdaptiveA => {
+                Majorant::AdaptiveA(AdaptiveGrid::new(field, spec.res, MethodA, costs))
+            }
+            MajorantKind::AdaptiveBDirect => {
+                Majorant::AdaptiveBDirect(AdaptiveGrid::new(field, spec.res, MethodBDirect, costs))
+            }
         })
     }
 
@@ -164,6 +194,8 @@ impl Majorant {
             Majorant::GridA(_) => MajorantKind::GridA,
             Majorant::GridB(_) => MajorantKind::GridB,
             Majorant::GridBDirect(_) => MajorantKind::GridBDirect,
+            Majorant::AdaptiveA(_) => MajorantKind::AdaptiveA,
+            Majorant::AdaptiveBDirect(_) => MajorantKind::AdaptiveBDirect,
         }
     }
 
@@ -194,6 +226,8 @@ macro_rules! dispatch_majorant {
             $crate::majorant::Majorant::GridA($m) => $body,
             $crate::majorant::Majorant::GridB($m) => $body,
             $crate::majorant::Majorant::GridBDirect($m) => $body,
+            $crate::majorant::Majorant::AdaptiveA($m) => $body,
+            $crate::majorant::Majorant::AdaptiveBDirect($m) => $body,
         }
     };
 }
