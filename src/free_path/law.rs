@@ -38,6 +38,27 @@ pub trait ExtinctionLaw: Copy + Send + Sync {
     /// constant τ is exp(−(Λ(τ, s₀ + t) − Λ(τ, s₀))).
     fn optical_depth(&self, tau: f64, s: f64) -> f64;
 
+    /// Optical depth between two ages at constant τ: Λ(τ, `s_b`) − Λ(τ, `s_a`) for
+    /// 0 ≤ `s_a` ≤ `s_b`, in f64. Laws override the difference with a form that does not
+    /// cancel when s_a is large and the interval short.
+    #[inline(always)]
+    fn optical_depth_between(&self, tau: f64, s_a: f64, s_b: f64) -> f64 {
+        self.optical_depth(tau, s_b) - self.optical_depth(tau, s_a)
+    }
+
+    /// The age s_b ≥ `s_a` at which the optical depth since `s_a` reaches `depth` ≥ 0 at constant
+    /// τ > 0: the inverse of [`optical_depth_between`](Self::optical_depth_between) in its second
+    /// age. With `depth` a standard exponential variate this samples the next arrival of the
+    /// Poisson process of rate σ(τ, s) (the tentative collisions of an age-exact majorant).
+    /// In f64; +∞ when the depth is never reached (σ → 0 as s → ∞ under `davis`, say).
+    fn sample_age(&self, tau: f64, s_a: f64, depth: f64) -> f64;
+
+    /// Λ⁻¹: the age s with Λ(τ, s) = `depth`, for τ > 0.
+    #[inline(always)]
+    fn invert_optical_depth(&self, tau: f64, depth: f64) -> f64 {
+        self.sample_age(tau, 0.0, depth)
+    }
+
     /// sup over all s ≥ 0 of σ(τ, s): the age-free bound used by `global` and `grid-a`.
     fn sigma_sup(&self, tau: f32) -> f32;
 
@@ -109,6 +130,21 @@ impl Law {
         dispatch_law!(self, l => l.optical_depth(tau, s))
     }
 
+    /// Optical depth between two ages, dispatched.
+    pub fn optical_depth_between(self, tau: f64, s_a: f64, s_b: f64) -> f64 {
+        dispatch_law!(self, l => l.optical_depth_between(tau, s_a, s_b))
+    }
+
+    /// The age at which the optical depth since `s_a` reaches `depth`, dispatched.
+    pub fn sample_age(self, tau: f64, s_a: f64, depth: f64) -> f64 {
+        dispatch_law!(self, l => l.sample_age(tau, s_a, depth))
+    }
+
+    /// Λ⁻¹, dispatched.
+    pub fn invert_optical_depth(self, tau: f64, depth: f64) -> f64 {
+        dispatch_law!(self, l => l.invert_optical_depth(tau, depth))
+    }
+
     /// sup over s of σ(τ, s), dispatched.
     pub fn sigma_sup(self, tau: f32) -> f32 {
         dispatch_law!(self, l => l.sigma_sup(tau))
@@ -150,6 +186,14 @@ impl ExtinctionLaw for Exponential {
     fn optical_depth(&self, tau: f64, s: f64) -> f64 {
         tau * s
     }
+    #[inline(always)]
+    fn optical_depth_between(&self, tau: f64, s_a: f64, s_b: f64) -> f64 {
+        tau * (s_b - s_a)
+    }
+    #[inline(always)]
+    fn sample_age(&self, tau: f64, s_a: f64, depth: f64) -> f64 {
+        s_a + depth / tau
+    }
     fn sigma_sup(&self, tau: f32) -> f32 {
         tau
     }
@@ -171,9 +215,20 @@ impl ExtinctionLaw for Gamma2 {
         tau * ts / (ts + 1.0)
     }
     fn optical_depth(&self, tau: f64, s: f64) -> f64 {
-        // Λ = τ s − ln(1 + τ s); ln_1p keeps it accurate for small τ s, where Λ ≈ (τ s)²/2.
-        let ts = tau * s;
-        ts - ts.ln_1p()
+        // Λ = τ s − ln(1 + τ s), without the cancellation where Λ ≈ (τ s)²/2.
+        x_minus_ln_1p(tau * s)
+    }
+    #[inline(always)]
+    fn optical_depth_between(&self, tau: f64, s_a: f64, s_b: f64) -> f64 {
+        // Λ(s_b) − Λ(s_a) = z − ln(1 + z/c), z = τ (s_b − s_a), c = 1 + τ s_a.
+        let cm1 = tau * s_a;
+        depth_of_shifted_log(tau * (s_b - s_a), 1.0 + cm1, cm1)
+    }
+    #[inline(always)]
+    fn sample_age(&self, tau: f64, s_a: f64, depth: f64) -> f64 {
+        // z − ln(1 + z/c) = depth has no elementary inverse (it is a Lambert W₋₁ problem).
+        let cm1 = tau * s_a;
+        s_a + solve_shifted_log(depth, 1.0 + cm1, cm1) / tau
     }
     fn sigma_sup(&self, tau: f32) -> f32 {
         tau
@@ -197,8 +252,20 @@ impl ExtinctionLaw for Gamma2Reciprocal {
         tau * (1.0 + ts) / (2.0 + ts)
     }
     fn optical_depth(&self, tau: f64, s: f64) -> f64 {
+        // Λ_u = −ln T_u = τ s − ln(1 + τ s / 2).
         let ts = tau * s;
         ts - (0.5 * ts).ln_1p()
+    }
+    #[inline(always)]
+    fn optical_depth_between(&self, tau: f64, s_a: f64, s_b: f64) -> f64 {
+        // Λ_u(s_b) − Λ_u(s_a) = z − ln(1 + z/c), z = τ (s_b − s_a), c = 2 + τ s_a.
+        let cm1 = 1.0 + tau * s_a;
+        depth_of_shifted_log(tau * (s_b - s_a), 1.0 + cm1, cm1)
+    }
+    #[inline(always)]
+    fn sample_age(&self, tau: f64, s_a: f64, depth: f64) -> f64 {
+        let cm1 = 1.0 + tau * s_a;
+        s_a + solve_shifted_log(depth, 1.0 + cm1, cm1) / tau
     }
     fn sigma_sup(&self, tau: f32) -> f32 {
         tau
@@ -233,6 +300,18 @@ impl ExtinctionLaw for Davis {
     fn optical_depth(&self, tau: f64, s: f64) -> f64 {
         let a = self.a as f64;
         a * (tau * s / a).ln_1p()
+    }
+    #[inline(always)]
+    fn optical_depth_between(&self, tau: f64, s_a: f64, s_b: f64) -> f64 {
+        // a ln((a + τ s_b)/(a + τ s_a)), written so a short interval at a large age keeps its digits.
+        let a = self.a as f64;
+        a * (tau * (s_b - s_a) / (a + tau * s_a)).ln_1p()
+    }
+    #[inline(always)]
+    fn sample_age(&self, tau: f64, s_a: f64, depth: f64) -> f64 {
+        // Closed form: s_b − s_a = ((a + τ s_a)/τ) (e^{depth/a} − 1).
+        let a = self.a as f64;
+        s_a + (a + tau * s_a) / tau * (depth / a).exp_m1()
     }
     fn sigma_sup(&self, tau: f32) -> f32 {
         tau
@@ -269,9 +348,96 @@ impl ExtinctionLaw for DavisReciprocal {
         let a = self.a as f64;
         (a - 1.0) * (tau * s / a).ln_1p()
     }
+    #[inline(always)]
+    fn optical_depth_between(&self, tau: f64, s_a: f64, s_b: f64) -> f64 {
+        let a = self.a as f64;
+        (a - 1.0) * (tau * (s_b - s_a) / (a + tau * s_a)).ln_1p()
+    }
+    #[inline(always)]
+    fn sample_age(&self, tau: f64, s_a: f64, depth: f64) -> f64 {
+        // Closed form: s_b − s_a = ((a + τ s_a)/τ) (e^{depth/(a−1)} − 1).
+        let a = self.a as f64;
+        s_a + (a + tau * s_a) / tau * (depth / (a - 1.0)).exp_m1()
+    }
     fn sigma_sup(&self, tau: f32) -> f32 {
         tau * self.a_minus_1_over_a
     }
+}
+
+/// φ(x) = x − ln(1 + x) for x ≥ 0, accurate to a few ulp: for small x the difference cancels
+/// (φ ≈ x²/2), so there its Taylor series is summed instead.
+#[inline(always)]
+fn x_minus_ln_1p(x: f64) -> f64 {
+    if x < 0.01 {
+        // Σ_{k≥2} (−1)^k x^k / k; the first omitted term is below 2·10⁻¹⁶ φ(x) for x < 0.01.
+        let mut sum = 0.0;
+        for k in (2..=10).rev() {
+            sum = x * (1.0 / k as f64 - sum);
+        }
+        x * sum
+    } else {
+        x - x.ln_1p()
+    }
+}
+
+/// g(z) = z − ln(1 + z/c) for z ≥ 0 and c ≥ 1 (`cm1` = c − 1, passed exactly rather than
+/// recomputed by a subtraction): the optical depth of both `gamma2` laws over an age interval
+/// (c = 1 + τ s_a for the scattered law, c = 2 + τ s_a for the first flight). Written as
+/// z (c − 1)/c + φ(z/c), a sum of two non-negative terms, so nothing cancels.
+#[inline(always)]
+fn depth_of_shifted_log(z: f64, c: f64, cm1: f64) -> f64 {
+    z * cm1 / c + x_minus_ln_1p(z / c)
+}
+
+/// The z ≥ 0 with g(z) = z − ln(1 + z/c) = `y` (see [`depth_of_shifted_log`]), by safeguarded
+/// Newton iteration. g is increasing and convex with g(0) = 0, so Newton's iterates started
+/// above the root decrease monotonically to it (quadratically near it); the start is the
+/// smallest of three upper bounds:
+/// - g(z) ≥ z (c − 1)/c (since ln(1 + w) ≤ w), so z ≤ y c/(c − 1);
+/// - g(z) ≥ z − ln(1 + z) ≥ z²/(2(1 + z)), so z ≤ y + √(y² + 2y) (tight as y → 0);
+/// - the root is a fixed point of z = y + ln(1 + z/c), so z ≤ y + ln(1 + z_hi/c) for any upper
+///   bound z_hi (tight as y → ∞).
+///
+/// The bracket [lo, hi] is kept from the signs of g − y; a Newton step that leaves it (possible
+/// only by rounding) is replaced by bisection. Stops when a step changes z by at most 4 ulp:
+/// relative accuracy ~10⁻¹⁵, far below the f32 the renderer stores positions in.
+fn solve_shifted_log(y: f64, c: f64, cm1: f64) -> f64 {
+    // Zero depth (and NaN, which compares false) stays at the start.
+    if y.is_nan() || y <= 0.0 {
+        return 0.0;
+    }
+    if y == f64::INFINITY {
+        return f64::INFINITY;
+    }
+    let mut hi = y + (y * (y + 2.0)).sqrt();
+    if cm1 > 0.0 {
+        hi = hi.min(y * c / cm1);
+    }
+    hi = hi.min(y + (hi / c).ln_1p());
+    let mut lo = 0.0f64;
+    let mut z = hi;
+    for _ in 0..100 {
+        let f = depth_of_shifted_log(z, c, cm1) - y;
+        if f == 0.0 {
+            return z;
+        }
+        if f > 0.0 {
+            hi = z;
+        } else {
+            lo = z;
+        }
+        // g'(z) = 1 − 1/(c + z) = (c − 1 + z)/(c + z).
+        let slope = (cm1 + z) / (c + z);
+        let mut next = z - f / slope;
+        if next <= lo || next >= hi || next.is_nan() {
+            next = 0.5 * (lo + hi);
+        }
+        if (next - z).abs() <= 4.0 * f64::EPSILON * z {
+            return next;
+        }
+        z = next;
+    }
+    z
 }
 
 #[cfg(test)]
@@ -346,6 +512,118 @@ mod tests {
                     prev = sigma;
                 }
             }
+        }
+    }
+
+    /// Log-spaced values from `lo` to `hi`, `n` of them.
+    fn log_space(lo: f64, hi: f64, n: usize) -> impl Iterator<Item = f64> {
+        (0..n).map(move |i| lo * (hi / lo).powf(i as f64 / (n - 1) as f64))
+    }
+
+    /// The ages the inversion tests sweep: 0, and log-spaced from 10⁻⁶ to 10³.
+    fn ages() -> impl Iterator<Item = f64> {
+        std::iter::once(0.0).chain(log_space(1e-6, 1e3, 19))
+    }
+
+    /// Λ⁻¹(Λ(s)) = s, and the age sampled from s_a with the depth between s_a and s_b is s_b,
+    /// over τ ∈ [10⁻³, 10³] and ages in [0, 10³] (τ s from 0 to 10⁶), to ~10⁻¹² relative.
+    #[test]
+    fn sample_age_inverts_the_optical_depth() {
+        let mut worst = 0.0f64;
+        for law in LAWS {
+            for tau in log_space(1e-3, 1e3, 13) {
+                for s in ages() {
+                    let back = law.invert_optical_depth(tau, law.optical_depth(tau, s));
+                    let err = (back - s).abs() / s.max(f64::MIN_POSITIVE);
+                    assert!(back == s || err < 1e-11, "{}: τ={tau} s={s}: Λ⁻¹(Λ(s))={back}", law.name());
+                    worst = worst.max(if back == s { 0.0 } else { err });
+                    for ds in log_space(1e-6, 1e3, 10) {
+                        let s_b = s + ds;
+                        let depth = law.optical_depth_between(tau, s, s_b);
+                        assert!(depth > 0.0, "{}: τ={tau} [{s}, {s_b}]: depth {depth}", law.name());
+                        let got = law.sample_age(tau, s, depth);
+                        // Relative to the interval: the sampled point must land at its place in it.
+                        let err = (got - s_b).abs() / ds;
+                        assert!(
+                            err < 1e-9,
+                            "{}: τ={tau} s_a={s} s_b={s_b}: sampled {got} (err {err:e})",
+                            law.name()
+                        );
+                        worst = worst.max(err);
+                    }
+                }
+            }
+        }
+        eprintln!("worst relative round-trip error: {worst:e}");
+    }
+
+    /// Λ' = σ: the depth over a short interval divided by its length (midpoint rule, error
+    /// O(h²)) is σ at the midpoint, over τ ∈ [10⁻³, 10³] and s ∈ [0, 10³] — which also checks
+    /// `optical_depth_between` against σ directly, not only against `optical_depth`.
+    #[test]
+    fn optical_depth_between_differentiates_to_sigma() {
+        for law in LAWS {
+            for tau in log_space(1e-3, 1e3, 13) {
+                for s in ages() {
+                    // h well below the scale on which σ changes (1/τ, or s itself): near s = 0
+                    // the midpoint rule errs by τh/6 relative to σ ≈ τ²s, so h ≪ 1/τ.
+                    let h = 1e-6 * (s + 1.0 / tau);
+                    let numeric = law.optical_depth_between(tau, s, s + h) / h;
+                    let exact = law.sigma(tau as f32, (s + 0.5 * h) as f32) as f64;
+                    assert!(
+                        (numeric - exact).abs() <= 1e-5 * exact + 1e-30,
+                        "{}: τ={tau} s={s}: ΔΛ/h={numeric} σ={exact}",
+                        law.name()
+                    );
+                }
+            }
+        }
+    }
+
+    /// The stable interval forms agree with the difference of the closed forms where that
+    /// difference does not cancel.
+    #[test]
+    fn optical_depth_between_is_the_difference_of_optical_depths() {
+        for law in LAWS {
+            for tau in [0.01, 0.7, 3.0, 50.0] {
+                for (s_a, s_b) in [(0.0, 0.5), (0.2, 1.0), (1.0, 9.0), (0.0, 100.0)] {
+                    let diff = law.optical_depth(tau, s_b) - law.optical_depth(tau, s_a);
+                    let between = law.optical_depth_between(tau, s_a, s_b);
+                    assert!((diff - between).abs() <= 1e-12 * diff.abs().max(1e-300), "{}", law.name());
+                }
+            }
+        }
+    }
+
+    /// The closed forms of Λ named in the README, written out independently.
+    #[test]
+    fn optical_depths_have_their_closed_forms() {
+        let (tau, s, a) = (1.3f64, 0.8f64, 2.5f64);
+        let ts = tau * s;
+        let expected = [
+            ts,
+            ts - (1.0 + ts).ln(),
+            ts - (1.0 + ts / 2.0).ln(),
+            a * (1.0 + ts / a).ln(),
+            (a - 1.0) * (1.0 + ts / a).ln(),
+        ];
+        for (law, e) in LAWS.into_iter().zip(expected) {
+            assert!((law.optical_depth(tau, s) - e).abs() < 1e-14, "{}", law.name());
+        }
+    }
+
+    /// The Newton solver for z − ln(1 + z/c) = y at its extremes: the start just after a
+    /// scattering (c = 1, where g'(0) = 0), tiny and huge depths, and large c.
+    #[test]
+    fn shifted_log_solver_converges_everywhere() {
+        for (c, cm1) in [(1.0, 0.0), (2.0, 1.0), (1.0 + 1e-9, 1e-9), (1e6, 1e6 - 1.0)] {
+            for y in log_space(1e-30, 1e8, 39) {
+                let z = solve_shifted_log(y, c, cm1);
+                let back = depth_of_shifted_log(z, c, cm1);
+                assert!((back - y).abs() <= 1e-13 * y, "c={c} y={y}: z={z} g(z)={back}");
+            }
+            assert_eq!(solve_shifted_log(0.0, c, cm1), 0.0);
+            assert_eq!(solve_shifted_log(f64::INFINITY, c, cm1), f64::INFINITY);
         }
     }
 }
