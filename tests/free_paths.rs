@@ -6,7 +6,7 @@
 use kiri::density::{DensityField, Lookup};
 use kiri::free_path::{FirstFlight, Gamma2};
 use kiri::geometry::{Ray, Vec3};
-use kiri::majorant::{MajorantKind, MajorantSegment, MajorantStructure};
+use kiri::majorant::{MajorantKind, MajorantSegment, MajorantStructure, SegmentBound};
 use kiri::sampler::Sampler;
 use kiri::stats::{TestFamily, ks_test};
 use kiri::tracking::{FlightEvent, FlightSpan, FlightStart, TrackStats, delta_track};
@@ -82,7 +82,8 @@ fn trilinear_grid_against_adaptive_quadrature() {
 fn every_first_flight_convention_through_a_grid() {
     let field = common::noise_field(Lookup::Trilinear);
     let ray = test_rays()[1];
-    let mut family = TestFamily::new(FAMILY_ALPHA, MODELS.len() * 3 * 4);
+    let mut family =
+        TestFamily::new(FAMILY_ALPHA, MODELS.len() * FirstFlight::ALL.len() * MajorantKind::ALL.len());
     for model in MODELS {
         for ff in FirstFlight::ALL {
             for kind in MajorantKind::ALL {
@@ -112,7 +113,13 @@ impl MajorantStructure for NearEndMethodB {
         kiri::majorant::Dda::new(&g.bounds(), g.res(), ray, t_min, t_max)
             .map(|(a, b, c)| {
                 let tau = g.tau_max()[c];
-                MajorantSegment { t_min: a, t_max: b, sigma_maj: law.sigma(tau, s_offset + a), tau_max: tau }
+                MajorantSegment {
+                    t_min: a,
+                    t_max: b,
+                    sigma_maj: law.sigma(tau, s_offset + a),
+                    tau_max: tau,
+                    bound: SegmentBound::Constant,
+                }
             })
             .collect::<Vec<_>>()
             .into_iter()
@@ -194,4 +201,313 @@ fn two_stage_flights_are_identical_with_fewer_lookups() {
     }
     // Under the age-dependent laws most early tentative collisions need no lookup.
     assert!(saved > 0, "two-stage thinning never skipped a lookup");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Age-exact majorants (`global-age`, `grid-age`).
+
+/// The age-exact structures.
+const AGE_KINDS: [MajorantKind; 2] = [MajorantKind::GlobalAge, MajorantKind::GridAge];
+
+/// Every (model, first-flight convention) pair with a defined first flight.
+fn models_and_conventions() -> Vec<(kiri::free_path::FreePathModel, FirstFlight)> {
+    MODELS.into_iter().flat_map(|m| FirstFlight::ALL.map(|ff| (m, ff))).collect()
+}
+
+/// In a constant medium the age-exact bound σ(τ_max, s) is the hazard itself, so no tentative
+/// collision may be null — exactly zero, under every law, convention and start — and none
+/// needs a density lookup.
+#[test]
+fn constant_medium_has_no_null_collisions_under_age_exact_bounds() {
+    // τ chosen so that flights often cross cells, and often escape.
+    let field = DensityField::constant(test_box(), 2.5).unwrap();
+    for (model, ff) in models_and_conventions() {
+        for kind in AGE_KINDS {
+            let m = medium(&field, model, ff, kind);
+            let mut stats = TrackStats::default();
+            for (r, ray) in test_rays().iter().enumerate() {
+                for start in starts() {
+                    for j in 0..20_000 {
+                        let mut s = Sampler::new(r as u64, j, 17);
+                        m.sample_flight(ray, f32::INFINITY, start, &mut s, &mut stats);
+                    }
+                }
+            }
+            eprintln!("constant {model} {ff} {kind}: {}", stats.summary());
+            assert!(
+                stats.real_collisions > 100_000,
+                "{model} {ff} {kind}: too few collisions to show anything"
+            );
+            assert_eq!(stats.null_collisions, 0, "{model} {ff} {kind}");
+            assert_eq!(stats.tentative_collisions, stats.real_collisions);
+            assert_eq!(stats.lookups, 0, "{model} {ff} {kind}: a certain collision needs no lookup");
+            assert_eq!(stats.majorant_violations, 0);
+        }
+    }
+}
+
+/// Free paths through the age-exact structures in a constant medium against the analytic CDF
+/// 1 − T(s) of each law, T = exp(−(Λ(s₀ + t) − Λ(s₀ + t_entry))) written from the closed forms
+/// (not from the tracker's inversion), for every law × convention × start.
+#[test]
+fn constant_medium_free_paths_match_the_analytic_cdf_through_age_exact_bounds() {
+    let tau = 1.7f64;
+    // A box long enough that most flights collide, crossed obliquely through 5×7×6 cells.
+    let b = kiri::geometry::Aabb::new(Vec3::new(-1.0, -1.0, -1.0), Vec3::new(3.0, 2.0, 4.0));
+    let field = DensityField::constant(b, tau as f32).unwrap();
+    let ray_in = Ray::new(Vec3::new(0.1, 0.2, 0.3), Vec3::new(0.5, 0.3, 0.8).normalize());
+    let ray_out = Ray::new(Vec3::new(-3.0, -2.5, -3.5), Vec3::new(1.0, 0.8, 1.2).normalize());
+    let mut cases = Vec::new();
+    for (model, ff) in models_and_conventions() {
+        for kind in AGE_KINDS {
+            for start in starts() {
+                if matches!(start, FlightStart::Scattered { .. }) && ff != FirstFlight::Reciprocal {
+                    continue;
+                }
+                cases.push((model, ff, kind, start));
+            }
+        }
+    }
+    let mut family = TestFamily::new(FAMILY_ALPHA, cases.len());
+    for (i, (model, ff, kind, start)) in cases.into_iter().enumerate() {
+        let m = medium(&field, model, ff, kind);
+        let ray = if matches!(start, FlightStart::Uncorrelated { .. }) { ray_out } else { ray_in };
+        let (t0, t1) = b.intersect(&ray, 0.0, f32::INFINITY).unwrap();
+        let (law, s_offset) = m.flight_law(start, t0);
+        let (t0, t1, s_offset) = (t0 as f64, t1 as f64, s_offset as f64);
+        let lambda = |s: f64| analytic_optical_depth(law, tau, s);
+        let cdf = |t: f64| -(-(lambda(s_offset + t) - lambda(s_offset + t0))).exp_m1();
+        let escape = cdf(t1);
+        let mut stats = TrackStats::default();
+        let mut u: Vec<f64> = (0..N)
+            .map(|j| {
+                let mut s = Sampler::new(700 + i as u64, j, 0);
+                match m.sample_flight(&ray, f32::INFINITY, start, &mut s, &mut stats) {
+                    FlightEvent::Collision { t, .. } => cdf(t as f64),
+                    FlightEvent::Escaped => escape + Sampler::new(1, j, 9).next_f32() as f64 * (1.0 - escape),
+                }
+            })
+            .collect();
+        assert_eq!((stats.null_collisions, stats.majorant_violations), (0, 0));
+        let p = ks_test(&mut u, |x| x.clamp(0.0, 1.0)).p_value;
+        family.check(&format!("analytic {model} {ff} {kind} {start:?} (escape {:.3})", 1.0 - escape), p);
+    }
+    family.finish();
+}
+
+/// Λ(τ, s) written out from the README's table, independently of the library.
+fn analytic_optical_depth(law: kiri::free_path::Law, tau: f64, s: f64) -> f64 {
+    use kiri::free_path::Law;
+    let ts = tau * s;
+    match law {
+        Law::Exponential => ts,
+        Law::Gamma2 => ts - (1.0 + ts).ln(),
+        Law::Gamma2Reciprocal => ts - (1.0 + 0.5 * ts).ln(),
+        Law::Davis(a) => a as f64 * (1.0 + ts / a as f64).ln(),
+        Law::DavisReciprocal(a) => (a as f64 - 1.0) * (1.0 + ts / a as f64).ln(),
+    }
+}
+
+/// The traversal's tentative collisions are the arrivals of the majorant process itself: in a
+/// heterogeneous medium the first one is distributed as 1 − exp(−M(t)) with M the majorant's
+/// optical depth summed over the segments from the laws' Λ (KS), and the number along the whole
+/// ray is Poisson with mean M(t₁) (z-test) — across cells whose rates differ and through the
+/// memoryless carry of one variate over segment boundaries.
+#[test]
+fn age_exact_tentative_collisions_are_the_majorant_process() {
+    use kiri::free_path::law::ROUNDING_GUARD;
+    use kiri::free_path::{Davis, DavisReciprocal, Exponential, Gamma2Reciprocal, Law};
+    use kiri::majorant::Majorant;
+    use kiri::stats::{MeanVar, z_test};
+    use kiri::tracking::traverse::{Control, for_each_tentative_collision};
+
+    let field = common::noise_field(Lookup::Trilinear);
+    let laws =
+        [Law::Exponential, Law::Gamma2, Law::Gamma2Reciprocal, Law::Davis(2.5), Law::DavisReciprocal(2.5)];
+    let rays = test_rays();
+    let mut family = TestFamily::new(FAMILY_ALPHA, 2 * AGE_KINDS.len() * laws.len() * rays.len());
+    for kind in AGE_KINDS {
+        let majorant =
+            Majorant::build(kiri::majorant::MajorantSpec::new(kind).with_res([5, 7, 6]), &field, &laws)
+                .unwrap();
+        for law in laws {
+            for (r, ray) in rays.iter().enumerate() {
+                let (t0, t1) = field.bounds().intersect(ray, 0.0, f32::INFINITY).unwrap();
+                let s_offset = 0.3 - t0;
+                let span = FlightSpan { ray: *ray, t_min: t0, t_max: t1, s_offset };
+                // M(t): guard × Σ over segments of Λ(τ_max, ·) differences, from the closed forms.
+                let segments = majorant.collect_segments(ray, t0, t1, law, s_offset);
+                assert!(segments.iter().all(|g| g.bound == SegmentBound::AgeLaw));
+                let depth_to = |t: f64| -> f64 {
+                    segments
+                        .iter()
+                        .map(|g| {
+                            let (a, b) = (g.t_min as f64, (g.t_max as f64).min(t));
+                            if b <= a || g.tau_max == 0.0 {
+                                return 0.0;
+                            }
+                            let lam =
+                                |tt: f64| analytic_optical_depth(law, g.tau_max as f64, s_offset as f64 + tt);
+                            ROUNDING_GUARD as f64 * (lam(b) - lam(a))
+                        })
+                        .sum()
+                };
+                let total = depth_to(t1 as f64);
+                let mut first = Vec::with_capacity(N as usize);
+                let mut counts = MeanVar::default();
+                for j in 0..N {
+                    let mut sampler = Sampler::new(31 + r as u64, j, 5);
+                    let mut stats = TrackStats::default();
+                    let mut first_t = None;
+                    let mut n = 0u64;
+                    let mut go = |c: kiri::tracking::traverse::TentativeCollision| {
+                        assert!(!c.certain && c.t >= t0 && c.t <= t1);
+                        first_t.get_or_insert(c.t);
+                        n += 1;
+                    };
+                    macro_rules! run {
+                        ($l:expr) => {
+                            for_each_tentative_collision(
+                                $l,
+                                &kiri::density::ConstantTau { tau: 0.0 },
+                                &majorant_of(&majorant),
+                                &span,
+                                &mut sampler,
+                                &mut stats,
+                                |c, _, _, _| {
+                                    go(c);
+                                    Control::Continue
+                                },
+                            )
+                        };
+                    }
+                    match law {
+                        Law::Exponential => run!(Exponential),
+                        Law::Gamma2 => run!(Gamma2),
+                        Law::Gamma2Reciprocal => run!(Gamma2Reciprocal),
+                        Law::Davis(a) => run!(Davis::new(a)),
+                        Law::DavisReciprocal(a) => run!(DavisReciprocal::new(a)),
+                    };
+                    first.push(match first_t {
+                        Some(t) => -(-depth_to(t as f64)).exp_m1(),
+                        None => {
+                            let e = -(-total).exp_m1();
+                            e + Sampler::new(77, j, 1).next_f32() as f64 * (1.0 - e)
+                        }
+                    });
+                    counts.push(n as f64);
+                }
+                let p_first = ks_test(&mut first, |x| x.clamp(0.0, 1.0)).p_value;
+                family.check(
+                    &format!("{kind} {} ray{r}: first tentative collision (M = {total:.3})", law.name()),
+                    p_first,
+                );
+                let p_count = z_test(counts.mean(), counts.std_error(), total);
+                family.check(
+                    &format!(
+                        "{kind} {} ray{r}: {:.4} tentative collisions vs M = {total:.4}",
+                        law.name(),
+                        counts.mean()
+                    ),
+                    p_count,
+                );
+            }
+        }
+    }
+    family.finish();
+}
+
+/// The concrete age-exact structure inside a built [`kiri::majorant::Majorant`], as the
+/// traversal's generic parameter.
+fn majorant_of(m: &kiri::majorant::Majorant) -> AgeStructure<'_> {
+    match m {
+        kiri::majorant::Majorant::GlobalAge(g) => AgeStructure::Global(g),
+        kiri::majorant::Majorant::GridAge(g) => AgeStructure::Grid(g),
+        _ => panic!("not an age-exact structure"),
+    }
+}
+
+/// Either age-exact structure behind one type (a test-side dispatch; segments are collected).
+enum AgeStructure<'a> {
+    Global(&'a kiri::majorant::GlobalAgeMajorant),
+    Grid(&'a kiri::majorant::GridAge),
+}
+
+impl MajorantStructure for AgeStructure<'_> {
+    const AGE_EXACT: bool = true;
+    type Segments<'a, L: kiri::free_path::ExtinctionLaw + 'a>
+        = std::vec::IntoIter<MajorantSegment>
+    where
+        Self: 'a;
+    fn segments<'a, L: kiri::free_path::ExtinctionLaw + 'a>(
+        &'a self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        law: L,
+        s_offset: f32,
+    ) -> Self::Segments<'a, L> {
+        match self {
+            AgeStructure::Global(g) => g.segments(ray, t_min, t_max, law, s_offset).collect::<Vec<_>>(),
+            AgeStructure::Grid(g) => g.segments(ray, t_min, t_max, law, s_offset).collect::<Vec<_>>(),
+        }
+        .into_iter()
+    }
+    fn bytes(&self) -> usize {
+        0
+    }
+}
+
+/// An age-exact bound 10% too tight: σ(0.9 τ_max, s) · guard over the whole medium.
+struct TooTightAge {
+    tau_max: f32,
+}
+
+impl MajorantStructure for TooTightAge {
+    const AGE_EXACT: bool = true;
+    type Segments<'a, L: kiri::free_path::ExtinctionLaw + 'a> = std::option::IntoIter<MajorantSegment>;
+    fn segments<'a, L: kiri::free_path::ExtinctionLaw + 'a>(
+        &'a self,
+        _ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        law: L,
+        s_offset: f32,
+    ) -> Self::Segments<'a, L> {
+        let tau_max = 0.9 * self.tau_max;
+        let sigma_maj = law.bound(tau_max, s_offset + t_min, s_offset + t_max);
+        Some(MajorantSegment { t_min, t_max, sigma_maj, tau_max, bound: SegmentBound::AgeLaw }).into_iter()
+    }
+    fn bytes(&self) -> usize {
+        0
+    }
+}
+
+/// The negative control of the age-exact traversal: a bound σ(0.9 τ_max, s) is caught, both by
+/// the violation counter and by the KS test against the closed form.
+#[test]
+fn too_tight_age_exact_bound_is_caught() {
+    let field = DensityField::constant(test_box(), 4.0).unwrap();
+    let biased = TooTightAge { tau_max: field.tau_max() };
+    let ray = Ray::new(Vec3::new(-0.4, 0.1, 0.3), Vec3::new(1.0, 0.8, 0.7));
+    let (t0, t1) = field.bounds().intersect(&ray, 0.0, f32::INFINITY).unwrap();
+    let od = common::reference::OpticalDepth::new(&field, kiri::free_path::Law::Gamma2, ray, t0, t1, -t0);
+    let f = kiri::density::ConstantTau { tau: 4.0 };
+    let mut stats = TrackStats::default();
+    let mut u: Vec<f64> = (0..N)
+        .map(|i| {
+            let mut s = Sampler::new(3, i, 0);
+            let span = FlightSpan { ray, t_min: t0, t_max: t1, s_offset: -t0 };
+            match delta_track::<false, _, _, _>(Gamma2, &f, &biased, &span, &mut s, &mut stats) {
+                FlightEvent::Collision { t, .. } => od.cdf(t as f64),
+                FlightEvent::Escaped => {
+                    od.cdf(od.t1) + Sampler::new(4, i, 0).next_f32() as f64 * (1.0 - od.cdf(od.t1))
+                }
+            }
+        })
+        .collect();
+    let p = ks_test(&mut u, |x| x.clamp(0.0, 1.0)).p_value;
+    eprintln!("age-exact bound at 0.9 τ_max: p = {p:.3e}, violations = {}", stats.majorant_violations);
+    assert!(stats.majorant_violations > 0, "the violation counter must see the under-bound");
+    assert!(p < 1e-6, "a biased tracker must fail the KS test (p = {p})");
 }

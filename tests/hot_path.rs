@@ -4,7 +4,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use kiri::density::Lookup;
+use kiri::density::{DensityField, Lookup};
 use kiri::experiment::workload::flight_workload;
 use kiri::free_path::{FirstFlight, FreePathModel};
 use kiri::majorant::MajorantKind;
@@ -42,10 +42,19 @@ fn flights_and_transmittance_allocate_nothing() {
     std::hint::black_box(vec![0u8; 16]);
     assert_eq!(ALLOCATIONS.with(Cell::get) - before, 1);
 
-    let field = noise_field(Lookup::Trilinear);
-    for model in [FreePathModel::Gamma2, FreePathModel::Davis { a: 2.0 }] {
-        for kind in MajorantKind::ALL {
-            let m = medium(&field, model, FirstFlight::Reciprocal, kind);
+    // The noise field exercises every structure's lookups; the constant one, the age-exact
+    // structures' certain collisions (no lookup at all).
+    let fields = [
+        noise_field(Lookup::Trilinear),
+        DensityField::constant(noise_field(Lookup::Nearest).bounds(), 3.0).unwrap(),
+    ];
+    for (field, model, kind) in fields.iter().flat_map(|f| {
+        [FreePathModel::Gamma2, FreePathModel::Davis { a: 2.0 }]
+            .into_iter()
+            .flat_map(move |model| MajorantKind::ALL.map(|kind| (f, model, kind)))
+    }) {
+        {
+            let m = medium(field, model, FirstFlight::Reciprocal, kind);
             let work = flight_workload(field.bounds(), 2000, 5);
             let mut stats = TrackStats::default();
             let before = ALLOCATIONS.with(Cell::get);
@@ -56,7 +65,7 @@ fn flights_and_transmittance_allocate_nothing() {
             }
             let after = ALLOCATIONS.with(Cell::get);
             assert_eq!(after - before, 0, "{kind}: {} allocations on the hot path", after - before);
-            assert!(stats.lookups > 0);
+            assert!(stats.real_collisions > 0);
         }
     }
 }

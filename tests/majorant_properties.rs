@@ -4,7 +4,7 @@
 use kiri::density::{DensityField, Lookup, OctaveMedium, OctaveNoise};
 use kiri::free_path::Law;
 use kiri::geometry::{Aabb, Ray, Vec3};
-use kiri::majorant::{Dda, Majorant, MajorantKind, MajorantSpec};
+use kiri::majorant::{Dda, Majorant, MajorantKind, MajorantSpec, SegmentBound};
 use proptest::prelude::*;
 
 const LAWS: [Law; 5] =
@@ -56,11 +56,17 @@ proptest! {
             let m = Majorant::build(MajorantSpec::new(kind).with_res([mres.0, mres.1, mres.2]), &f, &LAWS).unwrap();
             for law in LAWS {
                 for seg in m.collect_segments(&ray, t0, t1, law, s0) {
+                    // Octave noise is never one constant, so no segment may claim exactness.
+                    prop_assert_eq!(seg.bound == SegmentBound::Constant, !kind.is_age_exact());
                     for &u in &us {
                         let t = seg.t_min + u * (seg.t_max - seg.t_min);
                         let sigma = law.sigma(f.tau(ray.at(t)), s0 + t);
                         prop_assert!(sigma <= seg.sigma_maj,
                             "{kind} {}: σ={sigma} > σ̄={} at t={t} in [{}, {}]", law.name(), seg.sigma_maj, seg.t_min, seg.t_max);
+                        // The age-dependent bound at this very age (= sigma_maj when constant).
+                        let at = kiri::dispatch_law!(law, l => seg.sigma_maj_at(&l, s0 + t));
+                        prop_assert!(at <= seg.sigma_maj && sigma <= at,
+                            "{kind} {}: σ={sigma}, σ̄(s)={at}, sup {} at t={t}", law.name(), seg.sigma_maj);
                         prop_assert!(f.tau(ray.at(t)) <= seg.tau_max * (1.0 + 1e-6));
                     }
                 }

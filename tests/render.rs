@@ -155,12 +155,14 @@ fn volpath_agrees_with_the_analog_reference_per_pixel() {
 #[test]
 fn every_structure_agrees_with_global_per_pixel() {
     let pixels = 6 * 5 * 3;
-    let mut family = TestFamily::new(0.01, MODELS.len() * 3 * pixels);
+    let others = &MajorantKind::ALL[1..];
+    assert_eq!(MajorantKind::ALL[0], MajorantKind::Global);
+    let mut family = TestFamily::new(0.01, MODELS.len() * others.len() * pixels);
     for model in MODELS {
         let base = lit_scene(model, MajorantKind::Global);
         let mut s = settings(IntegratorKind::VolPath, 1024, true);
         let global = render(&base, &s).unwrap();
-        for kind in [MajorantKind::GridA, MajorantKind::GridB, MajorantKind::GridBDirect] {
+        for &kind in others {
             let scene = base.with_majorant(MajorantSpec::new(kind).with_res([5, 7, 6])).unwrap();
             s.seed += 1; // independent samples
             let r = render(&scene, &s).unwrap();
@@ -188,7 +190,10 @@ fn two_stage_renders_the_same_image_bit_for_bit() {
             assert_eq!(r1.film.pixels, r2.film.pixels, "{kind} {}", model);
             assert_eq!(r1.stats.tentative_collisions, r2.stats.tentative_collisions);
             assert!(r2.stats.lookups <= r1.stats.lookups);
-            if model != kiri::free_path::FreePathModel::Exponential {
+            if kind.is_age_exact() {
+                // The age-exact bound is already the pointwise bound: nothing left to skip.
+                assert_eq!(r2.stats.lookups, r1.stats.lookups, "{kind} {}", model);
+            } else if model != kiri::free_path::FreePathModel::Exponential {
                 assert!(r2.stats.lookups < r1.stats.lookups, "{kind} {}: no lookup skipped", model);
             }
         }

@@ -1,16 +1,18 @@
-//! The uniform-grid structures: method A, method B (tabulated) and method B (direct).
+//! The uniform-grid structures: method A, method B (tabulated), method B (direct) and the
+//! age-exact grid.
 //!
-//! All three share one [`MajorantGrid`] of per-cell max τ and one DDA traversal; they differ
+//! All four share one [`MajorantGrid`] of per-cell max τ and one DDA traversal; they differ
 //! only in how a cell's τ_max and the segment's age range become a bound ([`CellBound`]).
 
 use rayon::prelude::*;
 
 use crate::density::DensityField;
+use crate::density::field::DensitySource;
 use crate::free_path::law::ROUNDING_GUARD;
 use crate::free_path::{ExtinctionLaw, Law, Monotonicity};
 use crate::geometry::{Aabb, Ray, Vec3};
 
-use super::{Dda, GridFrame, MajorantSegment, MajorantStructure};
+use super::{Dda, GridFrame, MajorantSegment, MajorantStructure, SegmentBound};
 
 /// Per-cell maxima of τ on a uniform grid over the medium's box, independent of the density
 /// grid's resolution. Each cell's value bounds every lookup inside the cell (trilinear corner
@@ -21,6 +23,8 @@ pub struct MajorantGrid {
     res: [usize; 3],
     frame: GridFrame,
     tau_max: Vec<f32>,
+    /// The density is one constant: every lookup returns exactly its cell's τ_max.
+    uniform: bool,
 }
 
 impl MajorantGrid {
@@ -35,7 +39,13 @@ impl MajorantGrid {
                 *v = field.tau_max_in(c * inv, (c + Vec3::ONE) * inv);
             }
         });
-        Self { bounds: field.bounds(), res, frame: GridFrame::new(&field.bounds(), res), tau_max }
+        Self {
+            bounds: field.bounds(),
+            res,
+            frame: GridFrame::new(&field.bounds(), res),
+            tau_max,
+            uniform: matches!(field.source(), DensitySource::Constant(_)),
+        }
     }
 
     /// Cells per axis.
@@ -67,6 +77,10 @@ impl MajorantGrid {
 /// How one grid structure bounds σ in a cell over the age range `[s_near, s_far]`: the only
 /// thing methods A, B and B-direct do differently.
 pub trait CellBound: Sync {
+    /// Whether the rule's segments follow the law in the age ([`SegmentBound::AgeLaw`]);
+    /// otherwise they are [`SegmentBound::Constant`] at the value of [`bound`](Self::bound).
+    const AGE_EXACT: bool = false;
+
     /// Per-law data prepared at build time (method B's table), looked up once per flight.
     fn table_for(&self, _law: Law) -> Option<&[f32]> {
         None
@@ -97,6 +111,8 @@ pub struct GridSegments<'a, L: ExtinctionLaw, B: CellBound> {
     table: Option<&'a [f32]>,
     law: L,
     s_offset: f32,
+    /// The shape of every segment (only [`CellBound::AGE_EXACT`] rules use the age shapes).
+    shape: SegmentBound,
 }
 
 impl<L: ExtinctionLaw, B: CellBound> Iterator for GridSegments<'_, L, B> {
@@ -112,7 +128,7 @@ impl<L: ExtinctionLaw, B: CellBound> Iterator for GridSegments<'_, L, B> {
         } else {
             0.0
         };
-        Some(MajorantSegment { t_min, t_max, sigma_maj, tau_max })
+        Some(MajorantSegment { t_min, t_max, sigma_maj, tau_max, bound: self.shape })
     }
 }
 
@@ -136,6 +152,7 @@ impl<R: CellBound> GridMajorant<R> {
 }
 
 impl<R: CellBound> MajorantStructure for GridMajorant<R> {
+    const AGE_EXACT: bool = R::AGE_EXACT;
     type Segments<'a, L: ExtinctionLaw + 'a>
         = GridSegments<'a, L, R>
     where
@@ -156,6 +173,11 @@ impl<R: CellBound> MajorantStructure for GridMajorant<R> {
             table: self.rule.table_for(law.as_law()),
             law,
             s_offset,
+            shape: match (R::AGE_EXACT, self.grid.uniform) {
+                (false, _) => SegmentBound::Constant,
+                (true, false) => SegmentBound::AgeLaw,
+                (true, true) => SegmentBound::AgeLawExact,
+            },
         }
     }
 
@@ -170,6 +192,8 @@ pub type GridA = GridMajorant<MethodA>;
 pub type GridB = GridMajorant<MethodB>;
 /// `grid-b-direct`, method B's bound computed directly.
 pub type GridBDirect = GridMajorant<MethodBDirect>;
+/// `grid-age`, the age-exact grid.
+pub type GridAge = GridMajorant<MethodAge>;
 
 /// Method A: a cell's bound is sup_s σ(τ_cell, s) (= τ_cell for `gamma2`), whatever the age.
 #[derive(Clone, Copy, Debug, Default)]
@@ -211,6 +235,39 @@ impl GridBDirect {
 }
 
 impl CellBound for MethodBDirect {
+    #[inline(always)]
+    fn bound<L: ExtinctionLaw>(
+        &self,
+        law: &L,
+        _: Option<&[f32]>,
+        _: usize,
+        tau_max: f32,
+        s_near: f32,
+        s_far: f32,
+    ) -> f32 {
+        law.bound(tau_max, s_near, s_far)
+    }
+}
+
+/// The age-exact grid: inside a cell the majorant is σ̄(s) = σ(τ_cell, s) · guard, the law
+/// itself at the cell's τ bound, at every age of the segment ([`SegmentBound::AgeLaw`]) — as
+/// tight as a bound that knows only τ_cell can be, with no age bins and no per-segment sup. The
+/// traversal samples its tentative collisions by inverting the law's optical depth. The
+/// constant [`bound`](CellBound::bound) it also reports is σ̄'s sup over the segment's ages, as
+/// method B-direct's, for whoever wants one number per segment.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct MethodAge;
+
+impl GridAge {
+    /// The age-exact grid over `grid`.
+    pub fn new(grid: MajorantGrid) -> Self {
+        Self { grid, rule: MethodAge }
+    }
+}
+
+impl CellBound for MethodAge {
+    const AGE_EXACT: bool = true;
+
     #[inline(always)]
     fn bound<L: ExtinctionLaw>(
         &self,

@@ -10,10 +10,19 @@
 //! | `grid-a`        | uniform grid of per-cell max τ    | sup_s σ(τ_cell, s)  (seed, method A) |
 //! | `grid-b`        | per cell, per age bin k: σ(τ_cell, kW) | smallest kW ≥ s_far (seed, method B) |
 //! | `grid-b-direct` | per-cell max τ                    | σ(τ_cell, s_far) (s_near if decreasing) |
+//! | `global-age`    | one τ_max for the whole medium    | σ(τ_max, s) at every age s (age-exact) |
+//! | `grid-age`      | uniform grid of per-cell max τ    | σ(τ_cell, s) at every age s (age-exact) |
 //!
 //! Bounds are conservative for the lookup mode (see
 //! [`DensityField::tau_max_in`](crate::density::DensityField::tau_max_in)) and carry only the
 //! rounding guard [`ROUNDING_GUARD`](crate::free_path::law::ROUNDING_GUARD).
+//!
+//! The age-exact structures' segments are not constant: their bound follows the law itself at
+//! the segment's τ bound ([`SegmentBound::AgeLaw`]), and the traversal samples the tentative
+//! collisions of that inhomogeneous majorant process exactly, by inverting its closed-form
+//! optical depth ([`ExtinctionLaw::sample_age`]). A structure says so with
+//! [`MajorantStructure::AGE_EXACT`], a constant, so the constant-bound structures keep their own
+//! traversal loop untouched.
 
 pub mod dda;
 pub mod global;
@@ -22,13 +31,15 @@ pub mod grid;
 use thiserror::Error;
 
 use crate::density::DensityField;
+use crate::free_path::law::ROUNDING_GUARD;
 use crate::free_path::{ExtinctionLaw, Law};
 use crate::geometry::Ray;
 
 pub use dda::{Dda, GridFrame};
-pub use global::GlobalMajorant;
+pub use global::{GlobalAgeMajorant, GlobalMajorant};
 pub use grid::{
-    CellBound, GridA, GridB, GridBDirect, GridMajorant, MajorantGrid, MethodA, MethodB, MethodBDirect,
+    CellBound, GridA, GridAge, GridB, GridBDirect, GridMajorant, MajorantGrid, MethodA, MethodAge, MethodB,
+    MethodBDirect,
 };
 
 /// One piece of a piecewise majorant along a ray: on `t_min ≤ t < t_max`, σ ≤ `sigma_maj`.
@@ -44,11 +55,46 @@ pub struct MajorantSegment {
     /// The largest τ on the segment. With it a tracker can use the s-continuous bound
     /// σ(τ_max, s) inside the segment instead of the constant `sigma_maj`.
     pub tau_max: f32,
+    /// What the majorant process's rate is inside the segment.
+    pub bound: SegmentBound,
+}
+
+/// The shape of a segment's majorant σ̄ as a function of the age s.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SegmentBound {
+    /// σ̄ = `sigma_maj`, constant over the segment.
+    Constant,
+    /// σ̄(s) = σ(τ_max, s) · [`ROUNDING_GUARD`]: the law itself at the segment's τ bound, which
+    /// bounds σ at every point and age since every law is non-decreasing in τ. `sigma_maj`
+    /// still holds a constant bound (σ̄'s sup over the segment's ages).
+    AgeLaw,
+    /// σ̄(s) = σ(τ_max, s) with no guard, because every lookup on the segment returns exactly
+    /// `tau_max` (a constant density): the majorant is the hazard itself, bit for bit, so every
+    /// tentative collision is real and needs no lookup. Rounding cannot make σ exceed it — σ
+    /// and σ̄ are the same f32 expression of the same arguments.
+    AgeLawExact,
+}
+
+impl MajorantSegment {
+    /// σ̄ at age `s` under `law`: the rate of the majorant process there.
+    #[inline(always)]
+    pub fn sigma_maj_at<L: ExtinctionLaw>(&self, law: &L, s: f32) -> f32 {
+        match self.bound {
+            SegmentBound::Constant => self.sigma_maj,
+            SegmentBound::AgeLaw => law.sigma(self.tau_max, s) * ROUNDING_GUARD,
+            SegmentBound::AgeLawExact => law.sigma(self.tau_max, s),
+        }
+    }
 }
 
 /// A structure that bounds σ piecewise along rays. `segments` is called once per flight; the
 /// returned iterator is the structure-specific traversal state and allocates nothing.
 pub trait MajorantStructure: Sync {
+    /// Whether the segments may be age-exact ([`SegmentBound::AgeLaw`] or
+    /// [`SegmentBound::AgeLawExact`]); false promises they are all [`SegmentBound::Constant`],
+    /// and the traversal then runs its constant-rate loop.
+    const AGE_EXACT: bool = false;
+
     /// The traversal state for one flight under law `L`.
     type Segments<'a, L: ExtinctionLaw + 'a>: Iterator<Item = MajorantSegment>
     where
@@ -81,12 +127,27 @@ pub enum MajorantKind {
     GridB,
     /// `grid-b-direct`: method B's bound computed directly from the segment's age range.
     GridBDirect,
+    /// `global-age`: one τ_max for the medium, bound σ(τ_max, s) at every age (age-exact).
+    GlobalAge,
+    /// `grid-age`: per-cell τ_max on the uniform grid, bound σ(τ_cell, s) at every age.
+    GridAge,
 }
 
 impl MajorantKind {
     /// All kinds, baseline first.
-    pub const ALL: [MajorantKind; 4] =
-        [MajorantKind::Global, MajorantKind::GridA, MajorantKind::GridB, MajorantKind::GridBDirect];
+    pub const ALL: [MajorantKind; 6] = [
+        MajorantKind::Global,
+        MajorantKind::GridA,
+        MajorantKind::GridB,
+        MajorantKind::GridBDirect,
+        MajorantKind::GlobalAge,
+        MajorantKind::GridAge,
+    ];
+
+    /// Whether the kind's segments follow the law in the age ([`SegmentBound::AgeLaw`]).
+    pub fn is_age_exact(self) -> bool {
+        matches!(self, MajorantKind::GlobalAge | MajorantKind::GridAge)
+    }
 }
 
 crate::display_as_value_name!(MajorantKind);
@@ -96,7 +157,7 @@ crate::display_as_value_name!(MajorantKind);
 /// under 10% of the grid's bytes (method B's table included).
 pub const DEFAULT_GRID_RES: [usize; 3] = [16, 16, 16];
 
-/// Which structure to build, and at what resolution (ignored by `global`).
+/// Which structure to build, and at what resolution (ignored by `global` and `global-age`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct MajorantSpec {
     /// The structure.
@@ -136,24 +197,31 @@ pub enum Majorant {
     GridB(GridB),
     /// See [`GridBDirect`].
     GridBDirect(GridBDirect),
+    /// See [`GlobalAgeMajorant`].
+    GlobalAge(GlobalAgeMajorant),
+    /// See [`GridAge`].
+    GridAge(GridAge),
 }
 
 impl Majorant {
     /// Builds `spec` over `field` for flights under the given `laws` (method B tabulates its
     /// bins per law; the others ignore them).
     pub fn build(spec: MajorantSpec, field: &DensityField, laws: &[Law]) -> Result<Self, MajorantError> {
-        if spec.kind == MajorantKind::Global {
-            return Ok(Majorant::Global(GlobalMajorant::new(field)));
+        match spec.kind {
+            MajorantKind::Global => return Ok(Majorant::Global(GlobalMajorant::new(field))),
+            MajorantKind::GlobalAge => return Ok(Majorant::GlobalAge(GlobalAgeMajorant::new(field))),
+            _ => {}
         }
         if spec.res.iter().any(|&r| r == 0 || r > 1024) {
             return Err(MajorantError::BadResolution(spec.res));
         }
         let grid = MajorantGrid::new(field, spec.res);
         Ok(match spec.kind {
-            MajorantKind::Global => unreachable!("handled above"),
+            MajorantKind::Global | MajorantKind::GlobalAge => unreachable!("handled above"),
             MajorantKind::GridA => Majorant::GridA(GridA::new(grid)),
             MajorantKind::GridB => Majorant::GridB(GridB::new(grid, laws)),
             MajorantKind::GridBDirect => Majorant::GridBDirect(GridBDirect::new(grid)),
+            MajorantKind::GridAge => Majorant::GridAge(GridAge::new(grid)),
         })
     }
 
@@ -164,6 +232,8 @@ impl Majorant {
             Majorant::GridA(_) => MajorantKind::GridA,
             Majorant::GridB(_) => MajorantKind::GridB,
             Majorant::GridBDirect(_) => MajorantKind::GridBDirect,
+            Majorant::GlobalAge(_) => MajorantKind::GlobalAge,
+            Majorant::GridAge(_) => MajorantKind::GridAge,
         }
     }
 
@@ -194,6 +264,8 @@ macro_rules! dispatch_majorant {
             $crate::majorant::Majorant::GridA($m) => $body,
             $crate::majorant::Majorant::GridB($m) => $body,
             $crate::majorant::Majorant::GridBDirect($m) => $body,
+            $crate::majorant::Majorant::GlobalAge($m) => $body,
+            $crate::majorant::Majorant::GridAge($m) => $body,
         }
     };
 }

@@ -33,6 +33,14 @@ pub enum FlightEvent {
 /// function of t, so the first collision is the first arrival of an inhomogeneous Poisson
 /// process and thinning a majorant process σ̄(t) ≥ h(t) is exact, whatever σ̄ looks like as
 /// long as it is fixed before sampling (it may depend on the offset and the cell layout).
+/// The age-exact structures use σ̄(t) = σ(τ_max, s_offset + t) · guard per segment; where the
+/// density is one constant their σ̄ is the hazard itself (guard 1), the acceptance probability
+/// σ/σ̄ is exactly 1, and such a collision ([`TentativeCollision::certain`]) is taken as real
+/// without a lookup or a random number — which is why a constant medium has no null collision
+/// at all under them. (A comparison u·σ̄ < σ would say the same for every u < 1 in exact
+/// arithmetic but not always in f32: for a subnormal σ̄, u·σ̄ can round back up to σ̄.)
+///
+/// [`TentativeCollision::certain`]: super::traverse::TentativeCollision::certain
 #[inline]
 pub fn delta_track<const TWO_STAGE: bool, L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
     law: L,
@@ -45,6 +53,11 @@ pub fn delta_track<const TWO_STAGE: bool, L: ExtinctionLaw, F: TauField, M: Majo
     stats.flights += 1;
     let mut event = FlightEvent::Escaped;
     for_each_tentative_collision(law, field, majorant, span, sampler, stats, |c, probe, sampler, stats| {
+        if c.certain {
+            stats.real_collisions += 1;
+            event = FlightEvent::Collision { t: c.t, s: c.s };
+            return Control::Stop;
+        }
         // Accept as real with probability σ/σ̄: real iff u·σ̄ < σ.
         let threshold = sampler.next_f32() * c.sigma_maj;
         if TWO_STAGE && threshold >= probe.age_bound(&c) {

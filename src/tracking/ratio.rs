@@ -14,7 +14,9 @@ pub const RR_THRESHOLD: f32 = 0.05;
 pub const RR_KILL: f32 = 0.75;
 
 /// Estimates the transmittance over the flight `span` (age `s_offset + t` at parameter t): T̂ = Π (1 − σ(xᵢ, sᵢ)/σ̄ᵢ) over the tentative collisions of the majorant
-/// process. Unbiased for any majorant; if a bound ever fails the weight can turn negative,
+/// process — constant per segment, or σ̄(s) = σ(τ_max, s) · guard on the age-exact
+/// structures' segments, whose tentative collisions come from the same process delta tracking
+/// thins. Unbiased for any majorant; if a bound ever fails the weight can turn negative,
 /// which stays unbiased (it is counted as a violation all the same).
 ///
 /// There is no two-stage variant: the weight needs σ at every point. (Thinning the points
@@ -40,6 +42,11 @@ pub fn ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
     let mut weight = 1.0f32;
     for_each_tentative_collision(law, field, majorant, span, sampler, stats, |c, probe, sampler, stats| {
         stats.null_collisions += 1;
+        if c.certain {
+            // σ = σ̄ exactly: the factor 1 − σ/σ̄ is 0, no lookup needed.
+            weight = 0.0;
+            return Control::Stop;
+        }
         weight *= 1.0 - probe.sigma(&c, stats) / c.sigma_maj;
         if weight.abs() < RR_THRESHOLD {
             if sampler.next_f32() < RR_KILL {
