@@ -390,17 +390,19 @@ fn depth_of_shifted_log(z: f64, c: f64, cm1: f64) -> f64 {
 }
 
 /// The z ≥ 0 with g(z) = z − ln(1 + z/c) = `y` (see [`depth_of_shifted_log`]), by safeguarded
-/// Newton iteration. g is increasing and convex with g(0) = 0, so Newton's iterates started
-/// above the root decrease monotonically to it (quadratically near it); the start is the
-/// smallest of three upper bounds:
+/// Halley iteration. g is increasing and convex with g(0) = 0, g' = (c − 1 + z)/(c + z) and
+/// g'' = 1/(c + z)² (neither needs another logarithm). The start is the smallest of three upper
+/// bounds on the root:
 /// - g(z) ≥ z (c − 1)/c (since ln(1 + w) ≤ w), so z ≤ y c/(c − 1);
 /// - g(z) ≥ z − ln(1 + z) ≥ z²/(2(1 + z)), so z ≤ y + √(y² + 2y) (tight as y → 0);
 /// - the root is a fixed point of z = y + ln(1 + z/c), so z ≤ y + ln(1 + z_hi/c) for any upper
 ///   bound z_hi (tight as y → ∞).
 ///
-/// The bracket [lo, hi] is kept from the signs of g − y; a Newton step that leaves it (possible
-/// only by rounding) is replaced by bisection. Stops when a step changes z by at most 4 ulp:
-/// relative accuracy ~10⁻¹⁵, far below the f32 the renderer stores positions in.
+/// Halley converges cubically from there (two to four steps for depths of order one). The
+/// bracket [lo, hi] is kept from the signs of g − y, and a step that leaves it is replaced by
+/// bisection. It stops once a step is below 10⁻⁹ z: the step just taken then leaves an error of
+/// order (10⁻⁹)³ relative, far below f64's own rounding (~10⁻¹⁶), itself far below the f32 the
+/// renderer stores positions in.
 fn solve_shifted_log(y: f64, c: f64, cm1: f64) -> f64 {
     // Zero depth (and NaN, which compares false) stays at the start.
     if y.is_nan() || y <= 0.0 {
@@ -426,13 +428,14 @@ fn solve_shifted_log(y: f64, c: f64, cm1: f64) -> f64 {
         } else {
             lo = z;
         }
-        // g'(z) = 1 − 1/(c + z) = (c − 1 + z)/(c + z).
-        let slope = (cm1 + z) / (c + z);
-        let mut next = z - f / slope;
+        let inv = 1.0 / (c + z);
+        let d1 = (cm1 + z) * inv;
+        let d2 = inv * inv;
+        let mut next = z - 2.0 * f * d1 / (2.0 * d1 * d1 - f * d2);
         if next <= lo || next >= hi || next.is_nan() {
             next = 0.5 * (lo + hi);
         }
-        if (next - z).abs() <= 4.0 * f64::EPSILON * z {
+        if (next - z).abs() <= 1e-9 * z {
             return next;
         }
         z = next;
