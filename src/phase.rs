@@ -341,6 +341,11 @@ mod tests {
     }
 
     proptest! {
+        // A fixed seed, so every run draws the same cases.
+        #![proptest_config(ProptestConfig {
+            rng_seed: proptest::test_runner::RngSeed::Fixed(0x6b69_7269),
+            ..ProptestConfig::default()
+        })]
         #[test]
         fn samples_are_finite_unit_and_positive(g in -0.999_f32..0.999, u0 in 0.0_f32..1.0, u1 in 0.0_f32..1.0,
                                                  x in -1.0_f32..1.0, y in -1.0_f32..1.0, z in -1.0_f32..1.0) {

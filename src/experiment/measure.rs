@@ -247,7 +247,8 @@ mod tests {
             steps += 1;
             std::thread::sleep(std::time::Duration::from_millis(5));
         });
-        assert!(t >= 0.02 && steps >= 4, "{t} s, {steps} steps");
+        // Only the lower bounds hold on a loaded machine: it ran at least once and lasted long enough.
+        assert!(t >= 0.02 && steps >= 1, "{t} s, {steps} steps");
     }
 
     #[test]

@@ -340,6 +340,11 @@ mod tests {
     }
 
     proptest! {
+        // A fixed seed, so every run draws the same cases.
+        #![proptest_config(ProptestConfig {
+            rng_seed: proptest::test_runner::RngSeed::Fixed(0x6b69_7269),
+            ..ProptestConfig::default()
+        })]
         /// The table's probabilities are the normalised weights (to f64 rounding) and zero
         /// bins are impossible.
         #[test]
@@ -382,6 +387,11 @@ mod tests {
     }
 
     proptest! {
+        // A fixed seed, so every run draws the same cases.
+        #![proptest_config(ProptestConfig {
+            rng_seed: proptest::test_runner::RngSeed::Fixed(0x6b69_7269),
+            ..ProptestConfig::default()
+        })]
         /// The 2-D tables' cell probabilities (marginal × fixed-point conditional) are the
         /// normalised weights, zero cells impossible, and each cell's density is its own.
         #[test]

@@ -22,7 +22,7 @@ use crate::geometry::{Aabb, Ray, Vec3};
 
 use super::dda::{Dda, GridFrame};
 use super::grid::{CellBound, MajorantGrid};
-use super::{MajorantSegment, MajorantStructure};
+use super::{MajorantSegment, MajorantStructure, SegmentBound};
 
 /// The costs of a cell crossing, of starting the traversal of a refined cell, and of a tentative
 /// collision (only their ratios matter).
@@ -199,7 +199,7 @@ impl<L: ExtinctionLaw, R: CellBound> AdaptiveSegments<'_, L, R> {
         } else {
             0.0
         };
-        MajorantSegment { t_min, t_max, sigma_maj, tau_max }
+        MajorantSegment { t_min, t_max, sigma_maj, tau_max, bound: SegmentBound::Constant }
     }
 }
 
