@@ -11,7 +11,7 @@ use rayon::prelude::*;
 use crate::film::Film;
 use crate::sampler::Sampler;
 use crate::scene::Scene;
-use crate::tracking::TrackStats;
+use crate::tracking::{Medium, TrackStats};
 
 use super::{IntegratorKind, PathOptions, analog, volpath};
 
@@ -150,6 +150,9 @@ fn render_on_current_pool(scene: &Scene, settings: &RenderSettings) -> RenderRes
 /// loop drives, and what experiments interleave between methods so machine drift cancels.
 pub struct Renderer<'a> {
     scene: &'a Scene,
+    /// The medium volpath's shadow rays are tracked through ([`volpath::shadow_medium`]),
+    /// built once per render.
+    shadow: Medium,
     settings: RenderSettings,
     film: Film,
     stats: TrackStats,
@@ -160,7 +163,11 @@ impl<'a> Renderer<'a> {
     /// An empty render of `scene` (runs on the current rayon pool).
     pub fn new(scene: &'a Scene, settings: &RenderSettings) -> Self {
         let film = Film::new(scene.camera.width, scene.camera.height);
-        Self { scene, settings: *settings, film, stats: TrackStats::default(), spp: 0 }
+        let shadow = match settings.integrator {
+            IntegratorKind::VolPath => volpath::shadow_medium(&scene.medium),
+            IntegratorKind::Analog => scene.medium.clone(),
+        };
+        Self { scene, shadow, settings: *settings, film, stats: TrackStats::default(), spp: 0 }
     }
 
     /// Pixels of the image.
@@ -190,7 +197,7 @@ impl<'a> Renderer<'a> {
 
     /// Renders one more sample for every pixel.
     pub fn pass(&mut self) {
-        self.stats += render_pass(self.scene, &self.settings, &mut self.film, self.spp);
+        self.stats += render_pass(self.scene, &self.shadow, &self.settings, &mut self.film, self.spp);
         self.spp += 1;
     }
 
@@ -201,7 +208,13 @@ impl<'a> Renderer<'a> {
 }
 
 /// One sample for every pixel, rows in parallel.
-fn render_pass(scene: &Scene, settings: &RenderSettings, film: &mut Film, index: u32) -> TrackStats {
+fn render_pass(
+    scene: &Scene,
+    shadow: &Medium,
+    settings: &RenderSettings,
+    film: &mut Film,
+    index: u32,
+) -> TrackStats {
     let w = scene.camera.width as usize;
     film.pixels
         .par_chunks_mut(w)
@@ -215,7 +228,7 @@ fn render_pass(scene: &Scene, settings: &RenderSettings, film: &mut Film, index:
                 let ray = scene.camera.ray(x as f32 + jx, y as f32 + jy);
                 let l = match settings.integrator {
                     IntegratorKind::VolPath => {
-                        volpath::radiance(scene, ray, &settings.path, &mut sampler, &mut stats)
+                        volpath::radiance(scene, shadow, ray, &settings.path, &mut sampler, &mut stats)
                     }
                     IntegratorKind::Analog => {
                         analog::radiance(scene, ray, &settings.path, &mut sampler, &mut stats)

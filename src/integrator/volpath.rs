@@ -7,21 +7,85 @@
 //! (power heuristic) with the phase-sampled continuation, whose escape picks up the
 //! environment. Both strategies estimate the transmittance unbiasedly, so MIS weights need only
 //! the directional densities.
+//!
+//! Shadow rays are ratio-tracked through their own majorant structure ([`shadow_medium`]),
+//! looser than the one the flights use. Over a stretch where σ and σ̄ are constant, ratio
+//! tracking's relative variance is Var[T̂]/T² = exp(∫σ²/σ̄ dt) − 1, which falls as σ̄ grows:
+//! with σ̄ = σ the estimate is as coarse as a binary hit-or-miss one, with σ̄ → ∞ it becomes
+//! exact. A tight per-cell majorant is what free flights want (fewer tentative collisions, same
+//! distribution) but not what shadow rays want. On a 64³ noise medium (K = 10, E = 2) under a
+//! constant sky, ratio tracking through the flights' 16³ grid gave 1.22× the pixel variance of
+//! Mitsuba 3's volpath, which ratio-tracks through one global majorant; through the global
+//! majorant Kiri matched it (`tools/variance_vs_mitsuba.py`). A looser structure costs more
+//! tentative collisions per shadow ray, so it is chosen per medium within a cost budget.
 
 use crate::color::Rgb;
 use crate::geometry::Ray;
+use crate::majorant::{Majorant, MajorantGrid, MajorantKind, MajorantSpec};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
-use crate::tracking::{FlightEvent, FlightStart, TrackStats};
+use crate::tracking::{FlightEvent, FlightStart, Medium, TrackStats};
 
 use super::{PathOptions, power_heuristic};
 
 /// Bounces before Russian roulette may end a path.
 const RR_START_DEPTH: u32 = 3;
 
+/// How much more a shadow ray may cost than through the flights' structure, as the ratio of
+/// the volume means of the per-cell bounds τ_max (tentative collisions per unit length of a
+/// ray crossing the medium). Measured with `tools/variance_vs_mitsuba.py` and `kiri render
+/// --variance`: see [`shadow_medium`].
+pub const SHADOW_COST_LIMIT: f32 = 2.0;
+
+/// The medium shadow rays are ratio-tracked through: `medium` over the coarsest structure —
+/// the flights' grid coarsened by halving its resolution, down to the global majorant — whose
+/// mean per-cell τ bound is at most [`SHADOW_COST_LIMIT`] times that of the flights' grid.
+/// Coarser cells bound σ more loosely, which lowers ratio tracking's variance (see the module
+/// doc) and raises its cost. Any conservative structure keeps the estimate unbiased.
+///
+/// Where the density is smooth (a dense, low-contrast medium), coarse cells are barely looser
+/// on average and the global majorant is affordable; where it is sparse (high contrast, most
+/// cells nearly empty), even a halved grid would double the work and little is gained, since
+/// per-cell bounds are then loose within each cell anyway. Grids of method B are replaced by
+/// method A: their age bins would tighten the bound further.
+pub fn shadow_medium(medium: &Medium) -> Medium {
+    let flights = match medium.majorant() {
+        Majorant::Global(_) => return medium.clone(),
+        Majorant::GridA(m) => m.grid(),
+        Majorant::GridB(m) => m.grid(),
+        Majorant::GridBDirect(m) => m.grid(),
+    };
+    let budget = SHADOW_COST_LIMIT as f64 * mean_tau_max(flights);
+    let spec = if medium.field().tau_max() as f64 <= budget {
+        MajorantSpec::new(MajorantKind::Global)
+    } else {
+        let mut res = flights.res();
+        while res.iter().any(|&n| n > 1) {
+            let coarser = res.map(|n| n.div_ceil(2));
+            if mean_tau_max(&MajorantGrid::new(medium.field(), coarser)) > budget {
+                break;
+            }
+            res = coarser;
+        }
+        if res == flights.res() && medium.majorant().kind() == MajorantKind::GridA {
+            return medium.clone();
+        }
+        MajorantSpec::new(MajorantKind::GridA).with_res(res)
+    };
+    medium.with_majorant(spec).expect("the global majorant, or a grid no finer than a valid one")
+}
+
+/// The volume mean of a grid's per-cell τ bounds (1/length).
+fn mean_tau_max(grid: &MajorantGrid) -> f64 {
+    grid.tau_max().iter().map(|&t| t as f64).sum::<f64>() / grid.tau_max().len() as f64
+}
+
 /// Radiance arriving at the camera along `ray`.
+///
+/// `shadow` is the medium shadow rays are tracked through: [`shadow_medium`] of the scene's.
 pub fn radiance(
     scene: &Scene,
+    shadow: &Medium,
     ray: Ray,
     opts: &PathOptions,
     sampler: &mut Sampler,
@@ -65,9 +129,9 @@ pub fn radiance(
         if ls.pdf > 0.0 {
             let f = scene.phase.eval(wo, ls.wi);
             if f > 0.0 && ls.radiance.max_element() > 0.0 {
-                let shadow = Ray { o: x, d: ls.wi };
-                let tr = medium.transmittance(
-                    &shadow,
+                let shadow_ray = Ray { o: x, d: ls.wi };
+                let tr = shadow.transmittance(
+                    &shadow_ray,
                     f32::INFINITY,
                     FlightStart::Scattered { s0: 0.0 },
                     sampler,
@@ -98,4 +162,54 @@ pub fn radiance(
         }
     }
     l
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::density::{DensityField, Lookup, VoxelGrid};
+    use crate::free_path::{FirstFlight, FreePathModel};
+    use crate::geometry::Aabb;
+
+    fn medium_over(field: DensityField, kind: MajorantKind) -> Medium {
+        Medium::new(field, FreePathModel::Exponential, FirstFlight::Reciprocal, MajorantSpec::new(kind))
+            .unwrap()
+    }
+
+    /// A 32³ grid that is 0 except in one corner voxel: per-cell bounds are nearly all 0.
+    fn sparse_field() -> DensityField {
+        let n = 32;
+        let mut data = vec![0.0; n * n * n];
+        data[0] = 10.0;
+        DensityField::grid(Aabb::UNIT, 1.0, VoxelGrid::new([n; 3], data).unwrap(), Lookup::Trilinear).unwrap()
+    }
+
+    #[test]
+    fn a_uniform_medium_ratio_tracks_shadow_rays_through_the_global_majorant() {
+        let m = medium_over(DensityField::constant(Aabb::UNIT, 4.0).unwrap(), MajorantKind::GridA);
+        assert_eq!(shadow_medium(&m).majorant().kind(), MajorantKind::Global);
+    }
+
+    #[test]
+    fn a_sparse_medium_keeps_a_grid_no_looser_than_the_cost_limit() {
+        for kind in [MajorantKind::GridA, MajorantKind::GridB, MajorantKind::GridBDirect] {
+            let m = medium_over(sparse_field(), kind);
+            let s = shadow_medium(&m);
+            let Majorant::GridA(grid) = s.majorant() else { panic!("{kind}: expected a method-A grid") };
+            let flights = match m.majorant() {
+                Majorant::GridA(g) => g.grid(),
+                Majorant::GridB(g) => g.grid(),
+                Majorant::GridBDirect(g) => g.grid(),
+                Majorant::Global(_) => unreachable!(),
+            };
+            assert_eq!(grid.grid().res(), flights.res(), "{kind}: one hot voxel must not be spread");
+            assert!(mean_tau_max(grid.grid()) <= SHADOW_COST_LIMIT as f64 * mean_tau_max(flights));
+        }
+    }
+
+    #[test]
+    fn the_global_majorant_stays_global() {
+        let m = medium_over(sparse_field(), MajorantKind::Global);
+        assert_eq!(shadow_medium(&m).majorant().kind(), MajorantKind::Global);
+    }
 }
