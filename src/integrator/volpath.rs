@@ -49,11 +49,22 @@ pub const SHADOW_COST_LIMIT: f32 = 2.0;
 /// per-cell bounds are then loose within each cell anyway. Grids of method B are replaced by
 /// method A: their age bins would tighten the bound further.
 pub fn shadow_medium(medium: &Medium) -> Medium {
+    // The flights' cells: the grid itself, or an adaptive partition's coarse cells.
+    let coarse;
     let flights = match medium.majorant() {
-        Majorant::Global(_) => return medium.clone(),
+        Majorant::Global(_) | Majorant::GlobalAge(_) => return medium.clone(),
         Majorant::GridA(m) => m.grid(),
         Majorant::GridB(m) => m.grid(),
         Majorant::GridBDirect(m) => m.grid(),
+        Majorant::GridAge(m) => m.grid(),
+        Majorant::AdaptiveA(m) => {
+            coarse = MajorantGrid::new(medium.field(), m.res());
+            &coarse
+        }
+        Majorant::AdaptiveBDirect(m) => {
+            coarse = MajorantGrid::new(medium.field(), m.res());
+            &coarse
+        }
     };
     let budget = SHADOW_COST_LIMIT as f64 * mean_tau_max(flights);
     let spec = if medium.field().tau_max() as f64 <= budget {
@@ -200,7 +211,7 @@ mod tests {
                 Majorant::GridA(g) => g.grid(),
                 Majorant::GridB(g) => g.grid(),
                 Majorant::GridBDirect(g) => g.grid(),
-                Majorant::Global(_) => unreachable!(),
+                _ => unreachable!("only grids are in the list"),
             };
             assert_eq!(grid.grid().res(), flights.res(), "{kind}: one hot voxel must not be spread");
             assert!(mean_tau_max(grid.grid()) <= SHADOW_COST_LIMIT as f64 * mean_tau_max(flights));
