@@ -1,6 +1,6 @@
 //! Free-flight sampling throughput per majorant structure on the seed's medium (E = 10,
 //! K = 10 octave noise, 128³, trilinear, gamma2, reciprocal first flights): criterion times a
-//! batch of flights from `experiment::workload` (half from inside after a scattering, half
+//! batch of flights from `tracking::pilot` (half from inside after a scattering, half
 //! camera-like from outside), and the density lookups per flight are printed beside it. Each
 //! structure runs one-stage and with two-stage thinning (`+two-stage`).
 //!
@@ -8,11 +8,11 @@
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use kiri::density::{Lookup, OctaveMedium};
-use kiri::experiment::workload::flight_workload;
 use kiri::free_path::{FirstFlight, FreePathModel};
 use kiri::geometry::{Aabb, Vec3};
 use kiri::majorant::{MajorantKind, MajorantSpec};
 use kiri::sampler::Sampler;
+use kiri::tracking::pilot::flight_workload;
 use kiri::tracking::{Medium, TrackStats, TrackingOptions};
 
 const BATCH: usize = 20_000;

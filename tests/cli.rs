@@ -79,7 +79,7 @@ fn bad_input_is_a_clear_error_not_a_panic() {
         (&["--K", "0"], "K must be"),
         (&["--E", "0.5"], "E must be"),
         (&["--noise-res", "0"], "resolution"),
-        (&["--majorant-res", "0"], "majorant grid resolution"),
+        (&["--majorant", "grid-a", "--majorant-res", "0"], "majorant grid resolution"),
         (&["--majorant", "octree"], "possible values: global, grid-a"),
         (&["--lookup", "cubic"], "possible values: nearest, trilinear"),
         (&["--first-flight", "camera"], "possible values: reciprocal"),

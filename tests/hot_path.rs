@@ -5,11 +5,11 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use kiri::density::{DensityField, Lookup};
-use kiri::experiment::workload::flight_workload;
 use kiri::free_path::{FirstFlight, FreePathModel};
 use kiri::majorant::MajorantKind;
 use kiri::sampler::Sampler;
 use kiri::tracking::TrackStats;
+use kiri::tracking::pilot::flight_workload;
 
 use crate::common::{medium, noise_field};
 

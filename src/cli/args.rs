@@ -116,7 +116,7 @@ pub struct MediumArgs {
     #[arg(long, value_enum, default_value_t = FirstFlight::default())]
     pub first_flight: FirstFlight,
     /// Majorant structure.
-    #[arg(long, value_enum, default_value_t = MajorantKind::GridA)]
+    #[arg(long, value_enum, default_value_t = MajorantKind::Auto)]
     pub majorant: MajorantKind,
     /// Majorant grid resolution, N or NX,NY,NZ.
     #[arg(long, default_value = "16", value_parser = Resolution::parse)]

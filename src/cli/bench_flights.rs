@@ -6,9 +6,9 @@ use anyhow::{Result, bail};
 use clap::Args;
 
 use crate::experiment::measure::{RatioSpread, median, rotated, timed_slice};
-use crate::experiment::workload::flight_workload;
-use crate::majorant::{MajorantKind, MajorantSpec};
+use crate::majorant::{MajorantKind, MajorantSpec, TrackingCosts};
 use crate::sampler::Sampler;
+use crate::tracking::pilot::flight_workload;
 use crate::tracking::{Medium, TrackStats};
 
 use super::args::MediumArgs;
@@ -25,6 +25,61 @@ pub struct BenchFlightsArgs {
     /// Interleaved slices per structure.
     #[arg(long, default_value_t = 5)]
     pub repeats: usize,
+    /// Instead of every structure at --majorant-res, measure method A and the age-exact grid
+    /// over a range of resolutions and fit the per-flight, per-segment and per-collision costs
+    /// (ns) by least squares: the constants of `TrackingCosts`.
+    #[arg(long)]
+    pub calibrate: bool,
+}
+
+/// The structures `--calibrate` measures: one family with constant bounds, one age-exact.
+fn calibration_specs() -> Vec<MajorantSpec> {
+    let mut v = vec![MajorantSpec::new(MajorantKind::Global)];
+    for r in [4, 8, 16, 32, 64] {
+        v.push(MajorantSpec::new(MajorantKind::GridA).with_res([r; 3]));
+    }
+    for r in [4, 8, 16] {
+        v.push(MajorantSpec::new(MajorantKind::AdaptiveA).with_res([r; 3]));
+    }
+    v.push(MajorantSpec::new(MajorantKind::GlobalAge));
+    for r in [4, 8, 16, 32] {
+        v.push(MajorantSpec::new(MajorantKind::GridAge).with_res([r; 3]));
+    }
+    v
+}
+
+/// Least squares of `y ≈ X·c` for a few unknowns (normal equations, Gaussian elimination;
+/// written with indices, as the algebra is).
+#[allow(clippy::needless_range_loop)]
+fn least_squares<const N: usize>(rows: &[([f64; N], f64)]) -> Option<[f64; N]> {
+    let mut a = [[0.0f64; N]; N];
+    let mut b = [0.0f64; N];
+    for (x, y) in rows {
+        for i in 0..N {
+            b[i] += x[i] * y;
+            for j in 0..N {
+                a[i][j] += x[i] * x[j];
+            }
+        }
+    }
+    for col in 0..N {
+        let pivot = (col..N).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
+        if a[pivot][col].abs() < 1e-300 {
+            return None;
+        }
+        a.swap(col, pivot);
+        b.swap(col, pivot);
+        for row in 0..N {
+            if row != col {
+                let f = a[row][col] / a[col][col];
+                for k in 0..N {
+                    a[row][k] -= f * a[col][k];
+                }
+                b[row] -= f * b[col];
+            }
+        }
+    }
+    Some(std::array::from_fn(|i| b[i] / a[i][i]))
 }
 
 /// Runs the subcommand (single-threaded, so each slice measures one core's throughput).
@@ -33,10 +88,15 @@ pub fn run(args: BenchFlightsArgs) -> Result<()> {
         bail!("--flights and --repeats must be positive");
     }
     let base = args.medium.build()?;
-    let media: Vec<Medium> = MajorantKind::ALL
-        .into_iter()
-        .map(|kind| base.with_majorant(MajorantSpec { kind, res: args.medium.majorant_res }))
-        .collect::<Result<_, _>>()?;
+    let specs: Vec<MajorantSpec> = if args.calibrate {
+        calibration_specs()
+    } else {
+        MajorantKind::ALL
+            .into_iter()
+            .map(|kind| MajorantSpec { kind, res: args.medium.majorant_res })
+            .collect()
+    };
+    let media: Vec<Medium> = specs.iter().map(|&spec| base.with_majorant(spec)).collect::<Result<_, _>>()?;
     let work = flight_workload(base.field().bounds(), args.flights, 42);
     let mut rates = vec![Vec::new(); media.len()];
     let mut stats = vec![TrackStats::default(); media.len()];
@@ -82,7 +142,7 @@ pub fn run(args: BenchFlightsArgs) -> Result<()> {
         let per = |x: u64| x as f64 / st.flights as f64;
         println!(
             "{:<14} {:>12.0} {:>10.2}x [{:.2}-{:.2}] {:>11.3} {:>13.3} {:>13.3} {:>12} {:>10} {:>7.2}%",
-            m.majorant().kind().to_string(),
+            format!("{}@{}", m.majorant().kind(), specs[k].res[0]),
             median(&rates[k]),
             spread.median,
             spread.min,
@@ -95,5 +155,53 @@ pub fn run(args: BenchFlightsArgs) -> Result<()> {
             100.0 * m.majorant().bytes() as f64 / m.field().bytes().max(1) as f64
         );
     }
+    if args.calibrate {
+        print_calibration(&specs, &rates, &stats);
+    }
     Ok(())
+}
+
+/// Fits and prints the costs from the measured rates and counters.
+fn print_calibration(specs: &[MajorantSpec], rates: &[Vec<f64>], stats: &[TrackStats]) {
+    let ns = |k: usize| 1e9 / median(&rates[k]);
+    let per = |k: usize, x: u64| x as f64 / stats[k].flights.max(1) as f64;
+    let constant: Vec<([f64; 3], f64)> = (0..specs.len())
+        .filter(|&k| matches!(specs[k].kind, MajorantKind::Global | MajorantKind::GridA))
+        .map(|k| ([1.0, per(k, stats[k].segments), per(k, stats[k].tentative_collisions)], ns(k)))
+        .collect();
+    let Some([flight, crossing, collision]) = least_squares(&constant) else {
+        println!("calibration: the constant-bound measurements do not determine the costs");
+        return;
+    };
+    let age: Vec<([f64; 2], f64)> = (0..specs.len())
+        .filter(|&k| specs[k].kind.is_age_exact())
+        .map(|k| ([per(k, stats[k].segments), per(k, stats[k].tentative_collisions)], ns(k) - flight))
+        .collect();
+    let [age_crossing, age_collision] = least_squares(&age).unwrap_or([f64::NAN; 2]);
+    // The adaptive partition's segments, given the flight and collision costs.
+    let adaptive: Vec<([f64; 1], f64)> = (0..specs.len())
+        .filter(|&k| specs[k].kind == MajorantKind::AdaptiveA)
+        .map(|k| {
+            ([per(k, stats[k].segments)], ns(k) - flight - collision * per(k, stats[k].tentative_collisions))
+        })
+        .collect();
+    let [adaptive_crossing] = least_squares(&adaptive).unwrap_or([f64::NAN]);
+    println!(
+        "calibration (ns): flight {flight:.1}, crossing {crossing:.1}, collision {collision:.1}, \
+         adaptive_crossing {adaptive_crossing:.1}, age_crossing {age_crossing:.1}, age_collision {age_collision:.1}"
+    );
+    for (k, spec) in specs.iter().enumerate() {
+        let costs = TrackingCosts {
+            flight: flight as f32,
+            crossing: crossing as f32,
+            collision: collision as f32,
+            adaptive_crossing: adaptive_crossing as f32,
+            age_crossing: age_crossing as f32,
+            age_collision: age_collision as f32,
+            ..TrackingCosts::default()
+        };
+        let st = &stats[k];
+        let predicted = costs.per_flight(st.flights, st.segments, st.tentative_collisions, spec.kind);
+        println!("  {}@{}: measured {:.1} ns/flight, fitted {predicted:.1}", spec.kind, spec.res[0], ns(k));
+    }
 }

@@ -125,6 +125,9 @@ pub fn run(args: RenderArgs) -> Result<()> {
             StopCondition::TimeLimit { seconds, .. } => format!("time limit {seconds} s"),
         }
     );
+    if let Some(choice) = scene.medium.auto_choice() {
+        eprintln!("{choice}");
+    }
     let result = render(scene, &settings)?;
     let exr = &loaded.output;
     let png = exr.with_extension("png");

@@ -10,7 +10,6 @@
 //! - [`report`]: the dated run folder — raw CSV, `summary.md`, machine and commit.
 //! - [`figures`] and [`plot`]: which plots a run draws, and drawing them (SVG and PNG, with a
 //!   bundled font).
-//! - [`workload`]: the reproducible flights `kiri bench-flights` and the criterion bench time.
 
 pub mod config;
 pub mod figures;
@@ -18,7 +17,6 @@ pub mod measure;
 pub mod plot;
 pub mod report;
 pub mod run;
-pub mod workload;
 
 pub use config::{ExperimentFile, MethodSpec, PlotKind, RunConfig};
 pub use measure::{MethodResult, PointResult, measure_point};

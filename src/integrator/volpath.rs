@@ -78,7 +78,11 @@ pub fn shadow_medium(medium: &Medium) -> Medium {
             }
             res = coarser;
         }
-        if res == flights.res() && medium.majorant().kind() == MajorantKind::GridA {
+        // Not coarsened at all: the flights' own structure, unless its bound is method B's
+        // (its age bins only tighten it) — an adaptive partition keeps its refined cells, which a
+        // grid at its coarse resolution would lose.
+        let kind = medium.majorant().kind();
+        if res == flights.res() && !matches!(kind, MajorantKind::GridB | MajorantKind::GridBDirect) {
             return medium.clone();
         }
         MajorantSpec::new(MajorantKind::GridA).with_res(res)

@@ -20,29 +20,10 @@ use crate::density::DensityField;
 use crate::free_path::ExtinctionLaw;
 use crate::geometry::{Aabb, Ray, Vec3};
 
+use super::costs::TrackingCosts;
 use super::dda::{Dda, GridFrame};
 use super::grid::{CellBound, MajorantGrid};
 use super::{MajorantSegment, MajorantStructure, SegmentBound};
-
-/// The costs of a cell crossing, of starting the traversal of a refined cell, and of a tentative
-/// collision (only their ratios matter).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TrackingCosts {
-    /// One segment (a DDA step), ns.
-    pub crossing: f32,
-    /// Starting the inner traversal of a refined cell, ns.
-    pub setup: f32,
-    /// One tentative collision (random number, lookup, test), ns.
-    pub collision: f32,
-}
-
-impl Default for TrackingCosts {
-    /// Measured by `kiri bench-flights --calibrate` (see its output) on the seed's medium on the
-    /// 2-core EPYC VM Kiri is developed on.
-    fn default() -> Self {
-        Self { crossing: 14.0, setup: 30.0, collision: 58.0 }
-    }
-}
 
 /// The largest refinement of a coarse cell.
 pub const MAX_REFINE: usize = 8;

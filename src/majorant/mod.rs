@@ -25,6 +25,7 @@
 //! traversal loop untouched.
 
 pub mod adaptive;
+pub mod costs;
 pub mod dda;
 pub mod global;
 pub mod grid;
@@ -36,7 +37,8 @@ use crate::free_path::law::ROUNDING_GUARD;
 use crate::free_path::{ExtinctionLaw, Law};
 use crate::geometry::Ray;
 
-pub use adaptive::{AdaptiveGrid, TrackingCosts};
+pub use adaptive::AdaptiveGrid;
+pub use costs::TrackingCosts;
 pub use dda::{Dda, GridFrame};
 pub use global::{GlobalAgeMajorant, GlobalMajorant};
 pub use grid::{
@@ -143,6 +145,9 @@ pub enum MajorantKind {
     GlobalAge,
     /// `grid-age`: per-cell τ_max on the uniform grid, bound σ(τ_cell, s) at every age.
     GridAge,
+    /// `auto`: the structure the cost model picks for the medium when it is built
+    /// ([`crate::tracking::auto`]); never a built structure itself, so not in [`Self::ALL`].
+    Auto,
 }
 
 impl MajorantKind {
@@ -198,6 +203,9 @@ pub enum MajorantError {
     /// Zero or absurd grid resolution.
     #[error("majorant grid resolution {0:?} is invalid: each axis needs 1 to 1024 cells")]
     BadResolution([usize; 3]),
+    /// `auto` names a choice, made where the medium is known, not a structure to build.
+    #[error("the `auto` structure is resolved by the medium that builds it, not built directly")]
+    Unresolved,
 }
 
 /// A built structure of any kind (the enum the renderer stores).
@@ -228,6 +236,7 @@ impl Majorant {
         match spec.kind {
             MajorantKind::Global => return Ok(Majorant::Global(GlobalMajorant::new(field))),
             MajorantKind::GlobalAge => return Ok(Majorant::GlobalAge(GlobalAgeMajorant::new(field))),
+            MajorantKind::Auto => return Err(MajorantError::Unresolved),
             _ => {}
         }
         if spec.res.iter().any(|&r| r == 0 || r > 1024) {
@@ -235,7 +244,9 @@ impl Majorant {
         }
         let costs = TrackingCosts::default();
         Ok(match spec.kind {
-            MajorantKind::Global | MajorantKind::GlobalAge => unreachable!("handled above"),
+            MajorantKind::Global | MajorantKind::GlobalAge | MajorantKind::Auto => {
+                unreachable!("handled above")
+            }
             MajorantKind::GridA => Majorant::GridA(GridA::new(MajorantGrid::new(field, spec.res))),
             MajorantKind::GridB => Majorant::GridB(GridB::new(MajorantGrid::new(field, spec.res), laws)),
             MajorantKind::GridBDirect => {

@@ -269,8 +269,8 @@ fn base_frequency() -> f32 {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MajorantSection {
-    /// `global`, `grid-a`, `grid-b` or `grid-b-direct`.
-    #[serde(default = "grid_a")]
+    /// A structure name (`auto`, `global`, `grid-a`, …; see `MajorantKind`).
+    #[serde(default = "auto")]
     pub structure: MajorantKind,
     /// Cells per axis.
     #[serde(default = "majorant_res")]
@@ -279,12 +279,12 @@ pub struct MajorantSection {
 
 impl Default for MajorantSection {
     fn default() -> Self {
-        Self { structure: grid_a(), res: majorant_res() }
+        Self { structure: auto(), res: majorant_res() }
     }
 }
 
-fn grid_a() -> MajorantKind {
-    MajorantKind::GridA
+fn auto() -> MajorantKind {
+    MajorantKind::Auto
 }
 fn majorant_res() -> Resolution {
     Resolution::Axes(DEFAULT_GRID_RES)

@@ -73,7 +73,14 @@ fn every_shipped_scene_and_the_default_read_and_build() {
             *res = Resolution::Cube(8);
         }
         let loaded = doc.build().unwrap_or_else(|e| panic!("{}: {}", path.display(), error_text(&e)));
-        assert_eq!(loaded.scene.medium.majorant().kind(), doc.file.medium.majorant.structure);
+        let m = &loaded.scene.medium;
+        match m.auto_choice() {
+            Some(choice) => {
+                assert_eq!(doc.file.medium.majorant.structure, MajorantKind::Auto);
+                assert_eq!(m.majorant().kind(), choice.spec.kind);
+            }
+            None => assert_eq!(m.majorant().kind(), doc.file.medium.majorant.structure),
+        }
     }
     // The built-in default is scenes/default.toml, byte for byte.
     let builtin = read(None).unwrap();
@@ -88,7 +95,9 @@ fn defaults_and_keys_land_where_they_should() {
     let m = &loaded.scene.medium;
     assert_eq!(m.model(), FreePathModel::Gamma2);
     assert_eq!(m.first_flight(), FirstFlight::Reciprocal);
-    assert_eq!(m.majorant().kind(), MajorantKind::GridA);
+    // `auto` by default: a constant medium needs no partition.
+    let choice = m.auto_choice().expect("auto is the default structure");
+    assert_eq!(m.majorant().kind(), choice.spec.kind);
     assert!(!m.tracking().two_stage);
     assert_eq!(loaded.scene.phase, PhaseFunction::Isotropic);
     assert_eq!(loaded.settings.stop, StopCondition::Spp(3));
@@ -144,7 +153,9 @@ fn closed_sets_are_spelled_once() {
     check::<Lookup>();
     check::<FirstFlight>();
     check::<IntegratorKind>();
-    assert_eq!(MajorantKind::value_variants(), MajorantKind::ALL);
+    let built: Vec<_> =
+        MajorantKind::value_variants().iter().copied().filter(|k| *k != MajorantKind::Auto).collect();
+    assert_eq!(built, MajorantKind::ALL);
     assert_eq!(FirstFlight::value_variants(), FirstFlight::ALL);
 }
 
@@ -168,7 +179,11 @@ fn bad_scenes_name_the_file_and_the_key() {
             "[medium.model]\ntype = \"davis\"\na = 0.5\n[light]",
             vec!["[medium]", "reciprocal first flight"],
         ),
-        ("[light]", "[medium.majorant]\nres = 0\n[light]", vec!["[medium]", "resolution"]),
+        (
+            "[light]",
+            "[medium.majorant]\nstructure = \"grid-a\"\nres = 0\n[light]",
+            vec!["[medium]", "resolution"],
+        ),
         ("[light]", "[medium.majorant]\nstructure = \"octree\"\n[light]", vec!["small.toml", "octree"]),
         ("[medium.density]", "lookup = \"cubic\"\n[medium.density]", vec!["cubic", "nearest"]),
         ("[medium.density]", "first_flight = \"camera\"\n[medium.density]", vec!["camera", "reciprocal"]),

@@ -4,10 +4,11 @@
 use crate::density::DensityField;
 use crate::free_path::{FirstFlight, FreePathModel, Law, ModelError};
 use crate::geometry::Ray;
-use crate::majorant::{Majorant, MajorantError, MajorantSpec};
+use crate::majorant::{Majorant, MajorantError, MajorantKind, MajorantSpec, TrackingCosts};
 use crate::sampler::Sampler;
 use crate::{dispatch_field, dispatch_law, dispatch_majorant};
 
+use super::auto::{self, AutoChoice};
 use super::traverse::FlightSpan;
 use super::{FlightEvent, TrackStats, delta_track, ratio_track};
 
@@ -70,6 +71,7 @@ pub struct Medium {
     first_flight: FirstFlight,
     majorant: Majorant,
     tracking: TrackingOptions,
+    auto: Option<AutoChoice>,
 }
 
 impl Medium {
@@ -82,9 +84,20 @@ impl Medium {
         spec: MajorantSpec,
     ) -> Result<Self, MediumError> {
         model.validate(first_flight)?;
+        let (spec, auto) = if spec.kind == MajorantKind::Auto {
+            let choice = auto::choose(&field, model, first_flight, &TrackingCosts::default())?;
+            (choice.spec, Some(choice))
+        } else {
+            (spec, None)
+        };
         let laws = [model.scatter_law(), model.first_flight_law(first_flight)];
         let majorant = Majorant::build(spec, &field, &laws)?;
-        Ok(Self { field, model, first_flight, majorant, tracking: TrackingOptions::default() })
+        Ok(Self { field, model, first_flight, majorant, tracking: TrackingOptions::default(), auto })
+    }
+
+    /// What `auto` chose, if the medium was built with it.
+    pub fn auto_choice(&self) -> Option<AutoChoice> {
+        self.auto
     }
 
     /// The same medium tracked with `tracking`.

@@ -6,8 +6,10 @@
 //! resolves the free-path model and first-flight convention into a law and an age offset and
 //! dispatches once per flight.
 
+pub mod auto;
 pub mod delta;
 pub mod medium;
+pub mod pilot;
 pub mod ratio;
 pub mod stats;
 pub mod traverse;

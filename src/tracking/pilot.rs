@@ -1,12 +1,13 @@
-//! A reproducible set of flights for `kiri bench-flights` and the criterion bench: half are
+//! A reproducible set of pilot flights — for `auto`'s choice of structure, `kiri bench-flights`
+//! and the criterion bench: half are
 //! flights after a scattering event (s₀ = 0) between two uniformly random points of the
 //! medium's box, half are camera-like first flights from a uniformly random point of a sphere
 //! around the box (radius 1.5 diagonals) towards a uniformly random point inside it.
 
+use super::FlightStart;
 use crate::geometry::{Aabb, Ray, Vec3};
 use crate::sampler::Sampler;
 use crate::sampling::sample_uniform_sphere;
-use crate::tracking::FlightStart;
 
 /// One flight of a workload.
 #[derive(Clone, Copy, Debug)]

@@ -1,0 +1,218 @@
+//! `auto`: the structure chosen for the medium at build time by the cost model. Every candidate
+//! (partitions × bounds × resolutions) is built and tracks the same pilot paths, shaped like a
+//! render's: a camera-like first flight from outside the box; where it collides (found once,
+//! by plain delta tracking), a flight from that scattering point and a shadow ray's
+//! transmittance, each in a fixed random direction. Scattering happens where the medium is
+//! dense, so these flights start where a render's do. The counters of each candidate
+//! (segments, tentative collisions, and whether its bounds are age-exact) are priced with the
+//! machine's measured [`TrackingCosts`], and the cheapest predicted structure wins. The choice depends on counters only, never on a clock, so it is the same on
+//! every run and a render stays reproducible bit for bit.
+
+use crate::density::{DensityField, field::DensitySource};
+use crate::free_path::{FirstFlight, FreePathModel};
+use crate::majorant::{MajorantKind, MajorantSpec, TrackingCosts};
+use crate::sampler::Sampler;
+
+use crate::geometry::Ray;
+use crate::sampling::sample_uniform_sphere;
+
+use super::pilot::flight_workload;
+use super::{FlightEvent, FlightStart, Medium, MediumError, TrackStats};
+
+/// Pilot paths per candidate: enough that the predicted costs of close candidates are
+/// resolved to a few per cent, few enough that choosing costs well under a second.
+pub const PILOT_FLIGHTS: usize = 2048;
+
+/// Seed of the pilot flights.
+const PILOT_SEED: u64 = 0x6175_746f;
+
+/// A structure's share of the density grid's bytes that `auto` will not exceed.
+pub const MAX_MEMORY_SHARE: f64 = 0.10;
+
+/// What `auto` chose, and why.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AutoChoice {
+    /// The structure built.
+    pub spec: MajorantSpec,
+    /// Its predicted cost, ns per pilot flight.
+    pub predicted_ns: f64,
+    /// The predicted cost of the global majorant (plain delta tracking), for comparison.
+    pub global_ns: f64,
+    /// Candidates priced.
+    pub candidates: usize,
+}
+
+impl std::fmt::Display for AutoChoice {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let res = self.spec.res;
+        let res =
+            if res[0] == res[1] && res[1] == res[2] { format!("{}", res[0]) } else { format!("{res:?}") };
+        write!(
+            f,
+            "auto: {}@{res} of {} candidates, predicted {:.2}x the global majorant's tracking speed",
+            self.spec.kind,
+            self.candidates,
+            self.global_ns / self.predicted_ns
+        )
+    }
+}
+
+/// The candidates for `field`: the global majorant, and grids up to the density grid's own
+/// resolution (finer cells cannot bound tighter than the voxels they read).
+pub fn candidates(field: &DensityField) -> Vec<MajorantSpec> {
+    let limit = match field.source() {
+        DensitySource::Grid { grid, .. } => grid.res().into_iter().max().unwrap_or(1),
+        DensitySource::Constant(_) => 1,
+    };
+    let mut v = vec![MajorantSpec::new(MajorantKind::Global), MajorantSpec::new(MajorantKind::GlobalAge)];
+    for r in [4, 8, 16, 32, 64] {
+        if r > 2 * limit {
+            break;
+        }
+        for kind in [MajorantKind::GridA, MajorantKind::GridBDirect, MajorantKind::GridAge] {
+            v.push(MajorantSpec::new(kind).with_res([r; 3]));
+        }
+        if r <= 16 {
+            v.push(MajorantSpec::new(MajorantKind::AdaptiveBDirect).with_res([r; 3]));
+        }
+    }
+    v
+}
+
+/// One pilot path: the camera-like ray, and if it scattered, the flight and the shadow ray from
+/// the scattering point.
+struct PilotPath {
+    camera: Ray,
+    scattered: Option<(Ray, Ray)>,
+}
+
+/// The pilot paths over `field`: camera-like rays of [`flight_workload`], their first real
+/// collisions found by plain delta tracking (the distribution does not depend on the
+/// structure), and two isotropic directions from each collision.
+fn pilot_paths(
+    field: &DensityField,
+    model: FreePathModel,
+    first_flight: FirstFlight,
+) -> Result<Vec<PilotPath>, MediumError> {
+    let global = Medium::new(field.clone(), model, first_flight, MajorantSpec::new(MajorantKind::Global))?;
+    let work = flight_workload(field.bounds(), 2 * PILOT_FLIGHTS, PILOT_SEED);
+    let mut stats = TrackStats::default();
+    Ok(work
+        .iter()
+        .enumerate()
+        .filter(|(_, f)| matches!(f.start, FlightStart::Uncorrelated { .. }))
+        .map(|(i, f)| {
+            let mut s = Sampler::new(PILOT_SEED, i as u64, 0);
+            let scattered = match global.sample_flight(&f.ray, f32::INFINITY, f.start, &mut s, &mut stats) {
+                FlightEvent::Collision { t, .. } => {
+                    let x = f.ray.at(t);
+                    let flight = Ray::new(x, sample_uniform_sphere(s.next_2d()));
+                    let shadow = Ray::new(x, sample_uniform_sphere(s.next_2d()));
+                    Some((flight, shadow))
+                }
+                FlightEvent::Escaped => None,
+            };
+            PilotPath { camera: f.ray, scattered }
+        })
+        .collect())
+}
+
+/// Chooses the structure for a medium over `field` under `model` and `first_flight`.
+pub fn choose(
+    field: &DensityField,
+    model: FreePathModel,
+    first_flight: FirstFlight,
+    costs: &TrackingCosts,
+) -> Result<AutoChoice, MediumError> {
+    let paths = pilot_paths(field, model, first_flight)?;
+    let budget = (MAX_MEMORY_SHARE * field.bytes() as f64).max(64.0 * 1024.0);
+    let mut best: Option<(f64, MajorantSpec)> = None;
+    let (mut global_ns, mut priced) = (f64::NAN, 0);
+    for spec in candidates(field) {
+        let medium = Medium::new(field.clone(), model, first_flight, spec)?;
+        if medium.majorant().bytes() as f64 > budget {
+            continue;
+        }
+        let mut stats = TrackStats::default();
+        for (i, p) in paths.iter().enumerate() {
+            let mut s = Sampler::new(PILOT_SEED, i as u64, 1);
+            medium.sample_flight(
+                &p.camera,
+                f32::INFINITY,
+                FlightStart::Uncorrelated { s0: 0.0 },
+                &mut s,
+                &mut stats,
+            );
+            if let Some((flight, shadow)) = &p.scattered {
+                let start = FlightStart::Scattered { s0: 0.0 };
+                medium.sample_flight(flight, f32::INFINITY, start, &mut s, &mut stats);
+                medium.transmittance(shadow, f32::INFINITY, start, &mut s, &mut stats);
+            }
+        }
+        // Price per pilot path: a flight's fixed cost for each flight and shadow ray.
+        let calls = stats.flights + stats.transmittance_calls;
+        let ns = costs.per_flight(calls, stats.segments, stats.tentative_collisions, spec.kind)
+            * calls as f64
+            / paths.len() as f64;
+        priced += 1;
+        if spec.kind == MajorantKind::Global {
+            global_ns = ns;
+        }
+        if best.is_none_or(|(b, _)| ns < b) {
+            best = Some((ns, spec));
+        }
+    }
+    let (predicted_ns, spec) = best.expect("the global majorant is always a candidate");
+    Ok(AutoChoice { spec, predicted_ns, global_ns, candidates: priced })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::density::{Lookup, OctaveMedium, OctaveNoise};
+    use crate::geometry::{Aabb, Vec3};
+
+    fn noise(e: f32, k: f32) -> DensityField {
+        let m = OctaveMedium { k, e, res: [24; 3], noise: OctaveNoise { seed: 3, ..Default::default() } };
+        m.build(Aabb::new(Vec3::splat(-1.0), Vec3::ONE), Lookup::Trilinear).unwrap()
+    }
+
+    #[test]
+    fn the_choice_is_reproducible_and_no_worse_than_global() {
+        for (e, k) in [(1.0, 5.0), (10.0, 20.0)] {
+            let f = noise(e, k);
+            let a = choose(&f, FreePathModel::Gamma2, FirstFlight::Reciprocal, &TrackingCosts::default())
+                .unwrap();
+            let b = choose(&f, FreePathModel::Gamma2, FirstFlight::Reciprocal, &TrackingCosts::default())
+                .unwrap();
+            assert_eq!(a, b, "the choice depends on counters only");
+            assert!(a.predicted_ns <= a.global_ns, "{a}");
+            assert!(a.candidates >= 5, "{a}");
+            let m = Medium::new(f.clone(), FreePathModel::Gamma2, FirstFlight::Reciprocal, a.spec).unwrap();
+            assert!(m.majorant().bytes() as f64 <= (MAX_MEMORY_SHARE * f.bytes() as f64).max(64.0 * 1024.0));
+        }
+    }
+
+    #[test]
+    fn contrast_is_worth_a_partition_and_costs_decide() {
+        let f = noise(10.0, 20.0);
+        let c =
+            choose(&f, FreePathModel::Gamma2, FirstFlight::Reciprocal, &TrackingCosts::default()).unwrap();
+        assert_ne!(c.spec.kind, MajorantKind::Global, "{c}");
+        // If collisions cost nothing, crossings are all that is left: the global majorant wins.
+        let free = TrackingCosts { collision: 0.0, age_collision: 0.0, ..TrackingCosts::default() };
+        let c = choose(&f, FreePathModel::Gamma2, FirstFlight::Reciprocal, &free).unwrap();
+        assert!(matches!(c.spec.kind, MajorantKind::Global | MajorantKind::GlobalAge), "{c}");
+    }
+
+    #[test]
+    fn a_medium_built_with_auto_says_what_it_chose() {
+        let f = noise(5.0, 10.0);
+        let m =
+            Medium::new(f, FreePathModel::Gamma2, FirstFlight::Entry, MajorantSpec::new(MajorantKind::Auto))
+                .unwrap();
+        let choice = m.auto_choice().expect("auto was asked for");
+        assert_eq!(m.majorant().kind(), choice.spec.kind);
+        assert!(choice.to_string().starts_with("auto: "));
+    }
+}
