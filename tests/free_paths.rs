@@ -135,28 +135,38 @@ impl MajorantStructure for NearEndMethodB {
 fn near_end_method_b_is_caught_as_biased() {
     let field = DensityField::constant(test_box(), 4.0).unwrap();
     let grid = kiri::majorant::MajorantGrid::new(&field, [3, 3, 3]);
-    let biased = NearEndMethodB(grid);
+    assert_caught("near-end method B", &field, &NearEndMethodB(grid), 1);
+}
+
+/// Tracks gamma2 flights through a constant τ = 4 field with the too-low structure `biased`
+/// and requires both the violation counter and a KS test against the exact CDF to catch it.
+fn assert_caught<M: kiri::majorant::MajorantStructure>(
+    what: &str,
+    field: &DensityField,
+    biased: &M,
+    seed: u64,
+) {
     let ray = Ray::new(Vec3::new(-0.4, 0.1, 0.3), Vec3::new(1.0, 0.8, 0.7));
     let (t0, t1) = field.bounds().intersect(&ray, 0.0, f32::INFINITY).unwrap();
-    let od = common::reference::OpticalDepth::new(&field, kiri::free_path::Law::Gamma2, ray, t0, t1, -t0);
+    let od = common::reference::OpticalDepth::new(field, kiri::free_path::Law::Gamma2, ray, t0, t1, -t0);
     let f = kiri::density::ConstantTau { tau: 4.0 };
     let mut stats = TrackStats::default();
     let mut u: Vec<f64> = (0..N)
         .map(|i| {
-            let mut s = Sampler::new(1, i, 0);
+            let mut s = Sampler::new(seed, i, 0);
             let span = FlightSpan { ray, t_min: t0, t_max: t1, s_offset: -t0 };
-            match delta_track::<false, _, _, _>(Gamma2, &f, &biased, &span, &mut s, &mut stats) {
+            match delta_track::<false, _, _, _>(Gamma2, &f, biased, &span, &mut s, &mut stats) {
                 FlightEvent::Collision { t, .. } => od.cdf(t as f64),
                 FlightEvent::Escaped => {
-                    od.cdf(od.t1) + Sampler::new(2, i, 0).next_f32() as f64 * (1.0 - od.cdf(od.t1))
+                    od.cdf(od.t1) + Sampler::new(seed + 1, i, 0).next_f32() as f64 * (1.0 - od.cdf(od.t1))
                 }
             }
         })
         .collect();
     let p = ks_test(&mut u, |x| x.clamp(0.0, 1.0)).p_value;
-    eprintln!("near-end method B: p = {p:.3e}, violations = {}", stats.majorant_violations);
-    assert!(stats.majorant_violations > 0, "the violation counter must see the under-bound");
-    assert!(p < 1e-6, "a biased tracker must fail the KS test (p = {p})");
+    eprintln!("{what}: p = {p:.3e}, violations = {}", stats.majorant_violations);
+    assert!(stats.majorant_violations > 0, "{what}: the violation counter must see the under-bound");
+    assert!(p < 1e-6, "{what}: a biased tracker must fail the KS test (p = {p})");
 }
 
 /// Two-stage thinning settles a tentative collision from the pointwise bound only where a
@@ -488,26 +498,5 @@ impl MajorantStructure for TooTightAge {
 #[test]
 fn too_tight_age_exact_bound_is_caught() {
     let field = DensityField::constant(test_box(), 4.0).unwrap();
-    let biased = TooTightAge { tau_max: field.tau_max() };
-    let ray = Ray::new(Vec3::new(-0.4, 0.1, 0.3), Vec3::new(1.0, 0.8, 0.7));
-    let (t0, t1) = field.bounds().intersect(&ray, 0.0, f32::INFINITY).unwrap();
-    let od = common::reference::OpticalDepth::new(&field, kiri::free_path::Law::Gamma2, ray, t0, t1, -t0);
-    let f = kiri::density::ConstantTau { tau: 4.0 };
-    let mut stats = TrackStats::default();
-    let mut u: Vec<f64> = (0..N)
-        .map(|i| {
-            let mut s = Sampler::new(3, i, 0);
-            let span = FlightSpan { ray, t_min: t0, t_max: t1, s_offset: -t0 };
-            match delta_track::<false, _, _, _>(Gamma2, &f, &biased, &span, &mut s, &mut stats) {
-                FlightEvent::Collision { t, .. } => od.cdf(t as f64),
-                FlightEvent::Escaped => {
-                    od.cdf(od.t1) + Sampler::new(4, i, 0).next_f32() as f64 * (1.0 - od.cdf(od.t1))
-                }
-            }
-        })
-        .collect();
-    let p = ks_test(&mut u, |x| x.clamp(0.0, 1.0)).p_value;
-    eprintln!("age-exact bound at 0.9 τ_max: p = {p:.3e}, violations = {}", stats.majorant_violations);
-    assert!(stats.majorant_violations > 0, "the violation counter must see the under-bound");
-    assert!(p < 1e-6, "a biased tracker must fail the KS test (p = {p})");
+    assert_caught("age-exact bound at 0.9 τ_max", &field, &TooTightAge { tau_max: field.tau_max() }, 3);
 }
