@@ -87,6 +87,10 @@ pub enum PlotKind {
     SpeedupBars,
     /// Speed-up vs majorant grid resolution, one line per point.
     Resolution,
+    /// The seed paper's Fig. 3: the scene without the medium, every method's equal-time image
+    /// (its last repeat) and the reference, side by side in one labelled PNG, EXRs beside it
+    /// (needs `reference_spp`).
+    ImageSheet,
 }
 
 fn one() -> u32 {

@@ -48,6 +48,8 @@ pub struct MethodResult {
     pub bytes: usize,
     /// Bytes of the density grid.
     pub density_bytes: usize,
+    /// The image of the last repeat (equal time with the other methods' when slices are).
+    pub film: Option<Film>,
 }
 
 impl MethodResult {
@@ -108,6 +110,7 @@ pub fn measure_point(
             paths: 0,
             bytes: s.medium.majorant().bytes(),
             density_bytes: s.medium.field().bytes(),
+            film: None,
         })
         .collect();
     for repeat in 0..cfg.repeats {
@@ -134,6 +137,7 @@ pub fn measure_point(
             results[m].rates.push(r.paths() as f64 / seconds[m].max(1e-9));
             results[m].paths += r.paths();
             results[m].stats += *r.stats();
+            results[m].film = Some(r.finish().0);
         }
     }
     Ok(PointResult { point: None, methods: results })

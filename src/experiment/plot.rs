@@ -500,3 +500,88 @@ mod tests {
         assert_eq!(ramp(2.0), ramp(1.0));
     }
 }
+
+/// One labelled image of a sheet: linear RGB, row-major from the top-left.
+#[derive(Clone, Debug)]
+pub struct Panel {
+    /// The label drawn above it.
+    pub label: String,
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// The pixels.
+    pub pixels: Vec<crate::color::Rgb>,
+}
+
+/// Writes `panels` side by side, each scaled up by a whole factor to about 300 pixels wide and
+/// tone-mapped as the renderer's PNGs are (sRGB, `exposure` stops), with its label above it and
+/// `title` on top, as `<dir>/<stem>.png`. People judge equal-time quality by looking.
+pub fn save_sheet(dir: &Path, stem: &str, title: &str, panels: &[Panel], exposure: f32) -> Result<()> {
+    REGISTER.call_once(|| {
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+    let (pw, ph) = panels.iter().fold((1, 1), |(w, h), p| (w.max(p.width), h.max(p.height)));
+    let zoom = (300 / pw).max(1);
+    let (cell_w, cell_h) = ((pw * zoom) as u32 + 20, (ph * zoom) as u32 + 50);
+    let size = (cell_w * panels.len().max(1) as u32 + 20, cell_h + 50);
+    let mut buf = vec![0u8; (size.0 * size.1 * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| anyhow!("{stem}: {e}"))?;
+        let font = ("sans-serif", 20).into_font();
+        root.draw(&Text::new(title.to_string(), (20, 12), font.clone()))
+            .map_err(|e| anyhow!("{stem}: {e}"))?;
+        let gain = exposure.exp2();
+        for (i, p) in panels.iter().enumerate() {
+            let x0 = 20 + i as i32 * cell_w as i32;
+            let y0 = 90;
+            root.draw(&Text::new(p.label.clone(), (x0, y0 - 30), ("sans-serif", 16).into_font()))
+                .map_err(|e| anyhow!("{stem}: {e}"))?;
+            for (k, c) in p.pixels.iter().enumerate() {
+                let c = *c * gain;
+                let colour = RGBColor(
+                    crate::image_io::srgb8(c.x),
+                    crate::image_io::srgb8(c.y),
+                    crate::image_io::srgb8(c.z),
+                );
+                let (x, y) = ((k % p.width * zoom) as i32 + x0, (k / p.width * zoom) as i32 + y0);
+                root.draw(&Rectangle::new([(x, y), (x + zoom as i32, y + zoom as i32)], colour.filled()))
+                    .map_err(|e| anyhow!("{stem}: {e}"))?;
+            }
+        }
+        root.present().map_err(|e| anyhow!("{stem}.png: {e}"))?;
+    }
+    let png = dir.join(format!("{stem}.png"));
+    image::RgbImage::from_raw(size.0, size.1, buf)
+        .ok_or_else(|| anyhow!("sheet buffer has the wrong size"))?
+        .save(&png)
+        .map_err(|e| anyhow!("{}: {e}", png.display()))
+}
+
+#[cfg(test)]
+mod sheet_tests {
+    use super::*;
+    use crate::color::Rgb;
+
+    #[test]
+    fn a_sheet_is_one_png_with_every_panel_scaled_up() {
+        let dir = std::env::temp_dir().join(format!("kiri-sheet-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let panel = |label: &str, v: f32| Panel {
+            label: label.into(),
+            width: 10,
+            height: 6,
+            pixels: vec![Rgb::splat(v); 60],
+        };
+        let panels = [panel("dark", 0.0), panel("bright", 1.0), panel("nan", f32::NAN)];
+        save_sheet(&dir, "sheet", "title", &panels, 0.0).unwrap();
+        let img = image::open(dir.join("sheet.png")).unwrap().to_rgb8();
+        // 300 / 10 = 30× zoom: cells of 320 × 230 pixels, 20 px margin, 50 px title.
+        assert_eq!(img.dimensions(), (3 * 320 + 20, 230 + 50));
+        // The second panel's pixels are white, the first's black (after its label row).
+        assert_eq!(img.get_pixel(20 + 320 + 5, 95).0, [255, 255, 255]);
+        assert_eq!(img.get_pixel(25, 95).0, [0, 0, 0]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -322,6 +322,7 @@ mod tests {
             paths,
             bytes: 50,
             density_bytes: 1000,
+            film: None,
         }
     }
 

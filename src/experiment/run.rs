@@ -6,11 +6,17 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
-use crate::integrator::Renderer;
+use crate::density::DensityField;
+use crate::film::Film;
+use crate::integrator::{RenderSettings, Renderer};
+use crate::majorant::{MajorantKind, MajorantSpec};
+use crate::scene::Scene;
+use crate::tracking::Medium;
 
-use super::config::{ExperimentFile, MethodSpec};
+use super::config::{ExperimentFile, MethodSpec, PlotKind};
 use super::figures::draw_plots;
 use super::measure::{PointResult, measure_point, slice_bar};
+use super::plot::{Panel, save_sheet};
 use super::report::{
     Provenance, SummaryDoc, best_resolution_table, summary_rows, summary_table, write_slices_csv,
     write_summary_csv, write_summary_md,
@@ -55,6 +61,7 @@ pub fn run_experiment(path: &Path, quick: bool, out: &Path) -> Result<RunOutcome
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
 
     let points = cfg.points();
+    let mut sheets = Vec::new();
     let bar = slice_bar((points.len() * cfg.repeats * cfg.slices * methods.len()) as u64);
     let mut results = Vec::new();
     for point in &points {
@@ -75,6 +82,12 @@ pub fn run_experiment(path: &Path, quick: bool, out: &Path) -> Result<RunOutcome
         let mut result =
             measure_point(&loaded.scene, &loaded.settings, &methods, &cfg, reference_film.as_ref(), &bar)?;
         result.point = *point;
+        if let (true, Some(reference)) = (cfg.plots.contains(&PlotKind::ImageSheet), &reference_film) {
+            let stem =
+                format!("image-sheet{}", point.map_or_else(String::new, |(e, k)| format!("-E{e}-K{k}")));
+            write_sheet(out, &stem, &loaded.scene, &loaded.settings, &result, reference, cfg.reference_spp)?;
+            sheets.push(stem);
+        }
         results.push(result);
     }
     bar.finish_and_clear();
@@ -82,7 +95,8 @@ pub fn run_experiment(path: &Path, quick: bool, out: &Path) -> Result<RunOutcome
     let rows = summary_rows(&results);
     write_slices_csv(&out.join("slices.csv"), &results)?;
     write_summary_csv(&out.join("summary.csv"), &rows)?;
-    let plots = draw_plots(out, &cfg, &results)?;
+    let mut plots = draw_plots(out, &cfg, &results)?;
+    plots.extend(sheets);
     let best = best_resolution_table(&results);
     let config = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let title = format!("{}{}", exp.name, if quick { " (quick)" } else { "" });
@@ -97,4 +111,59 @@ pub fn run_experiment(path: &Path, quick: bool, out: &Path) -> Result<RunOutcome
     };
     write_summary_md(&out.join("summary.md"), &doc)?;
     Ok(RunOutcome { out: out.to_path_buf(), table: summary_table(&rows), best, provenance, points: results })
+}
+
+/// The seed paper's Fig. 3 for one point: the scene without its medium, every method's image
+/// after the same render time (its last repeat), and the reference — one labelled PNG sheet,
+/// and each image as an EXR beside it (`<stem>-<label>.exr`).
+fn write_sheet(
+    out: &Path,
+    stem: &str,
+    scene: &Scene,
+    settings: &RenderSettings,
+    point: &PointResult,
+    reference: &Film,
+    reference_spp: u32,
+) -> Result<()> {
+    let m = &scene.medium;
+    let empty = DensityField::constant(m.field().bounds(), 0.0)?;
+    let medium = Medium::new(empty, m.model(), m.first_flight(), MajorantSpec::new(MajorantKind::Global))?;
+    let bare = Scene { medium, ..scene.clone() };
+    let mut r = Renderer::new(&bare, settings);
+    for _ in 0..16 {
+        r.pass();
+    }
+    let no_medium = r.finish().0;
+    let mut images: Vec<(String, &Film)> = vec![("no medium".into(), &no_medium)];
+    for method in &point.methods {
+        if let Some(film) = &method.film {
+            let seconds = method.slices.last().map_or(0.0, |s| s.seconds);
+            images.push((format!("{} ({seconds:.1} s, {} spp)", method.method.label, film_spp(film)), film));
+        }
+    }
+    images.push((format!("reference ({reference_spp} spp)"), reference));
+    let mut panels = Vec::new();
+    for (label, film) in images {
+        let name: String = label
+            .split(" (")
+            .next()
+            .unwrap_or("image")
+            .chars()
+            .map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' })
+            .collect();
+        film.write_exr(&out.join(format!("{stem}-{name}.exr")))?;
+        panels.push(Panel {
+            label,
+            width: film.width as usize,
+            height: film.height as usize,
+            pixels: film.means(),
+        });
+    }
+    let title = "Equal-time renders beside the scene without the medium and the reference";
+    save_sheet(out, stem, title, &panels, 0.0)
+}
+
+/// Samples per pixel a film holds (every pixel has the same count).
+fn film_spp(film: &Film) -> u64 {
+    film.pixels.first().map_or(0, |p| p.count())
 }

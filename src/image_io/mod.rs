@@ -16,7 +16,7 @@ mod hdr;
 mod png;
 
 pub use self::exr::write_exr;
-pub use self::png::write_png;
+pub use self::png::{srgb8, write_png};
 
 use crate::color::Rgb;
 use std::path::{Path, PathBuf};

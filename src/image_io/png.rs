@@ -31,7 +31,7 @@ pub fn write_png(
 
 /// A linear value in [0, 1] (clamped; NaN and ±∞ are 0) → 8-bit sRGB (IEC 61966-2-1: linear
 /// below 0.0031308, a 1/2.4 power above), rounded to nearest.
-fn srgb8(v: f32) -> u8 {
+pub fn srgb8(v: f32) -> u8 {
     let v = if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
     let s = if v <= 0.003_130_8 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
     (s * 255.0 + 0.5) as u8
