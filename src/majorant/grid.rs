@@ -268,17 +268,18 @@ impl GridAge {
 impl CellBound for MethodAge {
     const AGE_EXACT: bool = true;
 
+    /// The constant companion bound is method B-direct's.
     #[inline(always)]
     fn bound<L: ExtinctionLaw>(
         &self,
         law: &L,
-        _: Option<&[f32]>,
-        _: usize,
+        table: Option<&[f32]>,
+        cell: usize,
         tau_max: f32,
         s_near: f32,
         s_far: f32,
     ) -> f32 {
-        law.bound(tau_max, s_near, s_far)
+        MethodBDirect.bound(law, table, cell, tau_max, s_near, s_far)
     }
 }
 
