@@ -32,7 +32,7 @@ fn free_flights(c: &mut Criterion) {
             MajorantSpec::new(kind),
         )
         .expect("medium")
-        .with_tracking(TrackingOptions { two_stage });
+        .with_tracking(TrackingOptions { two_stage, residual: false });
         let mut stats = TrackStats::default();
         let mut round = 0u64;
         group.bench_function(BenchmarkId::from_parameter(&name), |b| {

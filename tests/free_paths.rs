@@ -119,6 +119,7 @@ impl MajorantStructure for NearEndMethodB {
                     sigma_maj: law.sigma(tau, s_offset + a),
                     tau_max: tau,
                     bound: SegmentBound::Constant,
+                    tau_min: 0.0,
                 }
             })
             .collect::<Vec<_>>()
@@ -486,7 +487,8 @@ impl MajorantStructure for TooTightAge {
     ) -> Self::Segments<'a, L> {
         let tau_max = 0.9 * self.tau_max;
         let sigma_maj = law.bound(tau_max, s_offset + t_min, s_offset + t_max);
-        Some(MajorantSegment { t_min, t_max, sigma_maj, tau_max, bound: SegmentBound::AgeLaw }).into_iter()
+        Some(MajorantSegment { t_min, t_max, sigma_maj, tau_max, bound: SegmentBound::AgeLaw, tau_min: 0.0 })
+            .into_iter()
     }
     fn bytes(&self) -> usize {
         0

@@ -174,6 +174,32 @@ fn every_structure_agrees_with_global_per_pixel() {
     family.finish();
 }
 
+/// Residual ratio tracking of shadow rays renders the image plain ratio tracking renders, in
+/// distribution: per pixel against `global` (one-stage, plain), every grid that keeps minima.
+#[test]
+fn residual_tracking_agrees_with_global_per_pixel() {
+    let pixels = 6 * 5 * 3;
+    let kinds = [MajorantKind::GridA, MajorantKind::GridBDirect];
+    let mut family = TestFamily::new(0.01, MODELS.len() * kinds.len() * pixels);
+    for model in MODELS {
+        let base = lit_scene(model, MajorantKind::Global);
+        let mut s = settings(IntegratorKind::VolPath, 1024, true);
+        s.seed += 100;
+        let global = render(&base, &s).unwrap();
+        for kind in kinds {
+            let scene = base
+                .with_majorant(MajorantSpec::new(kind).with_res([5, 7, 6]))
+                .unwrap()
+                .with_tracking(TrackingOptions { two_stage: false, residual: true });
+            s.seed += 1;
+            let r = render(&scene, &s).unwrap();
+            assert_eq!(r.stats.majorant_violations, 0);
+            compare_films(&mut family, &format!("{kind}+residual vs global {model}"), &r.film, &global.film);
+        }
+    }
+    family.finish();
+}
+
 /// Two-stage thinning only skips lookups whose outcome the bound already decides, from the same
 /// random numbers: whole images must come out bit-identical, with fewer lookups.
 #[test]
@@ -185,7 +211,7 @@ fn two_stage_renders_the_same_image_bit_for_bit() {
             let two = base
                 .with_majorant(MajorantSpec::new(kind).with_res([5, 7, 6]))
                 .unwrap()
-                .with_tracking(TrackingOptions { two_stage: true });
+                .with_tracking(TrackingOptions { two_stage: true, residual: false });
             let s = settings(IntegratorKind::VolPath, 256, true);
             let (r1, r2) = (render(&one, &s).unwrap(), render(&two, &s).unwrap());
             assert_eq!(r1.film.pixels, r2.film.pixels, "{kind} {}", model);

@@ -6,7 +6,7 @@ use kiri::free_path::FirstFlight;
 use kiri::majorant::MajorantKind;
 use kiri::sampler::Sampler;
 use kiri::stats::{MeanVar, TestFamily, z_test};
-use kiri::tracking::TrackStats;
+use kiri::tracking::{TrackStats, TrackingOptions};
 
 use crate::common::{self, MODELS, medium, reference::OpticalDepth, starts, test_box, test_rays};
 
@@ -14,6 +14,16 @@ const N: u64 = 20_000;
 
 #[test]
 fn ratio_tracking_matches_closed_forms_and_quadrature() {
+    check_transmittance(false);
+}
+
+/// Residual ratio tracking (per-cell minorant controls) against the same references.
+#[test]
+fn residual_ratio_tracking_matches_closed_forms_and_quadrature() {
+    check_transmittance(true);
+}
+
+fn check_transmittance(residual: bool) {
     let fields = [
         ("constant", DensityField::constant(test_box(), 2.0).unwrap()),
         ("nearest", common::noise_field(Lookup::Nearest)),
@@ -26,7 +36,8 @@ fn ratio_tracking_matches_closed_forms_and_quadrature() {
     for (name, field) in &fields {
         for model in MODELS {
             for kind in MajorantKind::ALL {
-                let m = medium(field, model, FirstFlight::Reciprocal, kind);
+                let m = medium(field, model, FirstFlight::Reciprocal, kind)
+                    .with_tracking(TrackingOptions { two_stage: false, residual });
                 for (r, ray) in rays.iter().enumerate() {
                     for start in starts() {
                         i += 1;
@@ -44,10 +55,16 @@ fn ratio_tracking_matches_closed_forms_and_quadrature() {
                             })
                             .collect();
                         assert_eq!(stats.majorant_violations, 0);
-                        let p = z_test(est.mean(), est.std_error(), expected);
+                        // Over a constant density the residual estimate is exact (no residual):
+                        // compare it to the reference up to f32 rounding.
+                        let p = if est.std_error() == 0.0 {
+                            f64::from((est.mean() - expected).abs() <= 1e-5 * expected.max(1e-12))
+                        } else {
+                            z_test(est.mean(), est.std_error(), expected)
+                        };
                         family.check(
                             &format!(
-                                "{name} {} {kind} ray{r} {start:?}: T̂={:.5} T={expected:.5}",
+                                "{name} {} {kind} residual={residual} ray{r} {start:?}: T̂={:.5} T={expected:.5}",
                                 model,
                                 est.mean()
                             ),
@@ -59,4 +76,37 @@ fn ratio_tracking_matches_closed_forms_and_quadrature() {
         }
     }
     family.finish();
+}
+
+/// Where the density varies little inside a cell, the control carries most of the optical
+/// depth: residual tracking needs far fewer lookups for the same estimate.
+#[test]
+fn residual_tracking_saves_lookups_in_a_smooth_medium() {
+    let res = [12, 10, 14];
+    let data = (0..res[0] * res[1] * res[2])
+        .map(|i| {
+            2.0 + 0.1 * ((i % res[0]) as f32 * 0.7).sin() + 0.1 * ((i / (res[0] * res[1])) as f32 * 0.5).cos()
+        })
+        .collect();
+    let grid = kiri::density::VoxelGrid::new(res, data).unwrap();
+    let smooth = DensityField::grid(test_box(), 1.0, grid, Lookup::Trilinear).unwrap();
+    let base = medium(
+        &smooth,
+        kiri::free_path::FreePathModel::Exponential,
+        FirstFlight::Reciprocal,
+        MajorantKind::GridA,
+    );
+    let res = base.clone().with_tracking(TrackingOptions { two_stage: false, residual: true });
+    let rays = test_rays();
+    let (mut plain, mut resid) = (TrackStats::default(), TrackStats::default());
+    for (i, ray) in rays.iter().enumerate() {
+        for j in 0..2000 {
+            let start = kiri::tracking::FlightStart::Scattered { s0: 0.0 };
+            base.transmittance(ray, f32::INFINITY, start, &mut Sampler::new(i as u64, j, 5), &mut plain);
+            res.transmittance(ray, f32::INFINITY, start, &mut Sampler::new(i as u64, j, 5), &mut resid);
+        }
+    }
+    eprintln!("lookups: ratio {} residual {}", plain.lookups, resid.lookups);
+    assert!(resid.lookups * 10 < plain.lookups * 9, "residual {} vs plain {}", resid.lookups, plain.lookups);
+    assert_eq!(resid.majorant_violations, 0);
 }

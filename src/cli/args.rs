@@ -125,6 +125,9 @@ pub struct MediumArgs {
     /// bound before looking the density up (same results bit for bit, fewer lookups): true or false.
     #[arg(long, default_value_t = DEFAULT_TWO_STAGE, action = clap::ArgAction::Set)]
     pub two_stage: bool,
+    /// Residual ratio tracking of shadow rays (per-cell minorant as control): true or false.
+    #[arg(long, default_value_t = false, action = clap::ArgAction::Set)]
+    pub residual: bool,
 }
 
 impl MediumArgs {
@@ -153,7 +156,7 @@ impl MediumArgs {
             model: self.model,
             first_flight: self.first_flight,
             majorant: MajorantSection { structure: self.majorant, res: Resolution::Axes(self.majorant_res) },
-            tracking: TrackingSection { two_stage: self.two_stage },
+            tracking: TrackingSection { two_stage: self.two_stage, residual: self.residual },
         }
     }
 

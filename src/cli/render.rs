@@ -30,6 +30,9 @@ pub struct RenderArgs {
     /// Two-stage thinning of free flights, true or false (fewer lookups, the same image bit for bit).
     #[arg(long)]
     pub two_stage: Option<bool>,
+    /// Residual ratio tracking of shadow rays, true or false (per-cell minorant as control).
+    #[arg(long)]
+    pub residual: Option<bool>,
     /// Image size WIDTHxHEIGHT.
     #[arg(long, value_parser = parse_image_size)]
     pub res: Option<(u32, u32)>,
@@ -69,6 +72,9 @@ fn build(args: &RenderArgs) -> Result<LoadedScene> {
     }
     if let Some(two_stage) = args.two_stage {
         file.medium.tracking.two_stage = two_stage;
+    }
+    if let Some(residual) = args.residual {
+        file.medium.tracking.residual = residual;
     }
     if let Some(res) = args.majorant_res {
         file.medium.majorant.res = Resolution::Axes(res);
@@ -117,7 +123,12 @@ pub fn run(args: RenderArgs) -> Result<()> {
         scene.medium.model(),
         scene.medium.first_flight(),
         scene.medium.majorant().kind(),
-        if scene.medium.tracking().two_stage { " two-stage" } else { "" },
+        match (scene.medium.tracking().two_stage, scene.medium.tracking().residual) {
+            (false, false) => "",
+            (true, false) => " two-stage",
+            (false, true) => " residual",
+            (true, true) => " two-stage residual",
+        },
         scene.medium.majorant().bytes(),
         settings.integrator,
         match settings.stop {

@@ -129,33 +129,49 @@ impl DensityField {
         self.tau_max_in(Vec3::ZERO, Vec3::ONE)
     }
 
+    /// The voxels a lookup at any point of the box-local region `[lo, hi]` (coordinates in
+    /// `[0, 1]³`) reads — corners included for trilinear, plus the rounding band of
+    /// [`FACE_BAND_VOXELS`] — as an inclusive index range.
+    fn read_range(grid: &VoxelGrid, lookup: Lookup, lo: Vec3, hi: Vec3) -> ([usize; 3], [usize; 3]) {
+        let res = grid.res();
+        let (shift, extra) = match lookup {
+            Lookup::Nearest => (0.0, 0),
+            Lookup::Trilinear => (0.5, 1),
+        };
+        let mut ilo = [0usize; 3];
+        let mut ihi = [0usize; 3];
+        for a in 0..3 {
+            let n = res[a] as f32;
+            let last = res[a] - 1;
+            let first_read = (lo[a] * n - shift - FACE_BAND_VOXELS).floor();
+            let last_read = (hi[a] * n - shift + FACE_BAND_VOXELS).floor();
+            ilo[a] = (first_read.max(0.0) as usize).min(last);
+            ihi[a] = ((last_read.max(0.0) as usize) + extra).min(last);
+        }
+        (ilo, ihi)
+    }
+
     /// Largest τ that a lookup at any point of the box-local region `[lo, hi]` (coordinates in
-    /// `[0, 1]³`) can return: the voxels the lookup mode reads there, corners included for
-    /// trilinear, plus the rounding band of [`FACE_BAND_VOXELS`].
+    /// `[0, 1]³`) can return: the largest of the voxels the lookup mode reads there.
     pub fn tau_max_in(&self, lo: Vec3, hi: Vec3) -> f32 {
         match &self.source {
             DensitySource::Constant(v) => self.scale * v,
             DensitySource::Grid { grid, lookup } => {
-                let res = grid.res();
-                let shift = match lookup {
-                    Lookup::Nearest => 0.0,
-                    Lookup::Trilinear => 0.5,
-                };
-                let extra = match lookup {
-                    Lookup::Nearest => 0,
-                    Lookup::Trilinear => 1,
-                };
-                let mut ilo = [0usize; 3];
-                let mut ihi = [0usize; 3];
-                for a in 0..3 {
-                    let n = res[a] as f32;
-                    let last = res[a] - 1;
-                    let first_read = (lo[a] * n - shift - FACE_BAND_VOXELS).floor();
-                    let last_read = (hi[a] * n - shift + FACE_BAND_VOXELS).floor();
-                    ilo[a] = (first_read.max(0.0) as usize).min(last);
-                    ihi[a] = ((last_read.max(0.0) as usize) + extra).min(last);
-                }
+                let (ilo, ihi) = Self::read_range(grid, *lookup, lo, hi);
                 self.scale * grid.max_in(ilo, ihi)
+            }
+        }
+    }
+
+    /// Smallest τ that a lookup at any point of `[lo, hi]` can return: the smallest of the voxels
+    /// read there (a trilinear value is a convex combination of its corners, so never below
+    /// their minimum). The minorant of residual ratio tracking.
+    pub fn tau_min_in(&self, lo: Vec3, hi: Vec3) -> f32 {
+        match &self.source {
+            DensitySource::Constant(v) => self.scale * v,
+            DensitySource::Grid { grid, lookup } => {
+                let (ilo, ihi) = Self::read_range(grid, *lookup, lo, hi);
+                self.scale * grid.min_in(ilo, ihi)
             }
         }
     }

@@ -106,6 +106,20 @@ impl VoxelGrid {
     }
 }
 
+impl VoxelGrid {
+    /// The smallest value in the inclusive voxel range `[lo, hi]`.
+    pub fn min_in(&self, lo: [usize; 3], hi: [usize; 3]) -> f32 {
+        let mut m = f32::INFINITY;
+        for z in lo[2]..=hi[2] {
+            for y in lo[1]..=hi[1] {
+                let row = self.res[0] * (y + self.res[1] * z);
+                m = self.data[row + lo[0]..=row + hi[0]].iter().fold(m, |m, &v| m.min(v));
+            }
+        }
+        m
+    }
+}
+
 /// nx · ny · nz, or an error when an axis is zero or the product is absurd.
 pub fn checked_voxel_count(res: [usize; 3]) -> Result<usize, GridError> {
     res.iter()

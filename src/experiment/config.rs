@@ -120,6 +120,9 @@ pub struct QuickOverrides {
 
 /// The method suffix that turns on two-stage thinning.
 pub const TWO_STAGE_SUFFIX: &str = "+two-stage";
+/// The method suffix that turns on residual ratio tracking of shadow rays (after `+two-stage`
+/// when both are given).
+pub const RESIDUAL_SUFFIX: &str = "+residual";
 
 /// One method: a label, the structure it builds and how it tracks.
 #[derive(Clone, Debug, PartialEq)]
@@ -134,11 +137,16 @@ pub struct MethodSpec {
 
 impl MethodSpec {
     /// Parses `structure`, `structure@N` or `structure@NX,NY,NZ`, each optionally followed by
-    /// `+two-stage` (two-stage thinning, [`TrackingOptions::two_stage`]).
+    /// `+two-stage` (two-stage thinning, [`TrackingOptions::two_stage`]) and/or `+residual`
+    /// (residual ratio tracking, [`TrackingOptions::residual`]).
     pub fn parse(s: &str) -> Result<Self> {
-        let (base, two_stage) = match s.strip_suffix(TWO_STAGE_SUFFIX) {
+        let (base, residual) = match s.strip_suffix(RESIDUAL_SUFFIX) {
             Some(base) => (base, true),
             None => (s, false),
+        };
+        let (base, two_stage) = match base.strip_suffix(TWO_STAGE_SUFFIX) {
+            Some(base) => (base, true),
+            None => (base, false),
         };
         let (kind, res) = match base.split_once('@') {
             Some((k, r)) => (k, Some(Resolution::parse(r).map_err(|e| anyhow!("method '{s}': {e}"))?)),
@@ -150,7 +158,7 @@ impl MethodSpec {
         if let Some(res) = res {
             spec.res = res;
         }
-        Ok(Self { label: s.to_string(), spec, tracking: TrackingOptions { two_stage } })
+        Ok(Self { label: s.to_string(), spec, tracking: TrackingOptions { two_stage, residual } })
     }
 }
 

@@ -314,7 +314,7 @@ mod tests {
             method: MethodSpec {
                 label: label.into(),
                 spec,
-                tracking: TrackingOptions { two_stage: label.ends_with("+two-stage") },
+                tracking: TrackingOptions { two_stage: label.ends_with("+two-stage"), residual: false },
             },
             slices,
             rates: rates.to_vec(),

@@ -180,7 +180,7 @@ impl<L: ExtinctionLaw, R: CellBound> AdaptiveSegments<'_, L, R> {
         } else {
             0.0
         };
-        MajorantSegment { t_min, t_max, sigma_maj, tau_max, bound: SegmentBound::Constant }
+        MajorantSegment { t_min, t_max, sigma_maj, tau_max, bound: SegmentBound::Constant, tau_min: 0.0 }
     }
 }
 

@@ -46,6 +46,7 @@ impl MajorantStructure for GlobalMajorant {
                 sigma_maj,
                 tau_max: self.tau_max,
                 bound: SegmentBound::Constant,
+                tau_min: 0.0,
             })
             .into_iter()
     }
@@ -92,7 +93,14 @@ impl MajorantStructure for GlobalAgeMajorant {
         let sigma_maj = law.bound(self.tau_max, s_offset + t_min, s_offset + t_max);
         let bound = if self.uniform { SegmentBound::AgeLawExact } else { SegmentBound::AgeLaw };
         (t_min < t_max)
-            .then_some(MajorantSegment { t_min, t_max, sigma_maj, tau_max: self.tau_max, bound })
+            .then_some(MajorantSegment {
+                t_min,
+                t_max,
+                sigma_maj,
+                tau_max: self.tau_max,
+                bound,
+                tau_min: 0.0,
+            })
             .into_iter()
     }
 

@@ -23,6 +23,8 @@ pub struct MajorantGrid {
     res: [usize; 3],
     frame: GridFrame,
     tau_max: Vec<f32>,
+    /// Per-cell min τ (empty unless built [`with_minorants`](Self::with_minorants)).
+    tau_min: Vec<f32>,
     /// The density is one constant: every lookup returns exactly its cell's τ_max.
     uniform: bool,
 }
@@ -44,8 +46,30 @@ impl MajorantGrid {
             res,
             frame: GridFrame::new(&field.bounds(), res),
             tau_max,
+            tau_min: Vec::new(),
             uniform: matches!(field.source(), DensitySource::Constant(_)),
         }
+    }
+
+    /// The grid with per-cell minima of `field` too (for residual ratio tracking).
+    pub fn with_minorants(mut self, field: &DensityField) -> Self {
+        let res = self.res;
+        let inv = Vec3::new(1.0 / res[0] as f32, 1.0 / res[1] as f32, 1.0 / res[2] as f32);
+        let slab = res[0] * res[1];
+        let mut tau_min = vec![0.0f32; slab * res[2]];
+        tau_min.par_chunks_mut(slab).enumerate().for_each(|(z, out)| {
+            for (i, v) in out.iter_mut().enumerate() {
+                let c = Vec3::new((i % res[0]) as f32, (i / res[0]) as f32, z as f32);
+                *v = field.tau_min_in(c * inv, (c + Vec3::ONE) * inv);
+            }
+        });
+        self.tau_min = tau_min;
+        self
+    }
+
+    /// Whether per-cell minima are kept.
+    pub fn has_minorants(&self) -> bool {
+        !self.tau_min.is_empty()
     }
 
     /// Cells per axis.
@@ -70,7 +94,7 @@ impl MajorantGrid {
     }
 
     fn bytes(&self) -> usize {
-        self.tau_max.len() * std::mem::size_of::<f32>()
+        (self.tau_max.len() + self.tau_min.len()) * std::mem::size_of::<f32>()
     }
 }
 
@@ -107,6 +131,7 @@ pub trait CellBound: Sync {
 pub struct GridSegments<'a, L: ExtinctionLaw, B: CellBound> {
     dda: Dda,
     tau_max: &'a [f32],
+    tau_min: &'a [f32],
     bound: &'a B,
     table: Option<&'a [f32]>,
     law: L,
@@ -128,7 +153,8 @@ impl<L: ExtinctionLaw, B: CellBound> Iterator for GridSegments<'_, L, B> {
         } else {
             0.0
         };
-        Some(MajorantSegment { t_min, t_max, sigma_maj, tau_max, bound: self.shape })
+        let tau_min = self.tau_min.get(cell).copied().unwrap_or(0.0);
+        Some(MajorantSegment { t_min, t_max, sigma_maj, tau_max, bound: self.shape, tau_min })
     }
 }
 
@@ -143,6 +169,11 @@ impl<R: CellBound> GridMajorant<R> {
     /// The underlying grid.
     pub fn grid(&self) -> &MajorantGrid {
         &self.grid
+    }
+
+    /// The structure with per-cell minima of `field` on its segments.
+    pub fn with_minorants(self, field: &DensityField) -> Self {
+        Self { grid: self.grid.with_minorants(field), ..self }
     }
 
     /// The bound rule.
@@ -169,6 +200,7 @@ impl<R: CellBound> MajorantStructure for GridMajorant<R> {
         GridSegments {
             dda: Dda::start(&self.grid.frame, ray, t_min, t_max),
             tau_max: &self.grid.tau_max,
+            tau_min: &self.grid.tau_min,
             bound: &self.rule,
             table: self.rule.table_for(law.as_law()),
             law,

@@ -66,6 +66,9 @@ pub struct MajorantSegment {
     pub tau_max: f32,
     /// What the majorant process's rate is inside the segment.
     pub bound: SegmentBound,
+    /// A τ no lookup on the segment falls below (0 where the structure keeps no minorants):
+    /// the control of residual ratio tracking.
+    pub tau_min: f32,
 }
 
 /// The shape of a segment's majorant σ̄ as a function of the age s.
@@ -260,6 +263,17 @@ impl Majorant {
                 Majorant::AdaptiveBDirect(AdaptiveGrid::new(field, spec.res, MethodBDirect, costs))
             }
         })
+    }
+
+    /// The structure with per-cell minima of `field` on its segments, for residual ratio
+    /// tracking: the uniform grids keep them; other structures report τ_min = 0 (which makes
+    /// residual tracking plain ratio tracking there).
+    pub fn with_minorants(self, field: &DensityField) -> Self {
+        match self {
+            Majorant::GridA(m) => Majorant::GridA(m.with_minorants(field)),
+            Majorant::GridBDirect(m) => Majorant::GridBDirect(m.with_minorants(field)),
+            other => other,
+        }
     }
 
     /// The structure's kind.

@@ -176,7 +176,7 @@ impl MediumSection {
 
     /// The tracking options `[medium.tracking]` asks for.
     pub fn tracking_options(&self) -> TrackingOptions {
-        TrackingOptions { two_stage: self.tracking.two_stage }
+        TrackingOptions { two_stage: self.tracking.two_stage, residual: self.tracking.residual }
     }
 
     /// The medium: field, model, first-flight convention, majorant structure, tracking.

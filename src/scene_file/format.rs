@@ -297,11 +297,14 @@ pub struct TrackingSection {
     /// Two-stage thinning of free flights (see `TrackingOptions::two_stage`).
     #[serde(default = "two_stage")]
     pub two_stage: bool,
+    /// Residual ratio tracking of shadow rays (see `TrackingOptions::residual`).
+    #[serde(default)]
+    pub residual: bool,
 }
 
 impl Default for TrackingSection {
     fn default() -> Self {
-        Self { two_stage: two_stage() }
+        Self { two_stage: two_stage(), residual: false }
     }
 }
 

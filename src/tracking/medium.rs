@@ -9,6 +9,7 @@ use crate::sampler::Sampler;
 use crate::{dispatch_field, dispatch_law, dispatch_majorant};
 
 use super::auto::{self, AutoChoice};
+use super::ratio::residual_ratio_track;
 use super::traverse::FlightSpan;
 use super::{FlightEvent, TrackStats, delta_track, ratio_track};
 
@@ -39,6 +40,10 @@ pub struct TrackingOptions {
     /// numbers, same decisions, so the same image bit for bit; fewer lookups where σ depends on
     /// the age. Shadow rays are unaffected (see [`ratio_track`] for why).
     pub two_stage: bool,
+    /// Residual ratio tracking of shadow rays (Novák et al. 2014): per cell, the control
+    /// σ(τ_min, s) is integrated in closed form and only the residual σ − σ(τ_min, s) ≥ 0 is
+    /// ratio-tracked (see [`residual_ratio_track`](super::ratio::residual_ratio_track)).
+    pub residual: bool,
 }
 
 /// Two-stage thinning is off unless asked for: with voxel grids the lookups it skips are cache
@@ -47,7 +52,7 @@ pub const DEFAULT_TWO_STAGE: bool = false;
 
 impl Default for TrackingOptions {
     fn default() -> Self {
-        Self { two_stage: DEFAULT_TWO_STAGE }
+        Self { two_stage: DEFAULT_TWO_STAGE, residual: false }
     }
 }
 
@@ -100,9 +105,15 @@ impl Medium {
         self.auto
     }
 
-    /// The same medium tracked with `tracking`.
+    /// The same medium tracked with `tracking` (residual tracking makes the structure keep
+    /// per-cell minima).
     pub fn with_tracking(self, tracking: TrackingOptions) -> Self {
-        Self { tracking, ..self }
+        let majorant = if tracking.residual && !self.tracking.residual {
+            self.majorant.with_minorants(&self.field)
+        } else {
+            self.majorant
+        };
+        Self { tracking, majorant, ..self }
     }
 
     /// The same density, model and convention over a newly built structure `spec` (for
@@ -194,6 +205,10 @@ impl Medium {
             return 1.0;
         };
         dispatch_law!(law, l => dispatch_field!(&self.field, f => dispatch_majorant!(&self.majorant, m =>
-            ratio_track(l, &f, m, &span, sampler, stats))))
+        if self.tracking.residual {
+            residual_ratio_track(l, &f, m, &span, sampler, stats)
+        } else {
+            ratio_track(l, &f, m, &span, sampler, stats)
+        })))
     }
 }

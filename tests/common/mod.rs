@@ -27,7 +27,9 @@ pub fn staged_medium(
     two_stage: bool,
 ) -> Medium {
     let spec = MajorantSpec::new(kind).with_res([5, 7, 6]);
-    Medium::new(field.clone(), model, ff, spec).unwrap().with_tracking(TrackingOptions { two_stage })
+    Medium::new(field.clone(), model, ff, spec)
+        .unwrap()
+        .with_tracking(TrackingOptions { two_stage, residual: false })
 }
 
 /// A small, contrasted octave-noise field (E = 3, K = 6) over a non-unit box.
