@@ -47,8 +47,14 @@ pub const SHADOW_COST_LIMIT: f32 = 2.0;
 /// on average and the global majorant is affordable; where it is sparse (high contrast, most
 /// cells nearly empty), even a halved grid would double the work and little is gained, since
 /// per-cell bounds are then loose within each cell anyway. Grids of method B are replaced by
-/// method A: their age bins would tighten the bound further.
+/// method A: their age bins would tighten the bound further. With residual ratio tracking the
+/// flights' own structure is kept.
 pub fn shadow_medium(medium: &Medium) -> Medium {
+    // Residual ratio tracking wants the flights' tight cells: its rate is σ̄ − σ(τ_min, s), small
+    // where τ_max and τ_min are close, and its factors stay near 1 however tight σ̄ is.
+    if medium.tracking().residual {
+        return medium.clone();
+    }
     // The flights' cells: the grid itself, or an adaptive partition's coarse cells.
     let coarse;
     let flights = match medium.majorant() {
