@@ -29,18 +29,25 @@ pub struct MajorantGrid {
     uniform: bool,
 }
 
+/// `f(lo, hi)` of every cell of a `res` grid over the unit box (box-local corners), x fastest,
+/// computed in parallel over z-slabs.
+fn per_cell(res: [usize; 3], f: impl Fn(Vec3, Vec3) -> f32 + Sync) -> Vec<f32> {
+    let inv = Vec3::new(1.0 / res[0] as f32, 1.0 / res[1] as f32, 1.0 / res[2] as f32);
+    let slab = res[0] * res[1];
+    let mut out = vec![0.0f32; slab * res[2]];
+    out.par_chunks_mut(slab).enumerate().for_each(|(z, row)| {
+        for (i, v) in row.iter_mut().enumerate() {
+            let c = Vec3::new((i % res[0]) as f32, (i / res[0]) as f32, z as f32);
+            *v = f(c * inv, (c + Vec3::ONE) * inv);
+        }
+    });
+    out
+}
+
 impl MajorantGrid {
     /// Builds the cell maxima of `field` (cells in parallel over z-slabs).
     pub fn new(field: &DensityField, res: [usize; 3]) -> Self {
-        let inv = Vec3::new(1.0 / res[0] as f32, 1.0 / res[1] as f32, 1.0 / res[2] as f32);
-        let slab = res[0] * res[1];
-        let mut tau_max = vec![0.0f32; slab * res[2]];
-        tau_max.par_chunks_mut(slab).enumerate().for_each(|(z, out)| {
-            for (i, v) in out.iter_mut().enumerate() {
-                let c = Vec3::new((i % res[0]) as f32, (i / res[0]) as f32, z as f32);
-                *v = field.tau_max_in(c * inv, (c + Vec3::ONE) * inv);
-            }
-        });
+        let tau_max = per_cell(res, |lo, hi| field.tau_max_in(lo, hi));
         Self {
             bounds: field.bounds(),
             res,
@@ -53,23 +60,8 @@ impl MajorantGrid {
 
     /// The grid with per-cell minima of `field` too (for residual ratio tracking).
     pub fn with_minorants(mut self, field: &DensityField) -> Self {
-        let res = self.res;
-        let inv = Vec3::new(1.0 / res[0] as f32, 1.0 / res[1] as f32, 1.0 / res[2] as f32);
-        let slab = res[0] * res[1];
-        let mut tau_min = vec![0.0f32; slab * res[2]];
-        tau_min.par_chunks_mut(slab).enumerate().for_each(|(z, out)| {
-            for (i, v) in out.iter_mut().enumerate() {
-                let c = Vec3::new((i % res[0]) as f32, (i / res[0]) as f32, z as f32);
-                *v = field.tau_min_in(c * inv, (c + Vec3::ONE) * inv);
-            }
-        });
-        self.tau_min = tau_min;
+        self.tau_min = per_cell(self.res, |lo, hi| field.tau_min_in(lo, hi));
         self
-    }
-
-    /// Whether per-cell minima are kept.
-    pub fn has_minorants(&self) -> bool {
-        !self.tau_min.is_empty()
     }
 
     /// Cells per axis.
