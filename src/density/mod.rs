@@ -10,9 +10,11 @@ pub mod grid;
 pub mod noise;
 pub mod octave_medium;
 pub mod vol;
+pub mod voxel_tree;
 
 pub use field::{ConstantTau, DensityField, FieldError, Lookup, NearestTau, TauField, TrilinearTau};
 pub use grid::{GridError, VoxelGrid};
 pub use noise::OctaveNoise;
 pub use octave_medium::OctaveMedium;
 pub use vol::{VolError, read_vol, write_vol};
+pub use voxel_tree::{Leaf, Tile, VoxelTree};
