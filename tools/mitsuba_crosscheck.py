@@ -12,9 +12,9 @@ extinction in 1/scene-units.
 Per-pixel, per-channel z = (kiri − mitsuba) / sqrt(2 var_kiri) (both estimates have about the
 same variance at equal spp), over the pixels that see the medium; the check fails if any |z|
 exceeds the Šidák-corrected two-sided critical value for a family-wise false-alarm rate of 1%.
-A second, informational render under the bundled sunset map shows the only known difference:
-Mitsuba filters environment texels bilinearly, Kiri looks them up nearest (so its importance
-sampling matches its lookup exactly).
+A second render under the bundled sunset map compares image means only: both filter texels
+bilinearly, but Mitsuba places texel x at u = x/W (and row y at v = y/(H−1)), Kiri at the
+texel's centre (x + ½)/W, so the two skies are shifted by half a texel.
 """
 import math
 import os
@@ -131,7 +131,7 @@ def main():
     m2 = mitsuba_render(vol, {"type": "envmap", "filename": sun}, os.path.join(work, "mitsuba-sunset.exr"))
     k2, _ = kiri_render(kiri, work, vol, f'type = "envmap"\npath = "{sun}"', os.path.join(work, "kiri-sunset.exr"))
     rel = abs(k2.mean() - m2.mean()) / m2.mean()
-    print(f"sunset envmap (informational: bilinear vs nearest texels): image means kiri {k2.mean():.5f} "
+    print(f"sunset envmap (bilinear in both, texel positions half a texel apart): image means kiri {k2.mean():.5f} "
           f"mitsuba {m2.mean():.5f} ({100 * rel:.2f}% apart)")
     failed += int(rel > 0.01)
     print(f"mitsuba-crosscheck: {3 - failed} passed, {failed} failed")

@@ -4,10 +4,10 @@
 //!
 //! A function given as `nx × ny` values is the step function that takes value `func[y·nx + x]`
 //! on cell `[x/nx, (x+1)/nx) × [y/ny, (y+1)/ny)`, and [`Distribution2D`] samples points with
-//! density proportional to it (a marginal table over rows, a conditional table per row). The
-//! environment map uses it over its texels, which is why sampling and [`Distribution2D::pdf`]
-//! pick the cell of `p` with exactly the same expression as a nearest-texel lookup, `⌊x·n⌋`
-//! clamped to `n − 1`.
+//! density proportional to it (a marginal table over rows, a conditional table per row).
+//! Sampling and [`Distribution2D::pdf`] pick the cell of `p` with the same expression, `⌊x·n⌋`
+//! clamped to `n − 1`. The environment map's filtered image ([`super::bilinear`]) uses it to
+//! pick a cell between texel centres, then places the point inside with its own density.
 //!
 //! **Why alias tables.** Next-event estimation draws one environment direction per scattering
 //! event, and a 1024 × 512 map's CDF rows (4 MiB of f64 plus guide tables) do not stay in cache:
@@ -214,6 +214,20 @@ impl<P: Copy> Distribution2D<P> {
         let y = clamp_to_bin(((row as f64 + v_row) / self.ny as f64) as f32, row, self.ny);
         let cell = &row_cells[col];
         (Sample2D { p: [x, y], pdf: cell.pdf, index: [col, row] }, cell.payload)
+    }
+
+    /// Draws a cell from `u ∈ [0, 1]²` as [`sample`](Self::sample) does, returning its index,
+    /// a fresh uniform point `[0, 1)²` inside it at full precision (what is left of `u` after
+    /// the alias choices, before any rounding to the unit square), and its payload: for callers
+    /// that place their own density inside the cell.
+    #[inline]
+    pub fn sample_cell(&self, u: [f32; 2]) -> ([usize; 2], [f32; 2], P) {
+        let (row, v_row) = draw_by(self.ny, u[1], |j| (self.rows[j].threshold, self.rows[j].alias));
+        let row_cells = &self.cells[row * self.nx..(row + 1) * self.nx];
+        let (col, v_col) =
+            draw_by(self.nx, u[0], |i| (f64::from(row_cells[i].threshold) / FIXED_ONE, row_cells[i].alias));
+        let below_one = |v: f64| (v as f32).min(1.0_f32.next_down());
+        ([col, row], [below_one(v_col), below_one(v_row)], row_cells[col].payload)
     }
 
     /// Starts loading the record that [`sample`](Self::sample)`(u)` reads first, so that a

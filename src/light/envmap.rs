@@ -20,30 +20,32 @@
 //!
 //! The format is chosen by the extension, case-insensitively ([`RgbImage::read`]).
 //!
-//! **Lookup** is nearest-texel: the map is piecewise constant over texels, and the sampling
-//! distribution is built over exactly the same texels, so [`Envmap::pdf`] is proportional to
-//! luminance inside every texel (up to the mapping's Jacobian) and [`Envmap::sample`] can return
-//! the radiance and pdf of precisely the texel its direction looks up.
+//! **Lookup** is bilinear between texel centres ([`super::bilinear`]), as Mitsuba 3 filters
+//! its environment maps: a 1024 × 512 probe seen behind a 256-pixel-wide camera no longer shows
+//! its texels as blocks. The longitude of an equirectangular map wraps across the seam; the
+//! half texel at the poles (and at an angular map's image edges) keeps the edge texel.
 //!
 //! **Mappings** from directions to image coordinates `(s, t)`, their Jacobians `dω/(ds dt)` and
 //! the texels' solid-angle factors are derived in [`super::mapping`].
 //!
-//! **Sampling.** A [`Distribution2D`] over texels with weight luminance × the mapping's
-//! solid-angle factor (sin θ at the texel centre for equirectangular maps, `sin(πr)/r` at the
-//! centre for interior texels of angular maps) picks a texel and a point uniformly in it; the
-//! point is mapped to a direction, and the density per solid angle is `pdf_st / (dω/ds dt)`.
+//! **Sampling** follows the filtered map. Every texel carries a weight, its luminance × the
+//! mapping's solid-angle factor (sin θ at the texel centre for equirectangular maps, `sin(πr)/r`
+//! at the centre for interior texels of angular maps), and the weights are interpolated like the
+//! colours; [`FilteredImage`] draws image points with density exactly that interpolated weight
+//! over its integral, `pdf_st`, and a point maps to a direction with density per solid angle
+//! `pdf_st / (dω/ds dt)`. [`Envmap::pdf`] evaluates the same interpolant at any direction, so a
+//! light sample and a path that escapes in the same direction see the same density (up to the
+//! f32 rounding of the direction ↔ image round trip, ~10⁻⁶ relative).
 //! Angular texels that straddle the rim of the disc are weighted by their solid angle inside
-//! the disc (by quadrature); a point drawn in their outside part is not a direction, and
+//! the disc (by quadrature); a point drawn outside the disc is not a direction, and
 //! [`Envmap::sample`] then returns `pdf = 0` (a failed sample). The Jacobian vanishes at the
-//! rim, so these texels weigh little and failures shrink fast with resolution: 1.3 % of the
-//! samples of a black 8 × 8 map, 0.3 % for 16 × 16 noise, ~10⁻⁶ for a 512 × 512 probe (21 % for
-//! a 1 × 1 map, the disc's complement). So an angular map's pdf integrates to 1 minus the
-//! failure rate, and every estimator that skips failed samples stays unbiased. Texels entirely
-//! outside the disc are black and never sampled. A map that is black everywhere is sampled by
-//! solid angle alone (≈ uniformly over the sphere).
+//! rim, so the rim weighs little and failures shrink fast with resolution. So an angular map's
+//! pdf integrates to 1 minus the failure rate, and every estimator that skips failed samples
+//! stays unbiased. Texels entirely outside the disc are black and have weight 0. A map that is
+//! black everywhere is sampled by solid angle alone (≈ uniformly over the sphere).
 
 use super::LightSample;
-use super::distribution::Distribution2D;
+use super::bilinear::FilteredImage;
 use super::mapping::{EnvMapping, solid_angle_factors, texel_index};
 use crate::color::{Rgb, luminance};
 use crate::image_io::{ImageError, ImageProblem, RgbImage};
@@ -110,10 +112,9 @@ pub struct Envmap {
     rotation_deg: f32,
     cos_rot: f32,
     sin_rot: f32,
-    /// The sampling distribution over texels, each cell carrying its sanitised, unscaled
-    /// texel (invalid values and texels outside an angular disc set to 0): a draw, and a
-    /// lookup of radiance and density together, read one record.
-    distribution: Distribution2D<Rgb>,
+    /// The sanitised, unscaled texels (invalid values and texels outside an angular disc set
+    /// to 0), filtered bilinearly, with the sampler that follows the filtered weights.
+    filtered: FilteredImage,
     invalid_texels: usize,
 }
 
@@ -168,7 +169,8 @@ impl Envmap {
             // angular map's outside texels).
             weights = factor;
         }
-        let distribution = Distribution2D::with_payload(&weights, width, height, texels);
+        let filtered =
+            FilteredImage::new(&texels, &weights, width, height, mapping == EnvMapping::Equirectangular);
         let (sin_rot, cos_rot) = f64::from(rotation_deg).to_radians().sin_cos();
         Ok(Self {
             mapping,
@@ -178,7 +180,7 @@ impl Envmap {
             rotation_deg,
             cos_rot: cos_rot as f32,
             sin_rot: sin_rot as f32,
-            distribution,
+            filtered,
             invalid_texels,
         })
     }
@@ -224,7 +226,7 @@ impl Envmap {
 
     /// Unscaled, sanitised texel `(x, y)` (`(0, 0)` is the top-left).
     pub fn texel(&self, x: usize, y: usize) -> Rgb {
-        *self.distribution.payload(x, y)
+        self.filtered.texel(x, y)
     }
 
     /// World direction → map direction: R_y(−rotation).
@@ -239,7 +241,8 @@ impl Envmap {
         Vec3::new(m.x * self.cos_rot + m.z * self.sin_rot, m.y, -m.x * self.sin_rot + m.z * self.cos_rot)
     }
 
-    /// The texel `[x, y]` that [`eval`](Self::eval) reads for the world direction `dir`.
+    /// The texel `[x, y]` whose area the world direction `dir` falls in (the one whose centre
+    /// [`eval`](Self::eval)'s filter weighs most).
     #[inline]
     pub fn lookup(&self, dir: Vec3) -> [usize; 2] {
         let st = self.mapping.direction_to_st(self.to_map(dir));
@@ -247,7 +250,7 @@ impl Envmap {
     }
 
     /// Radiance arriving from world direction `dir` (unit, towards the sky): scale × the
-    /// nearest texel.
+    /// bilinearly filtered map.
     #[inline]
     pub fn eval(&self, dir: Vec3) -> Rgb {
         self.eval_pdf(dir).0
@@ -259,13 +262,13 @@ impl Envmap {
     }
 
     /// [`eval`](Self::eval) and [`pdf`](Self::pdf) together — what an escaping path needs for
-    /// MIS — from one mapping and one read of the texel's record.
+    /// MIS — from one mapping and one filtered read.
     #[inline]
     pub fn eval_pdf(&self, dir: Vec3) -> (Rgb, f32) {
         let m = self.to_map(dir);
-        let st = self.mapping.direction_to_st(m);
-        let (texel, pdf_st) = self.distribution.lookup(st).unwrap_or((Rgb::ZERO, 0.0));
-        (texel * self.scale, self.solid_angle_pdf(pdf_st, m))
+        let value = self.filtered.eval(self.mapping.direction_to_st(m));
+        let pdf = self.solid_angle_pdf(value.pdf, m);
+        (value.rgb * self.scale, pdf)
     }
 
     /// pdf per solid angle from the image-space pdf at map direction `m`: pdf_st / (dω/ds dt).
@@ -284,73 +287,23 @@ impl Envmap {
     /// Starts loading the texel record that [`sample`](Self::sample)`(u)` reads first.
     #[inline]
     pub fn prefetch(&self, u: [f32; 2]) {
-        self.distribution.prefetch(u);
+        self.filtered.prefetch(u);
     }
 
-    /// Samples a direction with density ∝ luminance (per solid angle, up to the nearest-texel
-    /// structure) from `u ∈ [0, 1)²`. `radiance` and `pdf` are bit for bit those of
-    /// [`eval`](Self::eval) and [`pdf`](Self::pdf) at the returned `wi`; `pdf == 0` marks a
-    /// failed sample (see the module docs), whose `wi` is an arbitrary unit vector and
-    /// `radiance` 0.
+    /// Samples a direction with density ∝ the filtered luminance × solid angle from
+    /// `u ∈ [0, 1)²`. `radiance` and `pdf` are the filtered map's at the drawn image point,
+    /// which [`eval`](Self::eval) and [`pdf`](Self::pdf) reproduce at the returned `wi` up to the
+    /// rounding of the round trip; `pdf == 0` marks a failed sample (see the module docs), whose
+    /// `wi` is an arbitrary unit vector and `radiance` 0.
+    #[inline]
     pub fn sample(&self, u: [f32; 2]) -> LightSample {
-        let (sample, texel) = self.distribution.sample(u);
-        let [x, y] = sample.index;
-        let centre = [(x as f32 + 0.5) / self.width as f32, (y as f32 + 0.5) / self.height as f32];
-        // Rounding in the mapping can carry a point drawn next to a texel edge into the
-        // neighbouring texel, whose radiance and pdf differ (it may be black, with pdf 0). Then
-        // nudge the point towards its texel's centre until the returned direction looks up the
-        // texel that was drawn. This is needed for about one sample in a million and moves it
-        // by at most 5 % of a texel, within its texel: the distribution is unchanged.
-        for nudge in [0.0, 1e-3, 1e-2, 0.1] {
-            let st = [0, 1].map(|k| sample.p[k] + (centre[k] - sample.p[k]) * nudge);
-            let Some(m) = self.mapping.st_to_direction(st) else {
-                return LightSample { wi: Vec3::Y, radiance: Rgb::ZERO, pdf: 0.0 };
-            };
-            let wi = self.to_world(m).normalize();
-            // What `eval(wi)` and `pdf(wi)` compute, reusing the drawn texel's image-space pdf
-            // (the same expression as `Distribution2D::pdf` for that texel).
-            let m_back = self.to_map(wi);
-            if (nudge == 0.0 && self.round_trip_is_safe(st, sample.index))
-                || self.lookup_map(m_back) == sample.index
-            {
-                let pdf = self.solid_angle_pdf(sample.pdf, m_back);
-                let radiance = if pdf > 0.0 { texel * self.scale } else { Rgb::ZERO };
-                return LightSample { wi, radiance, pdf };
-            }
-        }
-        // Not reached in practice; stay consistent with eval/pdf anyway.
-        let wi = self.mapping.st_to_direction(sample.p).map_or(Vec3::Y, |m| self.to_world(m).normalize());
-        let pdf = self.pdf(wi);
-        LightSample { wi, radiance: if pdf > 0.0 { self.eval(wi) } else { Rgb::ZERO }, pdf }
-    }
-}
-
-impl Envmap {
-    /// Texel of a map-space direction, as [`lookup`](Self::lookup) computes it.
-    #[inline]
-    fn lookup_map(&self, m: Vec3) -> [usize; 2] {
-        let st = self.mapping.direction_to_st(m);
-        [texel_index(st[0], self.width), texel_index(st[1], self.height)]
-    }
-
-    /// Whether the point `st`, drawn in texel `index` of an equirectangular map, is so far from
-    /// the texel's edges and from the poles that mapping it to a direction and back cannot
-    /// leave the texel — so [`sample`](Self::sample) may skip the check (an `atan2` and an
-    /// `acos`). The round trip (sin/cos, rotation, normalisation, rotation back, atan2, acos)
-    /// moves s by ≲ 10⁻⁷/sin θ and t by ≲ 2·10⁻⁷/(π sin θ) in f32; away from the poles
-    /// (t ∈ [0.02, 0.98], sin θ ≥ 0.06) that is < 2·10⁻⁶, and the margin is 2·10⁻⁵ — ten
-    /// times more. Angular maps always check.
-    #[inline]
-    fn round_trip_is_safe(&self, st: [f32; 2], index: [usize; 2]) -> bool {
-        const MARGIN: f32 = 2e-5;
-        if self.mapping != EnvMapping::Equirectangular || !(0.02..=0.98).contains(&st[1]) {
-            return false;
-        }
-        let inside = |x: f32, i: usize, n: usize| {
-            let (lo, hi) = (i as f32 / n as f32, (i + 1) as f32 / n as f32);
-            x - lo >= MARGIN && hi - x >= MARGIN
+        let drawn = self.filtered.sample(u);
+        let Some(m) = self.mapping.st_to_direction(drawn.st) else {
+            return LightSample { wi: Vec3::Y, radiance: Rgb::ZERO, pdf: 0.0 };
         };
-        inside(st[0], index[0], self.width) && inside(st[1], index[1], self.height)
+        let pdf = self.solid_angle_pdf(drawn.value.pdf, m);
+        let radiance = if pdf > 0.0 { drawn.value.rgb * self.scale } else { Rgb::ZERO };
+        LightSample { wi: self.to_world(m).normalize(), radiance, pdf }
     }
 }
 
@@ -365,36 +318,6 @@ mod tests {
 
     fn map(img: RgbImage, mapping: EnvMapping, rotation_deg: f32) -> Envmap {
         Envmap::new(img, mapping, 1.0, rotation_deg).unwrap()
-    }
-
-    /// The shortcut in `sample`: wherever `round_trip_is_safe` holds, the full round trip
-    /// st → direction → st lands in the same texel — checked at 2·10⁶ random points of maps
-    /// from 64 × 32 to 8192 × 4096 under several rotations (the shortcut must never differ
-    /// from the check it skips, or sample's radiance and pdf would not be eval's and pdf's).
-    #[test]
-    fn round_trip_shortcut_is_exact() {
-        let mut s = Sampler::new(21, 0, 0);
-        let mut safe = 0usize;
-        for (w, h) in [(64, 32), (1024, 512), (8192, 4096)] {
-            for rot in [0.0, 37.0, 160.0, 271.5] {
-                let env = map(image(1, 1, |_, _| Rgb::ONE), EnvMapping::Equirectangular, rot);
-                // The shortcut depends only on the mapping, rotation and resolution: check it
-                // on a map with the resolution's texel grid.
-                let env = Envmap { width: w, height: h, ..env };
-                for _ in 0..2_000_000 / 12 {
-                    let st = s.next_2d();
-                    let index = [texel_index(st[0], w), texel_index(st[1], h)];
-                    if !env.round_trip_is_safe(st, index) {
-                        continue;
-                    }
-                    safe += 1;
-                    let m = env.mapping.st_to_direction(st).unwrap();
-                    let wi = env.to_world(m).normalize();
-                    assert_eq!(env.lookup_map(env.to_map(wi)), index, "{w}x{h} rot {rot}: {st:?}");
-                }
-            }
-        }
-        assert!(safe > 1_000_000, "{safe}");
     }
 
     #[test]
@@ -413,14 +336,18 @@ mod tests {
         );
         assert_eq!(env.lookup(Vec3::Y)[1], 0, "+Y is the top row");
         assert_eq!(env.lookup(Vec3::NEG_Y)[1], 2, "−Y is the bottom row");
-        assert_eq!(env.eval(Vec3::X), Rgb::new(1.0, 1.0, 1.0));
-        // Left half red, right half green.
+        // +X is s = 1/4, a quarter texel left of texel 1's centre (s = 0.3): the filter mixes
+        // texels 0 and 1 as 1/4 : 3/4.
+        assert_eq!(env.eval(Vec3::X), Rgb::new(0.75, 1.0, 1.0));
+        // Left half red, right half green: pure at the texel centres, mixed at the seam.
         let rg =
             map(image(2, 1, |x, _| if x == 0 { Rgb::X } else { Rgb::Y }), EnvMapping::Equirectangular, 0.0);
         assert_eq!(rg.eval(Vec3::X), Rgb::X);
-        assert_eq!(rg.eval(Vec3::new(0.01, 0.0, -1.0).normalize()), Rgb::X);
         assert_eq!(rg.eval(Vec3::NEG_X), Rgb::Y);
-        assert_eq!(rg.eval(Vec3::new(-0.01, 0.0, -1.0).normalize()), Rgb::Y);
+        let seam = rg.eval(Vec3::NEG_Z);
+        assert!((seam - Rgb::new(0.5, 0.5, 0.0)).abs().max_element() < 1e-6, "{seam:?}");
+        let past = rg.eval(Vec3::new(-0.01, 0.0, -1.0).normalize());
+        assert!(past.y > past.x && past.x > 0.49, "just left of −Z, across the seam: {past:?}");
         // Scale multiplies.
         let scaled =
             Envmap::new(image(2, 1, |_, _| Rgb::ONE), EnvMapping::Equirectangular, 2.5, 0.0).unwrap();
@@ -486,10 +413,12 @@ mod tests {
                 .filter(|_| {
                     let m = sample_uniform_sphere(s.next_2d());
                     let d = rotate_y(m.as_dvec3(), f64::from(deg)).as_vec3();
-                    rot.eval(d) == base.eval(m)
+                    (rot.eval(d) - base.eval(m)).abs().max_element() <= 1e-4 * 16.0
                 })
                 .count();
-            // Directions within rounding of a texel edge may differ.
+            // The filtered map is continuous, so the rotation's rounding moves the value by
+            // ~10⁻⁶ of its range; only an angular map's rim (where +Z spans the whole circle)
+            // may differ more.
             assert!(same >= n - 10, "{mapping:?}: {same} of {n}");
         }
     }

@@ -33,7 +33,8 @@ fn map(img: RgbImage, mapping: EnvMapping, rotation_deg: f32) -> Envmap {
 
 /// A χ² grid in the map's image space: `cols × rows` cells over `(s, t) ∈ [0, 1)²`, each a
 /// block of whole texels or a texel split evenly, so that the pdf is smooth inside every
-/// (cell ∩ texel) and the expected counts can be integrated exactly. For an
+/// (cell ∩ half texel) — the filter's kinks run through the texel centres — and the expected
+/// counts can be integrated exactly. For an
 /// equirectangular map this *is* a (θ, φ) grid in the map frame (θ = πt, φ = 2πs); for an
 /// angular map it is a grid on the probe image.
 struct ImageGrid {
@@ -64,13 +65,18 @@ impl ImageGrid {
     }
 }
 
-/// ∫ `env.pdf` dω over every cell of `grid`: Gauss–Legendre (5 × 5) on every rectangle
-/// cell ∩ texel with the reference mapping and Jacobian; angular texels that straddle the
-/// rim (where the integrand jumps to 0) by the midpoint rule on a fine sub-grid instead.
+/// ∫ `env.pdf` dω over every cell of `grid`: Gauss–Legendre (5 × 5, exact for the bilinear
+/// image-space density) on every rectangle cell ∩ half texel with the reference mapping and
+/// Jacobian; angular texels that straddle the rim (where the integrand jumps to 0) by the
+/// midpoint rule on a fine sub-grid instead.
 fn image_cell_probabilities(env: &Envmap, grid: &ImageGrid) -> Vec<f64> {
     let [w, h] = env.size();
-    // Rectangles: the common refinement of the texel and cell grids.
-    let (nx, ny) = (w.max(grid.cols), h.max(grid.rows));
+    // Rectangles: the common refinement of the half-texel and cell grids.
+    let lcm = |a: usize, b: usize| {
+        let gcd = (1..=a.min(b)).rev().find(|&d| a.is_multiple_of(d) && b.is_multiple_of(d)).unwrap_or(1);
+        a / gcd * b
+    };
+    let (nx, ny) = (lcm(2 * w, grid.cols), lcm(2 * h, grid.rows));
     let rot = f64::from(env.rotation_deg());
     let mut probs = vec![0.0; grid.cells()];
     for b in 0..ny {
@@ -253,18 +259,32 @@ fn chi2_world_grid() {
     fam.finish();
 }
 
+/// A map with one bright texel is sampled only where the filter spreads it: within one texel
+/// of its centre (across the seam of an equirectangular map), never where it is black.
 #[test]
 fn hot_texel_is_the_only_one_sampled() {
     for (name, env) in test_maps().iter().filter(|(n, _)| n.contains("hot")) {
-        let hot = (0..env.size()[1])
-            .flat_map(|y| (0..env.size()[0]).map(move |x| [x, y]))
+        let [w, h] = env.size();
+        let [x, y] = (0..h)
+            .flat_map(|y| (0..w).map(move |x| [x, y]))
             .find(|&[x, y]| env.texel(x, y) != Rgb::ZERO)
             .unwrap();
+        let centre = [(x as f64 + 0.5) / w as f64, (y as f64 + 0.5) / h as f64];
         let mut s = Sampler::new(9, 0, 0);
         for _ in 0..100_000 {
             let smp = env.sample(s.next_2d());
             if smp.pdf > 0.0 {
-                assert_eq!(env.lookup(smp.wi), hot, "{name}");
+                let m = rotate_y(smp.wi.as_dvec3(), -f64::from(env.rotation_deg()));
+                let st = reference_st(env.mapping(), m);
+                let mut ds = (st[0] - centre[0]).abs();
+                if env.mapping() == EnvMapping::Equirectangular {
+                    ds = ds.min(1.0 - ds);
+                }
+                let dt = (st[1] - centre[1]).abs();
+                assert!(
+                    ds <= 1.0001 / w as f64 && dt <= 1.0001 / h as f64,
+                    "{name}: {st:?} far from {centre:?}"
+                );
                 assert!(smp.radiance != Rgb::ZERO, "{name}");
             }
         }
@@ -280,8 +300,18 @@ fn sample_radiance_and_pdf_equal_eval_and_pdf() {
             assert!((smp.wi.length() - 1.0).abs() < 1e-5, "{name}");
             assert!(smp.pdf.is_finite() && smp.pdf >= 0.0, "{name}");
             if smp.pdf > 0.0 {
-                assert_eq!(smp.radiance, env.eval(smp.wi), "{name}");
-                assert_eq!(smp.pdf, env.pdf(smp.wi), "{name}");
+                // The same filtered function, evaluated after the round trip image point →
+                // direction → image point in f32: equal up to that rounding.
+                // (Relative to the brightest channel: a faint channel beside a bright one can
+                // move more in relative terms.)
+                let (radiance, pdf) = env.eval_pdf(smp.wi);
+                assert!((smp.pdf - pdf).abs() <= 1e-3 * smp.pdf.max(pdf), "{name}: pdf {} vs {pdf}", smp.pdf);
+                let scale = smp.radiance.max_element().max(radiance.max_element());
+                assert!(
+                    (smp.radiance - radiance).abs().max_element() <= 1e-3 * scale,
+                    "{name}: {:?} vs {radiance:?}",
+                    smp.radiance
+                );
             } else {
                 assert_eq!(smp.radiance, Rgb::ZERO, "{name}");
             }

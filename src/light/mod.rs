@@ -16,6 +16,7 @@
 //! direction the light cannot produce, such as the exact pole of an equirectangular map or a
 //! point outside an angular map's disc); the caller must skip it, not divide by it.
 
+pub mod bilinear;
 pub mod distribution;
 pub mod envmap;
 #[cfg(test)]
