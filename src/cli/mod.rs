@@ -4,6 +4,7 @@
 pub mod args;
 pub mod bench_flights;
 pub mod experiment;
+pub mod info;
 pub mod render;
 pub mod sample_free_paths;
 
@@ -31,6 +32,8 @@ pub enum Command {
     SampleFreePaths(sample_free_paths::SampleFreePathsArgs),
     /// Measure free-flight throughput of every majorant structure side by side.
     BenchFlights(bench_flights::BenchFlightsArgs),
+    /// Describe a volume file (.vdb or .vol): grids, codec, voxels, bounds, values, memory.
+    Info(info::InfoArgs),
 }
 
 /// Parses the process arguments and runs the subcommand; errors are printed, never panicked.
@@ -41,6 +44,7 @@ pub fn run() -> ExitCode {
         Command::SampleFreePaths(args) => sample_free_paths::run(args),
         Command::Experiment(args) => experiment::run(args),
         Command::BenchFlights(args) => bench_flights::run(args),
+        Command::Info(args) => info::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

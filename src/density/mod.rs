@@ -9,6 +9,7 @@ pub mod field;
 pub mod grid;
 pub mod noise;
 pub mod octave_medium;
+pub mod vdb;
 pub mod vol;
 pub mod voxel_tree;
 
