@@ -11,6 +11,7 @@
 //! - `memory`: structure storage against the density grid's, and large grids.
 //! - `render`: white furnace, integrator and structure agreement per pixel, determinism.
 //! - `cli`: the real `kiri` binary, on good and bad input.
+//! - `vdb`: the OpenVDB reader against files OpenVDB wrote, codecs, bad and broken files.
 //! - `architecture`: modules use only their own and lower layers of `src/lib.rs`'s list.
 
 mod architecture;
@@ -23,3 +24,4 @@ mod majorant_properties;
 mod memory;
 mod render;
 mod transmittance;
+mod vdb;

@@ -10,7 +10,7 @@ with OpenVDB's own writer and the requested compression flags.
 For every FILE.vdb it writes FILE.expected.txt, read back through OpenVDB's Python accessor
 (never computed from the values this script put in), one record a line:
 
-    grid NAME TYPE HALF                 a grid of the file, in file order
+    grid NAME TYPE HALF                 a grid of the file (sorted by name, as OpenVDB lists them)
     background V
     active_voxels N
     leaves N
