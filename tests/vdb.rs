@@ -347,21 +347,21 @@ fn bad_headers_and_absurd_sizes_are_errors_naming_the_field() {
 fn truncated_and_bit_flipped_fixtures_never_panic() {
     // Truncation at any offset must fail (the descriptors' offsets and every field are
     // checked); a flipped bit may still be a valid file (a value changed), but never a panic.
+    // In memory: the binary's handling of broken files is checked below.
     let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
-    for name in ["small_zip_f32", "small_blosc_f16", "small_mask_f32", "sparse_tiles", "multi"] {
-        let bytes = std::fs::read(fixture(name)).unwrap();
-        let offsets: Vec<usize> = (0..bytes.len()).filter(|&n| n < 600 || n % 61 == 0).collect();
-        for &n in &offsets {
-            let path = write_tmp("cut.vdb", &bytes[..n]);
-            assert!(vdb::list_grids(&path).is_err(), "{name} cut at {n} was accepted");
+    for name in ["small_zip_f32", "small_blosc_f16", "small_mask_f32", "small_none_f16", "sparse_tiles", "multi"] {
+        let path = fixture(name);
+        let bytes = std::fs::read(&path).unwrap();
+        for n in (0..bytes.len()).filter(|&n| n < 2000 || n % 7 == 0) {
+            let e = vdb::list_grids_from_bytes(&bytes[..n], &path).expect_err(&format!("{name} cut at {n}"));
+            assert!(e.to_string().contains(&format!("{name}.vdb")), "{e}");
         }
-        for _ in 0..300 {
+        for _ in 0..2000 {
             let mut flipped = bytes.clone();
             let at = rng.random_range(0..bytes.len());
             flipped[at] ^= 1 << rng.random_range(0..8);
-            let path = write_tmp("flip.vdb", &flipped);
-            let _ = vdb::list_grids(&path);
-            let _ = vdb::read_grid(&path, "density");
+            let _ = vdb::list_grids_from_bytes(&flipped, &path);
+            let _ = vdb::read_grid_from_bytes(&flipped, &path, "density");
         }
     }
 }

@@ -94,7 +94,18 @@ pub struct TreeSummary {
 /// Reads the float grid named `name` (`density` by default in Kiri's scenes).
 pub fn read_grid(path: &Path, name: &str) -> Result<VoxelTree, VdbError> {
     let bytes = std::fs::read(path).map_err(|source| VdbError::Io { path: path.into(), source })?;
-    let file = parse_file(&bytes).map_err(|m| m.into_error(path, None))?;
+    read_grid_from_bytes(&bytes, path, name)
+}
+
+/// Lists every grid of the file; float grids are read in full to count and bound them.
+pub fn list_grids(path: &Path) -> Result<Vec<GridInfo>, VdbError> {
+    let bytes = std::fs::read(path).map_err(|source| VdbError::Io { path: path.into(), source })?;
+    list_grids_from_bytes(&bytes, path)
+}
+
+/// [`read_grid`] on a file already in memory; `path` only names it in errors.
+pub fn read_grid_from_bytes(bytes: &[u8], path: &Path, name: &str) -> Result<VoxelTree, VdbError> {
+    let file = parse_file(bytes).map_err(|m| m.into_error(path, None))?;
     let Some(grid) = file.grids.iter().find(|g| g.name == name) else {
         return Err(VdbError::GridNotFound {
             path: path.into(),
@@ -102,17 +113,16 @@ pub fn read_grid(path: &Path, name: &str) -> Result<VoxelTree, VdbError> {
             available: file.grids.iter().map(|g| format!("'{}' ({})", g.name, g.tree_type)).collect(),
         });
     };
-    let (tree, _) = read_contents(&bytes, &file, grid).map_err(|e| e.into_error(path, &grid.name))?;
+    let (tree, _) = read_contents(bytes, grid).map_err(|e| e.into_error(path, &grid.name))?;
     Ok(tree)
 }
 
-/// Lists every grid of the file; float grids are read in full to count and bound them.
-pub fn list_grids(path: &Path) -> Result<Vec<GridInfo>, VdbError> {
-    let bytes = std::fs::read(path).map_err(|source| VdbError::Io { path: path.into(), source })?;
-    let file = parse_file(&bytes).map_err(|m| m.into_error(path, None))?;
+/// [`list_grids`] on a file already in memory; `path` only names it in errors.
+pub fn list_grids_from_bytes(bytes: &[u8], path: &Path) -> Result<Vec<GridInfo>, VdbError> {
+    let file = parse_file(bytes).map_err(|m| m.into_error(path, None))?;
     let mut infos = Vec::with_capacity(file.grids.len());
     for grid in &file.grids {
-        let contents = match read_contents(&bytes, &file, grid) {
+        let contents = match read_contents(bytes, grid) {
             Ok((tree, summary)) => Some(summarize(&tree, summary, &grid.transform)),
             Err(ContentError::Unsupported(_)) => None,
             Err(e @ ContentError::Malformed(_)) => return Err(e.into_error(path, &grid.name)),
@@ -276,8 +286,7 @@ impl ContentError {
 }
 
 /// Reads a grid's tree, when it is a float tree of its own.
-fn read_contents(bytes: &[u8], file: &ParsedFile, grid: &GridHeader) -> Result<(VoxelTree, Extra), ContentError> {
-    let _ = file;
+fn read_contents(bytes: &[u8], grid: &GridHeader) -> Result<(VoxelTree, Extra), ContentError> {
     if let Some(parent) = &grid.instance_of {
         return Err(ContentError::Unsupported(format!(
             "an instance sharing the tree of grid '{parent}' (instanced grids are not supported; read '{parent}')"
