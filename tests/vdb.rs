@@ -78,7 +78,12 @@ fn expected(name: &str) -> Vec<Expected> {
         let real = |i: usize| f[i].parse::<f64>().unwrap();
         let ivec = |i: usize| IVec3::new(int(i), int(i + 1), int(i + 2));
         if f[0] == "grid" {
-            grids.push(Expected { name: f[1].into(), tree_type: f[2].into(), half: f[3] == "1", ..Default::default() });
+            grids.push(Expected {
+                name: f[1].into(),
+                tree_type: f[2].into(),
+                half: f[3] == "1",
+                ..Default::default()
+            });
             continue;
         }
         let g = grids.last_mut().expect("a grid line comes first");
@@ -117,7 +122,9 @@ impl<'a> Probe<'a> {
             let offset = (d.x * 64 + d.y * 8 + d.z) as usize;
             return (leaf.values[offset], leaf.is_active(offset));
         }
-        let inside = |t: &&kiri::density::Tile| (p - t.origin).cmpge(IVec3::ZERO).all() && (p - t.origin).cmplt(IVec3::splat(t.size)).all();
+        let inside = |t: &&kiri::density::Tile| {
+            (p - t.origin).cmpge(IVec3::ZERO).all() && (p - t.origin).cmplt(IVec3::splat(t.size)).all()
+        };
         match self.tree.tiles.iter().find(inside) {
             Some(t) => (t.value, t.active),
             None => (self.tree.background, false),
@@ -175,7 +182,10 @@ fn every_grid_matches_what_openvdb_reads_back() {
         assert_eq!(infos.len(), want.len(), "{file}");
         // OpenVDB lists grids sorted by name; the file keeps the order they were written in.
         for want in &want {
-            let info = infos.iter().find(|i| i.name == want.name).unwrap_or_else(|| panic!("{file}: no grid {}", want.name));
+            let info = infos
+                .iter()
+                .find(|i| i.name == want.name)
+                .unwrap_or_else(|| panic!("{file}: no grid {}", want.name));
             if want.name == "density_instance" {
                 assert_eq!(info.instance_of.as_deref(), Some("density"));
                 continue;
@@ -256,7 +266,9 @@ fn grids_are_selected_by_name_and_the_world_box_follows_the_map() {
     match vdb::read_grid(&multi, "smoke") {
         Err(e @ VdbError::GridNotFound { .. }) => {
             let msg = e.to_string();
-            for name in ["'smoke'", "'temperature'", "'density'", "'velocity' (Tree_vec3s_5_4_3)", "multi.vdb"] {
+            for name in
+                ["'smoke'", "'temperature'", "'density'", "'velocity' (Tree_vec3s_5_4_3)", "multi.vdb"]
+            {
                 assert!(msg.contains(name), "{msg}");
             }
         }
@@ -349,7 +361,9 @@ fn truncated_and_bit_flipped_fixtures_never_panic() {
     // checked); a flipped bit may still be a valid file (a value changed), but never a panic.
     // In memory: the binary's handling of broken files is checked below.
     let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
-    for name in ["small_zip_f32", "small_blosc_f16", "small_mask_f32", "small_none_f16", "sparse_tiles", "multi"] {
+    for name in
+        ["small_zip_f32", "small_blosc_f16", "small_mask_f32", "small_none_f16", "sparse_tiles", "multi"]
+    {
         let path = fixture(name);
         let bytes = std::fs::read(&path).unwrap();
         for n in (0..bytes.len()).filter(|&n| n < 2000 || n % 7 == 0) {

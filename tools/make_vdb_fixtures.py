@@ -2,6 +2,10 @@
 """Writes the small .vdb files Kiri's OpenVDB reader is tested on, and what OpenVDB says is in them.
 
     /usr/bin/python3 tools/make_vdb_fixtures.py OUT_DIR
+    /usr/bin/python3 tools/make_vdb_fixtures.py --bench OUT_DIR
+
+The second form writes, instead of the test fixtures, a few-million-voxel grid for measuring
+Kiri's load rate (`kiri info FILE --bench`) with each codec: bench_{none,zip,blosc}.vdb.
 
 Needs Debian's python3-openvdb (module ``pyopenvdb``), and for the codecs Python cannot choose,
 libopenvdb-dev, libboost-dev and g++: tools/vdb_rewrite.cpp is compiled and rewrites a file
@@ -223,7 +227,30 @@ def build_rewriter(tmp):
     return exe
 
 
+def write_bench(out_dir):
+    """A 192^3 fog (about 7 M active voxels) of smooth noise-like values, 32-bit, three codecs."""
+    import numpy as np
+    n = 192
+    i, j, k = np.meshgrid(*(np.arange(n, dtype=np.float32),) * 3, indexing="ij")
+    values = 0.5 + 0.2 * np.sin(0.11 * i) * np.cos(0.07 * j) + 0.1 * np.sin(0.05 * k + 0.3 * i)
+    values += 0.01 * np.random.default_rng(1).random(values.shape, dtype=np.float32)
+    grid = vdb.FloatGrid(0.0)
+    grid.name = "density"
+    grid.copyFromArray(values.astype(np.float32))
+    os.makedirs(out_dir, exist_ok=True)
+    src = os.path.join(out_dir, "bench_blosc.vdb")
+    vdb.write(src, [grid])
+    with tempfile.TemporaryDirectory() as tmp:
+        rewrite = build_rewriter(tmp)
+        for name, flags in [("none", MASK), ("zip", ZIP | MASK)]:
+            subprocess.run([rewrite, src, os.path.join(out_dir, f"bench_{name}.vdb"), str(flags)], check=True)
+    print(f"wrote bench_{{none,zip,blosc}}.vdb ({grid.activeVoxelCount()} active voxels) into {out_dir}")
+
+
 def main():
+    if len(sys.argv) == 3 and sys.argv[1] == "--bench":
+        write_bench(sys.argv[2])
+        return
     if len(sys.argv) != 2:
         sys.exit(__doc__)
     out_dir = sys.argv[1]

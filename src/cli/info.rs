@@ -81,7 +81,10 @@ fn print_grid(g: &GridInfo) {
     println!("  background  {}", c.background);
     println!("  active      {} voxels", c.active_voxels);
     println!("  leaves      {}", c.leaves);
-    println!("  tiles       {} root (4096^3), {} of 128^3, {} of 8^3", c.tiles.root, c.tiles.upper, c.tiles.lower);
+    println!(
+        "  tiles       {} root (4096^3), {} of 128^3, {} of 8^3",
+        c.tiles.root, c.tiles.upper, c.tiles.lower
+    );
     match (c.index_bounds, c.world_bounds) {
         (Some((lo, hi)), Some((wlo, whi))) => {
             println!("  index box   [{}, {}, {}] .. [{}, {}, {}]", lo.x, lo.y, lo.z, hi.x, hi.y, hi.z);
@@ -92,11 +95,18 @@ fn print_grid(g: &GridInfo) {
     if let Some((lo, hi)) = c.value_range {
         println!("  value range [{lo}, {hi}] (active voxels)");
     }
-    let cases: Vec<String> =
-        c.node_cases.iter().zip(NODE_CASES).filter(|(n, _)| **n > 0).map(|(n, name)| format!("{name} x{n}")).collect();
+    let cases: Vec<String> = c
+        .node_cases
+        .iter()
+        .zip(NODE_CASES)
+        .filter(|(n, _)| **n > 0)
+        .map(|(n, name)| format!("{name} x{n}"))
+        .collect();
     println!("  node values {}", cases.join(", "));
     let bytes = sparse_bytes_estimate(c.leaves, c.tiles.root + c.tiles.upper + c.tiles.lower);
-    println!("  memory      ~{bytes} bytes (estimate: leaves and tiles as read; sparse storage not yet wired)");
+    println!(
+        "  memory      ~{bytes} bytes (estimate: leaves and tiles as read; sparse storage not yet wired)"
+    );
 }
 
 /// Memory of the grid in Kiri, estimated from the leaf and tile counts as the [`VoxelTree`]
@@ -113,25 +123,37 @@ fn bench(path: &Path, grid: &str, repeats: u32) -> Result<()> {
     if repeats == 0 {
         bail!("--repeats must be positive");
     }
-    let file_bytes = std::fs::metadata(path).with_context(|| format!("cannot stat {}", path.display()))?.len();
-    let mut best = f64::INFINITY;
+    // Best of `repeats` for the whole read and, separately, for its two parts: reading the
+    // bytes (from the page cache after the first time) and decoding them.
+    let (mut whole, mut load, mut decode) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
     let mut tree: Option<VoxelTree> = None;
     for _ in 0..repeats {
         let start = Instant::now();
-        let t = vdb::read_grid(path, grid)?;
-        best = best.min(start.elapsed().as_secs_f64());
-        tree = Some(t);
+        tree = Some(vdb::read_grid(path, grid)?);
+        whole = whole.min(start.elapsed().as_secs_f64());
+        let start = Instant::now();
+        let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+        load = load.min(start.elapsed().as_secs_f64());
+        let start = Instant::now();
+        vdb::read_grid_from_bytes(&bytes, path, grid)?;
+        decode = decode.min(start.elapsed().as_secs_f64());
     }
     let tree = tree.expect("repeats > 0");
-    let leaf_voxels = tree.leaves.len() as u64 * 512;
-    let active = tree.active_voxel_count();
+    let file_mb = std::fs::metadata(path)?.len() as f64 / 1e6;
+    let active = tree.active_voxel_count() as f64;
+    let leaf_voxels = (tree.leaves.len() * 512) as f64;
     println!(
-        "bench read_grid('{grid}'): best of {repeats} = {:.1} ms; {:.1} M leaf voxels/s, {:.1} M active voxels/s, {:.0} MB/s of file ({} threads)",
-        best * 1e3,
-        leaf_voxels as f64 / best / 1e6,
-        active as f64 / best / 1e6,
-        file_bytes as f64 / best / 1e6,
-        rayon::current_num_threads()
+        "bench read_grid('{grid}'), best of {repeats}, {} threads: {:.1} ms = {:.1} M active voxels/s \
+         ({:.1} M leaf voxels/s, {:.0} MB/s of file); of which reading the file {:.1} ms, decoding {:.1} ms \
+         ({:.1} M leaf voxels/s)",
+        rayon::current_num_threads(),
+        whole * 1e3,
+        active / whole / 1e6,
+        leaf_voxels / whole / 1e6,
+        file_mb / whole,
+        load * 1e3,
+        decode * 1e3,
+        leaf_voxels / decode / 1e6,
     );
     Ok(())
 }

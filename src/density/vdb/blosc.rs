@@ -20,8 +20,8 @@ const DONT_SPLIT: u8 = 0x10;
 const MAX_SPLITS: usize = 16;
 const MIN_BUFFERSIZE: usize = 128;
 
-/// Decompresses `src` into exactly `out.len()` bytes.
-pub(crate) fn decompress_exact(src: &[u8], out: &mut [u8]) -> Result<(), String> {
+/// Decompresses `src` into exactly `out.len()` bytes; `scratch` holds shuffled blocks.
+pub(crate) fn decompress_exact(src: &[u8], out: &mut [u8], scratch: &mut Vec<u8>) -> Result<(), String> {
     if src.len() < HEADER_BYTES {
         return Err(format!("Blosc chunk of {} bytes is shorter than its 16-byte header", src.len()));
     }
@@ -59,7 +59,7 @@ pub(crate) fn decompress_exact(src: &[u8], out: &mut [u8]) -> Result<(), String>
     if HEADER_BYTES + 4 * nblocks > cbytes {
         return Err(format!("Blosc chunk too short for its {nblocks} block offsets"));
     }
-    let mut scratch = vec![0u8; blocksize.min(nbytes)];
+    scratch.resize(blocksize.min(nbytes), 0);
     for (j, dest) in out.chunks_mut(blocksize).enumerate() {
         let start = word(HEADER_BYTES + 4 * j);
         let leftover = dest.len() < blocksize;
@@ -98,7 +98,13 @@ impl Codec {
     }
 }
 
-fn decode_block(src: &[u8], start: usize, nsplits: usize, codec: Codec, dest: &mut [u8]) -> Result<(), String> {
+fn decode_block(
+    src: &[u8],
+    start: usize,
+    nsplits: usize,
+    codec: Codec,
+    dest: &mut [u8],
+) -> Result<(), String> {
     let neblock = dest.len() / nsplits;
     if neblock * nsplits != dest.len() {
         return Err("Blosc block does not divide into its streams".into());
@@ -116,7 +122,8 @@ fn decode_block(src: &[u8], start: usize, nsplits: usize, codec: Codec, dest: &m
             continue;
         }
         let produced = match codec {
-            Codec::Lz4 => lz4_flex::block::decompress_into(data, stream).map_err(|e| format!("corrupt LZ4 stream: {e}"))?,
+            Codec::Lz4 => lz4_flex::block::decompress_into(data, stream)
+                .map_err(|e| format!("corrupt LZ4 stream: {e}"))?,
             Codec::Zlib => {
                 let mut z = flate2::Decompress::new(true);
                 z.decompress(data, stream, flate2::FlushDecompress::Finish)
@@ -177,14 +184,15 @@ mod tests {
         src.extend(20u32.to_le_bytes());
         src.extend(body);
         let mut out = vec![0u8; 1024];
-        decompress_exact(&src, &mut out).unwrap();
+        let s = &mut Vec::new();
+        decompress_exact(&src, &mut out, s).unwrap();
         assert_eq!(out, plain);
         // Claims of another size, a truncated buffer and a flipped compressor are errors.
-        assert!(decompress_exact(&src, &mut vec![0u8; 2048]).is_err());
-        assert!(decompress_exact(&src[..src.len() - 10], &mut out).is_err());
+        assert!(decompress_exact(&src, &mut vec![0u8; 2048], s).is_err());
+        assert!(decompress_exact(&src[..src.len() - 10], &mut out, s).is_err());
         let mut bad = src.clone();
         bad[2] = DOSHUFFLE | (4 << 5);
-        assert!(decompress_exact(&bad, &mut out).unwrap_err().contains("Zstd"));
+        assert!(decompress_exact(&bad, &mut out, s).unwrap_err().contains("Zstd"));
     }
 
     #[test]
@@ -192,8 +200,8 @@ mod tests {
         let mut src = header(MEMCPYED, 4, 8, 8, 24);
         src.extend([1, 2, 3, 4, 5, 6, 7, 8]);
         let mut out = vec![0u8; 8];
-        decompress_exact(&src, &mut out).unwrap();
+        decompress_exact(&src, &mut out, &mut Vec::new()).unwrap();
         assert_eq!(out, [1, 2, 3, 4, 5, 6, 7, 8]);
-        decompress_exact(&header(0, 4, 0, 0, 16), &mut []).unwrap();
+        decompress_exact(&header(0, 4, 0, 0, 16), &mut [], &mut Vec::new()).unwrap();
     }
 }

@@ -116,7 +116,10 @@ pub(crate) fn locate<'a>(
 ) -> Result<NodeValues<'a>, Malformed> {
     let case = cur.u8("per-node compression byte")?;
     if case as usize >= NODE_CASES.len() {
-        return Err(Malformed::at(cur.pos() - 1, format!("per-node compression byte {case} is not one of 0-6")));
+        return Err(Malformed::at(
+            cur.pos() - 1,
+            format!("per-node compression byte {case} is not one of 0-6"),
+        ));
     }
     let mut inactive = [if case == NO_MASK_OR_INACTIVE_VALS { background } else { -background }, background];
     if matches!(case, NO_MASK_AND_ONE_INACTIVE_VAL | MASK_AND_ONE_INACTIVE_VAL | MASK_AND_TWO_INACTIVE_VALS) {
@@ -146,7 +149,10 @@ pub(crate) fn locate<'a>(
             if size.unsigned_abs() != nbytes as u64 {
                 return Err(Malformed::at(
                     offset,
-                    format!("uncompressed chunk of {} bytes where {nbytes} were expected", size.unsigned_abs()),
+                    format!(
+                        "uncompressed chunk of {} bytes where {nbytes} were expected",
+                        size.unsigned_abs()
+                    ),
                 ));
             }
             Chunk::Raw(cur.take(nbytes, "uncompressed node values")?)
@@ -160,24 +166,44 @@ pub(crate) fn locate<'a>(
     Ok(NodeValues { case, inactive, selection, stored, half, chunk, offset })
 }
 
+/// Buffers and a zlib state reused across the nodes one thread decodes: a fresh inflater
+/// zeroes tens of kilobytes, more than a leaf's whole payload.
+pub(crate) struct Scratch {
+    inflater: flate2::Decompress,
+    bytes: Vec<u8>,
+    blosc: Vec<u8>,
+}
+
+impl Default for Scratch {
+    fn default() -> Self {
+        Self { inflater: flate2::Decompress::new(true), bytes: Vec::new(), blosc: Vec::new() }
+    }
+}
+
 impl NodeValues<'_> {
     /// Decodes into `out` (the node's `count` values, in OpenVDB's order) given its value mask.
-    pub fn decode(&self, value_mask: &[u64], out: &mut [f32]) -> Result<(), Malformed> {
+    pub fn decode(
+        &self,
+        value_mask: &[u64],
+        out: &mut [f32],
+        scratch: &mut Scratch,
+    ) -> Result<(), Malformed> {
         let value_bytes = if self.half { 2 } else { 4 };
         let nbytes = self.stored * value_bytes;
-        let mut inflated;
         let raw: &[u8] = match self.chunk {
             Chunk::Empty => &[],
             Chunk::Raw(raw) => raw,
             Chunk::Zip(data) => {
-                inflated = vec![0u8; nbytes];
-                inflate_exact(data, &mut inflated).map_err(|p| Malformed::at(self.offset, p))?;
-                &inflated
+                scratch.bytes.resize(nbytes, 0);
+                inflate_exact(&mut scratch.inflater, data, &mut scratch.bytes)
+                    .map_err(|p| Malformed::at(self.offset, p))?;
+                &scratch.bytes
             }
             Chunk::Blosc(data) => {
-                inflated = vec![0u8; nbytes];
-                blosc::decompress_exact(data, &mut inflated).map_err(|p| Malformed::at(self.offset, p))?;
-                &inflated
+                scratch.bytes.resize(nbytes, 0);
+                blosc::decompress_exact(data, &mut scratch.bytes, &mut scratch.blosc)
+                    .map_err(|p| Malformed::at(self.offset, p))?;
+                &scratch.bytes
             }
         };
         debug_assert_eq!(raw.len(), nbytes);
@@ -212,8 +238,8 @@ impl NodeValues<'_> {
 
 /// Inflates a zlib stream into exactly `out.len()` bytes: a stream that ends early, runs past
 /// (a decompression bomb) or is corrupt is an error, and nothing beyond `out` is allocated.
-fn inflate_exact(data: &[u8], out: &mut [u8]) -> Result<(), String> {
-    let mut z = flate2::Decompress::new(true);
+pub(crate) fn inflate_exact(z: &mut flate2::Decompress, data: &[u8], out: &mut [u8]) -> Result<(), String> {
+    z.reset(true);
     let status = z
         .decompress(data, out, flate2::FlushDecompress::Finish)
         .map_err(|e| format!("corrupt zlib chunk: {e}"))?;
@@ -245,14 +271,17 @@ mod tests {
     #[test]
     fn inflate_refuses_bombs_and_short_streams() {
         let data = zlib(&[7u8; 4096]);
+        let z = &mut flate2::Decompress::new(true);
         let mut exact = vec![0u8; 4096];
-        inflate_exact(&data, &mut exact).unwrap();
+        inflate_exact(z, &data, &mut exact).unwrap();
         assert!(exact.iter().all(|&b| b == 7));
         let mut small = vec![0u8; 2048];
-        assert!(inflate_exact(&data, &mut small).unwrap_err().contains("more than"));
+        assert!(inflate_exact(z, &data, &mut small).unwrap_err().contains("more than"));
         let mut big = vec![0u8; 8192];
-        assert!(inflate_exact(&data, &mut big).unwrap_err().contains("4096 bytes where 8192"));
-        assert!(inflate_exact(&data[..data.len() / 2], &mut exact).is_err());
+        assert!(inflate_exact(z, &data, &mut big).unwrap_err().contains("4096 bytes where 8192"));
+        assert!(inflate_exact(z, &data[..data.len() / 2], &mut exact).is_err());
+        // The reused state decodes a good stream again after the failures.
+        inflate_exact(z, &data, &mut exact).unwrap();
     }
 
     #[test]
@@ -270,7 +299,7 @@ mod tests {
         let node = locate(&mut cur, Compression(Compression::ACTIVE_MASK), false, 0.25, count, 2).unwrap();
         assert_eq!(cur.remaining(), 0);
         let mut out = vec![0.0; count];
-        node.decode(&value_mask, &mut out).unwrap();
+        node.decode(&value_mask, &mut out, &mut Scratch::default()).unwrap();
         assert_eq!(&out[..5], &[0.25, 1.5, 2.5, 0.5, 0.25]);
     }
 }

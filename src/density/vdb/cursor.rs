@@ -36,10 +36,9 @@ impl<'a> Cursor<'a> {
     /// The next `n` bytes, which `what` describes.
     pub fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], Malformed> {
         if n > self.remaining() {
-            return Err(self.error(format!(
-                "truncated: {what} needs {n} bytes but only {} remain",
-                self.remaining()
-            )));
+            return Err(
+                self.error(format!("truncated: {what} needs {n} bytes but only {} remain", self.remaining()))
+            );
         }
         let slice = &self.bytes[self.pos..self.pos + n];
         self.pos += n;

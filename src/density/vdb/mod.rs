@@ -202,7 +202,8 @@ fn parse_file(bytes: &[u8]) -> Result<ParsedFile, Malformed> {
             tree_type.truncate(tree_type.len() - HALF_SUFFIX.len());
         }
         let parent = cur.string("instance parent name")?;
-        let instance_of = (!parent.is_empty()).then(|| parent.split(UNIQUE_NAME_SEPARATOR).next().unwrap_or_default().to_owned());
+        let instance_of = (!parent.is_empty())
+            .then(|| parent.split(UNIQUE_NAME_SEPARATOR).next().unwrap_or_default().to_owned());
         let offsets = [cur.i64("grid offset")?, cur.i64("buffers offset")?, cur.i64("grid end offset")?];
         let positions = if has_offsets {
             let mut p = offsets.map(|o| usize::try_from(o).ok().filter(|&o| o <= bytes.len()));
@@ -215,7 +216,10 @@ fn parse_file(bytes: &[u8]) -> Result<ParsedFile, Malformed> {
                 _ => {
                     return Err(Malformed::at(
                         descriptor_at,
-                        format!("grid '{name}': offsets {offsets:?} do not fit the file's {} bytes", bytes.len()),
+                        format!(
+                            "grid '{name}': offsets {offsets:?} do not fit the file's {} bytes",
+                            bytes.len()
+                        ),
                     ));
                 }
             }
@@ -224,7 +228,8 @@ fn parse_file(bytes: &[u8]) -> Result<ParsedFile, Malformed> {
         };
         let in_grid = |m: Malformed| Malformed::at(m.offset, format!("grid '{name}': {}", m.problem));
         let flags_at = cur.pos();
-        let compression = Compression::checked(cur.u32("compression flags").map_err(in_grid)?, flags_at).map_err(in_grid)?;
+        let compression = Compression::checked(cur.u32("compression flags").map_err(in_grid)?, flags_at)
+            .map_err(in_grid)?;
         read_metadata(&mut cur, "grid metadata").map_err(in_grid)?;
         let transform = transform::read_transform(&mut cur).map_err(in_grid)?;
         let header = GridHeader {
@@ -248,7 +253,10 @@ fn parse_file(bytes: &[u8]) -> Result<ParsedFile, Malformed> {
             None => {
                 return Err(Malformed::at(
                     header.tree_pos,
-                    format!("grid '{name}' of type {} cannot be skipped in a file without grid offsets", header.tree_type),
+                    format!(
+                        "grid '{name}' of type {} cannot be skipped in a file without grid offsets",
+                        header.tree_type
+                    ),
                 ));
             }
         }
@@ -279,7 +287,9 @@ enum ContentError {
 impl ContentError {
     fn into_error(self, path: &Path, grid: &str) -> VdbError {
         match self {
-            ContentError::Unsupported(problem) => VdbError::Unsupported { path: path.into(), grid: grid.into(), problem },
+            ContentError::Unsupported(problem) => {
+                VdbError::Unsupported { path: path.into(), grid: grid.into(), problem }
+            }
             ContentError::Malformed(m) => m.into_error(path, Some(grid)),
         }
     }
@@ -299,7 +309,8 @@ fn read_contents(bytes: &[u8], grid: &GridHeader) -> Result<(VoxelTree, Extra), 
         )));
     }
     let mut cur = Cursor::new(bytes, grid.tree_pos);
-    let read = tree::read_tree(&mut cur, grid.compression, grid.half, grid.block_pos).map_err(ContentError::Malformed)?;
+    let read = tree::read_tree(&mut cur, grid.compression, grid.half, grid.block_pos)
+        .map_err(ContentError::Malformed)?;
     if let Some(end) = grid.end_pos
         && cur.pos() != end
     {

@@ -28,8 +28,19 @@ impl fmt::Display for GridTransform {
         write!(
             f,
             "{}: world = [{} {} {}; {} {} {}; {} {} {}] · index + ({}, {}, {})",
-            self.map, m.x_axis.x, m.y_axis.x, m.z_axis.x, m.x_axis.y, m.y_axis.y, m.z_axis.y, m.x_axis.z,
-            m.y_axis.z, m.z_axis.z, t.x, t.y, t.z
+            self.map,
+            m.x_axis.x,
+            m.y_axis.x,
+            m.z_axis.x,
+            m.x_axis.y,
+            m.y_axis.y,
+            m.z_axis.y,
+            m.x_axis.z,
+            m.y_axis.z,
+            m.z_axis.z,
+            t.x,
+            t.y,
+            t.z
         )
     }
 }
@@ -57,7 +68,9 @@ pub(crate) fn read_transform(cur: &mut Cursor) -> Result<GridTransform, Malforme
             let scale = scale_map(cur)?;
             DAffine3::from_scale_rotation_translation(scale, glam::DQuat::IDENTITY, translation)
         }
-        "TranslationMap" => DAffine3::from_translation(finite(cur.vec3d("map translation")?, "translation", data_at)?),
+        "TranslationMap" => {
+            DAffine3::from_translation(finite(cur.vec3d("map translation")?, "translation", data_at)?)
+        }
         "AffineMap" | "UnitaryMap" => {
             let mut m = [0.0f64; 16];
             for v in &mut m {
@@ -73,7 +86,10 @@ pub(crate) fn read_transform(cur: &mut Cursor) -> Result<GridTransform, Malforme
             DAffine3::from_mat3_translation(DMat3::from_cols(row(0), row(1), row(2)), row(3))
         }
         "NonlinearFrustumMap" => {
-            return Err(Malformed::at(start, "the frustum map (NonlinearFrustumMap) is not supported: Kiri needs a linear map"));
+            return Err(Malformed::at(
+                start,
+                "the frustum map (NonlinearFrustumMap) is not supported: Kiri needs a linear map",
+            ));
         }
         other => return Err(Malformed::at(start, format!("unknown transform map type '{other}'"))),
     };

@@ -11,7 +11,7 @@
 use glam::IVec3;
 use rayon::prelude::*;
 
-use super::codec::{self, Compression, NodeValues};
+use super::codec::{self, Compression, NodeValues, Scratch};
 use super::cursor::Cursor;
 use super::error::Malformed;
 use crate::density::voxel_tree::{LEAF_VOXELS, Leaf, Tile};
@@ -56,6 +56,7 @@ struct Reader {
     tiles: Vec<Tile>,
     tile_counts: TileCounts,
     node_cases: [u64; 7],
+    scratch: Scratch,
 }
 
 /// Reads a float tree's topology and buffers. `block_pos`, when the file gives it, is where
@@ -68,7 +69,10 @@ pub(crate) fn read_tree(
 ) -> Result<TreeRead, Malformed> {
     let buffers = cur.i32("tree buffer count")?;
     if buffers != 1 {
-        return Err(Malformed::at(cur.pos() - 4, format!("tree buffer count {buffers} (only 1 is supported)")));
+        return Err(Malformed::at(
+            cur.pos() - 4,
+            format!("tree buffer count {buffers} (only 1 is supported)"),
+        ));
     }
     let background = cur.f32("background value")?;
     if !background.is_finite() {
@@ -81,6 +85,7 @@ pub(crate) fn read_tree(
         tiles: Vec::new(),
         tile_counts: TileCounts::default(),
         node_cases: [0; 7],
+        scratch: Scratch::default(),
     };
     let num_tiles = cur.u32("root tile count")?;
     let num_children = cur.u32("root child count")?;
@@ -111,7 +116,9 @@ pub(crate) fn read_tree(
     if let Some(block) = block_pos
         && cur.pos() != block
     {
-        return Err(cur.error(format!("topology ends here but the grid descriptor puts the buffers at {block}")));
+        return Err(
+            cur.error(format!("topology ends here but the grid descriptor puts the buffers at {block}"))
+        );
     }
     // OpenVDB writes (and reads) the buffers in the root table's order: sorted by origin.
     children.sort_by_key(|(origin, _)| origin.to_array());
@@ -128,11 +135,14 @@ pub(crate) fn read_tree(
     let leaves = topology
         .par_iter()
         .zip(located.par_iter())
-        .map(|(leaf, (values, at))| {
+        .map_init(Scratch::default, |scratch, (leaf, (values, at))| {
             let mut out = Box::new([0.0f32; LEAF_VOXELS]);
-            values.decode(&leaf.mask, &mut out[..])?;
+            values.decode(&leaf.mask, &mut out[..], scratch)?;
             if let Some(v) = out.iter().find(|v| !v.is_finite()) {
-                return Err(Malformed::at(*at, format!("leaf at {} holds the non-finite value {v}", leaf.origin)));
+                return Err(Malformed::at(
+                    *at,
+                    format!("leaf at {} holds the non-finite value {v}", leaf.origin),
+                ));
             }
             Ok(Leaf { origin: leaf.origin, values: out, active: leaf.mask })
         })
@@ -142,7 +152,14 @@ pub(crate) fn read_tree(
 
 impl Reader {
     /// Keeps a tile unless it is inactive background (which every unlisted voxel is anyway).
-    fn tile(&mut self, origin: IVec3, size: i32, value: f32, active: bool, at: usize) -> Result<(), Malformed> {
+    fn tile(
+        &mut self,
+        origin: IVec3,
+        size: i32,
+        value: f32,
+        active: bool,
+        at: usize,
+    ) -> Result<(), Malformed> {
         if !active && value.to_bits() == self.background.to_bits() {
             return Ok(());
         }
@@ -176,7 +193,7 @@ impl Reader {
         let located = codec::locate(cur, self.compression, self.half, self.background, slots, active)?;
         self.node_cases[located.case as usize] += 1;
         let mut values = vec![0.0f32; slots];
-        located.decode(&value_mask, &mut values)?;
+        located.decode(&value_mask, &mut values, &mut self.scratch)?;
         let child_size = if log2dim == 5 { UPPER_TILE } else { LOWER_TILE };
         let bit = |mask: &[u64], n: usize| mask[n / 64] >> (n % 64) & 1 == 1;
         for (n, &value) in values.iter().enumerate() {
