@@ -430,4 +430,102 @@ fn kiri_info_on_broken_files_fails_cleanly() {
         let file_name = path.file_name().unwrap().to_str().unwrap();
         assert!(err.contains(file_name), "{err}");
     }
+    // Truncations spread over the file always fail; bit flips may pass (a value changed) but
+    // the process ends by itself either way, with an error message when it fails.
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+    for k in 1..16 {
+        let path = write_tmp("broken-many.vdb", &bytes[..bytes.len() * k / 16]);
+        let o = kiri_info(&path);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            o.status.code() == Some(1) && err.starts_with("error: ") && !err.contains("panicked"),
+            "cut {k}/16: {err}"
+        );
+    }
+    for _ in 0..15 {
+        let mut flipped = bytes.clone();
+        let at = rng.random_range(0..bytes.len());
+        flipped[at] ^= 1 << rng.random_range(0..8);
+        let o = kiri_info(&write_tmp("broken-flip.vdb", &flipped));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.code().is_some() && !err.contains("panicked"), "flip at {at}: {err}");
+        assert!(o.status.success() || err.starts_with("error: "), "flip at {at}: {err}");
+    }
+}
+
+/// A one-leaf file written by hand, without grid offsets (so grids are read in sequence):
+/// zlib + active-mask compression, a fully active leaf at the origin whose zlib chunk holds
+/// `leaf_values` floats where OpenVDB would write 512.
+fn one_leaf_file(leaf_values: usize) -> Vec<u8> {
+    use std::io::Write;
+    let zlib = |bytes: &[u8]| {
+        let mut e = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::default());
+        e.write_all(bytes).unwrap();
+        let z = e.finish().unwrap();
+        let mut chunk = (z.len() as i64).to_le_bytes().to_vec();
+        chunk.extend(z);
+        chunk
+    };
+    let string = |b: &mut Vec<u8>, s: &str| {
+        b.extend((s.len() as u32).to_le_bytes());
+        b.extend(s.as_bytes());
+    };
+    let mut b = 0x5644_4220i64.to_le_bytes().to_vec();
+    for v in [224u32, 10, 0] {
+        b.extend(v.to_le_bytes());
+    }
+    b.push(0); // no grid offsets
+    b.extend([b'0'; 36]);
+    b.extend(0u32.to_le_bytes()); // file metadata
+    b.extend(1i32.to_le_bytes()); // grid count
+    string(&mut b, "density");
+    string(&mut b, "Tree_float_5_4_3");
+    string(&mut b, "");
+    b.extend([0u8; 24]); // offsets, unused
+    b.extend(3u32.to_le_bytes()); // zip + active mask
+    b.extend(0u32.to_le_bytes()); // grid metadata
+    string(&mut b, "UniformScaleMap");
+    for _ in 0..15 {
+        b.extend(1.0f64.to_le_bytes());
+    }
+    b.extend(1i32.to_le_bytes()); // buffer count
+    b.extend(0.0f32.to_le_bytes()); // background
+    b.extend(0u32.to_le_bytes()); // root tiles
+    b.extend(1u32.to_le_bytes()); // root children
+    b.extend([0u8; 12]); // child origin
+    for words in [512usize, 64] {
+        // An internal node: child 0 present, no active tiles, no stored values.
+        b.extend(1u64.to_le_bytes());
+        b.extend(vec![0u8; 8 * (words - 1)]);
+        b.extend(vec![0u8; 8 * words]);
+        b.push(0);
+        b.extend(zlib(&[]));
+    }
+    b.extend([0xffu8; 64]); // leaf topology: all active
+    b.extend([0xffu8; 64]); // leaf buffer: its mask again
+    b.push(0);
+    let values: Vec<u8> = (0..leaf_values).flat_map(|i| (i as f32 * 0.5).to_le_bytes()).collect();
+    b.extend(zlib(&values));
+    b
+}
+
+#[test]
+fn a_zlib_leaf_must_inflate_to_exactly_512_values() {
+    let path = Path::new("one-leaf.vdb");
+    let tree = vdb::read_grid_from_bytes(&one_leaf_file(512), path, "density").unwrap();
+    assert_eq!(tree.leaves.len(), 1);
+    assert_eq!(tree.leaves[0].values[511], 255.5);
+    assert_eq!(tree.active_voxel_count(), 512);
+    for (values, needle) in [
+        (1024, "more than the 2048 bytes expected"),
+        (4096 * 64, "more than"),
+        (300, "1200 bytes where 2048"),
+    ] {
+        let e = vdb::read_grid_from_bytes(&one_leaf_file(values), path, "density").unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.contains(needle) && msg.contains("one-leaf.vdb") && msg.contains("grid 'density'"),
+            "{values}: {msg}"
+        );
+    }
 }

@@ -286,11 +286,12 @@ mod tests {
 
     #[test]
     fn mask_compressed_node_scatters_active_values_and_restores_inactive_ones() {
-        // Case 4: one stored inactive value 0.5 selected by the mask, the background elsewhere.
+        // Case 4: one stored inactive value 0.5, and the background where the selection mask is
+        // set (OpenVDB's writer selects the background, its reader restores it so).
         let count = 64;
         let mut bytes = vec![MASK_AND_ONE_INACTIVE_VAL];
         bytes.extend(0.5f32.to_le_bytes());
-        let selection: u64 = 0b1000; // voxel 3 holds the inactive value 0.5
+        let selection: u64 = 0b1000; // voxel 3 holds the background
         bytes.extend(selection.to_le_bytes());
         bytes.extend(1.5f32.to_le_bytes());
         bytes.extend(2.5f32.to_le_bytes());
@@ -300,6 +301,6 @@ mod tests {
         assert_eq!(cur.remaining(), 0);
         let mut out = vec![0.0; count];
         node.decode(&value_mask, &mut out, &mut Scratch::default()).unwrap();
-        assert_eq!(&out[..5], &[0.25, 1.5, 2.5, 0.5, 0.25]);
+        assert_eq!(&out[..5], &[0.5, 1.5, 2.5, 0.25, 0.5]);
     }
 }
