@@ -8,6 +8,7 @@
 //! - `majorant_properties`: property tests of conservativeness and DDA covers.
 //! - `formats`: file formats read from files written by the reference implementations.
 //! - `hot_path`: the tracking hot path allocates nothing (counting allocator).
+//! - `extreme_voxels`: a speck of τ up to 10³⁸ renders in bounded time, exactly.
 //! - `memory`: structure storage against the density grid's, and large grids.
 //! - `render`: white furnace, integrator and structure agreement per pixel, determinism.
 //! - `cli`: the real `kiri` binary, on good and bad input.
@@ -17,6 +18,7 @@
 mod architecture;
 mod cli;
 mod common;
+mod extreme_voxels;
 mod formats;
 mod free_paths;
 mod hot_path;

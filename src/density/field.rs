@@ -298,7 +298,16 @@ impl TauField for TrilinearTau<'_> {
         let m = &self.map;
         // Voxel centres sit at integer coordinates after the −½ shift; clamping to
         // [0, n − 1] implements Mitsuba's clamp-at-the-faces.
-        let u = ((p - m.min) * m.to_voxel - Vec3::splat(0.5)).clamp(Vec3::ZERO, m.last);
+        self.at_voxel(((p - m.min) * m.to_voxel - Vec3::splat(0.5)).clamp(Vec3::ZERO, m.last))
+    }
+}
+
+impl TrilinearTau<'_> {
+    /// τ at voxel coordinates `u ∈ [0, n − 1]³` (centres at integers): the interpolation that
+    /// [`TauField::tau`] does after mapping the point.
+    #[inline(always)]
+    pub fn at_voxel(&self, u: Vec3) -> f32 {
+        let m = &self.map;
         // u ≥ 0 after the clamp, so truncation is floor (and avoids a libm call on x86-64).
         let (x, y, z) = (u.x as usize, u.y as usize, u.z as usize);
         let i0 = Vec3::new(x as f32, y as f32, z as f32);

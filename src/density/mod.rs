@@ -5,6 +5,7 @@
 //! largest τ any lookup can return inside a given box? Bounds are exact for the lookup mode —
 //! trilinear interpolation is bounded by the corner voxels it reads, so those are included.
 
+pub mod exact_range;
 pub mod field;
 pub mod grid;
 pub mod noise;

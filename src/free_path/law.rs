@@ -211,8 +211,10 @@ impl ExtinctionLaw for Gamma2 {
     }
     #[inline(always)]
     fn sigma(&self, tau: f32, s: f32) -> f32 {
-        let ts = tau * s;
-        tau * ts / (ts + 1.0)
+        // τ · x/(x + 1) with x = τs: never τ²s, which overflows f32 from τ ≈ 2·10¹⁹ (a valid
+        // opaque voxel); x = ∞ is held at f32::MAX, where x/(x + 1) rounds to 1.
+        let ts = (tau * s).min(f32::MAX);
+        tau * (ts / (ts + 1.0))
     }
     fn optical_depth(&self, tau: f64, s: f64) -> f64 {
         // Λ = τ s − ln(1 + τ s), without the cancellation where Λ ≈ (τ s)²/2.
@@ -248,8 +250,9 @@ impl ExtinctionLaw for Gamma2Reciprocal {
     }
     #[inline(always)]
     fn sigma(&self, tau: f32, s: f32) -> f32 {
-        let ts = tau * s;
-        tau * (1.0 + ts) / (2.0 + ts)
+        // As gamma2's: the ratio first, so that no product exceeds τ.
+        let ts = (tau * s).min(f32::MAX);
+        tau * ((1.0 + ts) / (2.0 + ts))
     }
     fn optical_depth(&self, tau: f64, s: f64) -> f64 {
         // Λ_u = −ln T_u = τ s − ln(1 + τ s / 2).
@@ -295,7 +298,9 @@ impl ExtinctionLaw for Davis {
     }
     #[inline(always)]
     fn sigma(&self, tau: f32, s: f32) -> f32 {
-        tau / (1.0 + tau * s * self.inv_a)
+        // τ/(1 + τs/a) as 1/(1/τ + s/a): finite for any τ (→ a/s as τ → ∞, where τs/a would
+        // overflow and the direct form give 0), and 0 at τ = 0.
+        1.0 / (1.0 / tau + s * self.inv_a)
     }
     fn optical_depth(&self, tau: f64, s: f64) -> f64 {
         let a = self.a as f64;
@@ -342,7 +347,8 @@ impl ExtinctionLaw for DavisReciprocal {
     }
     #[inline(always)]
     fn sigma(&self, tau: f32, s: f32) -> f32 {
-        tau * self.a_minus_1_over_a / (1.0 + tau * s * self.inv_a)
+        // As davis's, finite for any τ.
+        self.a_minus_1_over_a / (1.0 / tau + s * self.inv_a)
     }
     fn optical_depth(&self, tau: f64, s: f64) -> f64 {
         let a = self.a as f64;

@@ -72,6 +72,16 @@ pub fn shadow_medium(medium: &Medium) -> Medium {
             &coarse
         }
     };
+    // Extreme voxels: only the flights' own uniform grid refines them along the ray; a global
+    // or coarser bound would take the speck's τ for every shadow ray.
+    if flights.extreme_cells().is_some() {
+        return match medium.majorant().kind() {
+            MajorantKind::AdaptiveA | MajorantKind::AdaptiveBDirect => medium
+                .with_majorant(MajorantSpec::new(MajorantKind::GridA).with_res(flights.res()))
+                .expect("a grid as fine as a valid partition's coarse cells"),
+            _ => medium.clone(),
+        };
+    }
     let budget = SHADOW_COST_LIMIT as f64 * mean_tau_max(flights);
     let spec = if medium.field().tau_max() as f64 <= budget {
         MajorantSpec::new(MajorantKind::Global)

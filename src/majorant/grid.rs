@@ -3,6 +3,23 @@
 //!
 //! All four share one [`MajorantGrid`] of per-cell max τ and one DDA traversal; they differ
 //! only in how a cell's τ_max and the segment's age range become a bound ([`CellBound`]).
+//!
+//! **Extreme voxels.** A valid grid may hold a speck — one voxel of τ = 10⁹…10³⁸ among
+//! ordinary ones (an opaque grain). Its cell's τ_max would make every flight or shadow ray
+//! crossing the cell take ~τ_max · chord tentative collisions, hanging the render. Cells whose
+//! bound is both optically huge and far above their minimum are therefore refined *along the
+//! ray* ([`LocalCells`]): the cell's interval is bisected until each piece's exact range
+//! ([`DensityField::tau_range_between`]) is tight (max ≤ 2 · min, at most one null per real
+//! collision) or cheap (max · length ≤ 1). The bisection follows the speck's interpolated ramp
+//! down to f32 resolution. A piece still unresolved there — shorter than the rounding of its
+//! lookup points, where the density climbs by more than f32 can locate — keeps its exact bound
+//! if it is optically moderate (crossing it is then cheap), and is stepped over if its optical
+//! depth (trapezoid rule) exceeds [`OPAQUE_DEPTH`]: as a ray tracer resolves a surface only to
+//! f32 precision, the flight then collides just beyond it, in the first resolved piece. What
+//! this cannot reproduce is the optical depth *inside* such a layer — the 10⁻³⁸-thin skin of a
+//! 10³⁸ speck through which its scattered light leaves — so the speck's own shading is that of
+//! a surface at f32 resolution (measured: within statistical error of a 10³ speck for nearest
+//! lookup, up to 25 % darker in the central pixel for trilinear).
 
 use rayon::prelude::*;
 
@@ -27,6 +44,59 @@ pub struct MajorantGrid {
     tau_min: Vec<f32>,
     /// The density is one constant: every lookup returns exactly its cell's τ_max.
     uniform: bool,
+    /// Cells refined along the ray around extreme voxels (None: there are none).
+    local: Option<Box<LocalCells>>,
+}
+
+/// A cell whose bound times its diagonal exceeds this (tentative collisions per crossing)…
+const EXTREME_DEPTH: f32 = 1e3;
+/// … and exceeds its minimum this many times over is refined along the ray.
+const EXTREME_RATIO: f32 = 64.0;
+/// Trapezoid optical depth beyond which a piece below f32 resolution is stepped over as
+/// opaque (a flight would cross it with probability e⁻²⁰ ≈ 2·10⁻⁹).
+const OPAQUE_DEPTH: f32 = 20.0;
+/// Deepest bisection of a cell's interval (far below f32 resolution: the ulp test ends it).
+const MAX_BISECTIONS: u32 = 48;
+
+/// The cells of a [`MajorantGrid`] that are refined along the ray, with the field to refine
+/// them from and what to tell the user about them.
+#[derive(Clone, Debug)]
+pub struct LocalCells {
+    field: DensityField,
+    /// Flagged cell indices, sorted.
+    cells: Vec<u32>,
+    /// The most extreme of them.
+    pub worst: ExtremeCell,
+}
+
+/// The most extreme cell of a grid, for the warning that names it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExtremeCell {
+    /// Number of refined cells.
+    pub count: usize,
+    /// The largest τ in them.
+    pub tau_max: f32,
+    /// The smallest τ in that cell.
+    pub tau_min: f32,
+    /// The voxel holding `tau_max` (grid index), if the density is a voxel grid.
+    pub voxel: Option<[usize; 3]>,
+}
+
+impl std::fmt::Display for ExtremeCell {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} majorant cell(s) hold extreme voxels: τ up to {:e}", self.count, self.tau_max)?;
+        if let Some([x, y, z]) = self.voxel {
+            write!(f, " at voxel ({x}, {y}, {z})")?;
+        }
+        let range = if self.tau_min > 0.0 { self.tau_max / self.tau_min } else { f32::INFINITY };
+        write!(f, ", {range:.1e} times the smallest τ in its cell")
+    }
+}
+
+impl LocalCells {
+    fn contains(&self, cell: usize) -> bool {
+        self.cells.binary_search(&(cell as u32)).is_ok()
+    }
 }
 
 /// `f(lo, hi)` of every cell of a `res` grid over the unit box (box-local corners), x fastest,
@@ -48,14 +118,68 @@ impl MajorantGrid {
     /// Builds the cell maxima of `field` (cells in parallel over z-slabs).
     pub fn new(field: &DensityField, res: [usize; 3]) -> Self {
         let tau_max = per_cell(res, |lo, hi| field.tau_max_in(lo, hi));
-        Self {
+        let mut grid = Self {
             bounds: field.bounds(),
             res,
             frame: GridFrame::new(&field.bounds(), res),
             tau_max,
             tau_min: Vec::new(),
             uniform: matches!(field.source(), DensitySource::Constant(_)),
+            local: None,
+        };
+        grid.local = grid.find_extreme_cells(field).map(Box::new);
+        grid
+    }
+
+    /// The cells whose bound would explode flights ([`EXTREME_DEPTH`], [`EXTREME_RATIO`]).
+    fn find_extreme_cells(&self, field: &DensityField) -> Option<LocalCells> {
+        let diagonal = self.cell_diagonal();
+        let inv = Vec3::new(1.0 / self.res[0] as f32, 1.0 / self.res[1] as f32, 1.0 / self.res[2] as f32);
+        let corner = |i: usize| {
+            Vec3::new(
+                (i % self.res[0]) as f32,
+                (i / self.res[0] % self.res[1]) as f32,
+                (i / (self.res[0] * self.res[1])) as f32,
+            ) * inv
+        };
+        let mut cells = Vec::new();
+        let mut worst: Option<(usize, f32, f32)> = None;
+        for (i, &tau) in self.tau_max.iter().enumerate() {
+            if tau * diagonal <= EXTREME_DEPTH || tau.is_nan() {
+                continue;
+            }
+            let lo = corner(i);
+            let min = field.tau_min_in(lo, lo + inv);
+            if tau > EXTREME_RATIO * min {
+                cells.push(i as u32);
+                if worst.is_none_or(|(_, t, _)| tau > t) {
+                    worst = Some((i, tau, min));
+                }
+            }
         }
+        let (i, tau_max, tau_min) = worst?;
+        let voxel = match field.source() {
+            DensitySource::Grid { grid, .. } => {
+                let res = grid.res();
+                let lo = corner(i);
+                let range = |a: usize, x: f32| ((x * res[a] as f32) as usize).min(res[a] - 1);
+                let ilo = [0, 1, 2].map(|a| range(a, lo[a]));
+                let ihi = [0, 1, 2].map(|a| range(a, lo[a] + inv[a]));
+                Some(crate::density::exact_range::argmax_in(grid, ilo, ihi).0)
+            }
+            DensitySource::Constant(_) => None,
+        };
+        let count = cells.len();
+        Some(LocalCells {
+            field: field.clone(),
+            cells,
+            worst: ExtremeCell { count, tau_max, tau_min, voxel },
+        })
+    }
+
+    /// The cells refined along the ray around extreme voxels, if any.
+    pub fn extreme_cells(&self) -> Option<&ExtremeCell> {
+        self.local.as_ref().map(|l| &l.worst)
     }
 
     /// The grid with per-cell minima of `field` too (for residual ratio tracking).
@@ -86,7 +210,8 @@ impl MajorantGrid {
     }
 
     fn bytes(&self) -> usize {
-        (self.tau_max.len() + self.tau_min.len()) * std::mem::size_of::<f32>()
+        (self.tau_max.len() + self.tau_min.len() + self.local.as_ref().map_or(0, |l| l.cells.len()))
+            * std::mem::size_of::<f32>()
     }
 }
 
@@ -119,8 +244,23 @@ pub trait CellBound: Sync {
     }
 }
 
+/// Where the bisection of one refined cell's interval stands: the next piece is the k-th of
+/// 2^level equal pieces of `[t0, t1]`.
+#[derive(Clone, Copy, Debug)]
+struct Bisection {
+    t0: f32,
+    t1: f32,
+    level: u32,
+    k: u64,
+}
+
 /// The traversal of one flight through a grid structure.
 pub struct GridSegments<'a, L: ExtinctionLaw, B: CellBound> {
+    /// The ray, for the pieces of refined cells.
+    ray: Ray,
+    local: Option<&'a LocalCells>,
+    /// The refined cell being bisected, if any.
+    bisection: Option<Bisection>,
     dda: Dda,
     tau_max: &'a [f32],
     tau_min: &'a [f32],
@@ -137,7 +277,15 @@ impl<L: ExtinctionLaw, B: CellBound> Iterator for GridSegments<'_, L, B> {
 
     #[inline]
     fn next(&mut self) -> Option<MajorantSegment> {
+        if let Some(b) = self.bisection {
+            return Some(self.next_piece(b));
+        }
         let (t_min, t_max, cell) = self.dda.next()?;
+        if let Some(local) = self.local
+            && local.contains(cell)
+        {
+            return Some(self.next_piece(Bisection { t0: t_min, t1: t_max, level: 0, k: 0 }));
+        }
         let tau_max = self.tau_max[cell];
         let (s_near, s_far) = (self.s_offset + t_min, self.s_offset + t_max);
         let sigma_maj = if tau_max > 0.0 {
@@ -147,6 +295,80 @@ impl<L: ExtinctionLaw, B: CellBound> Iterator for GridSegments<'_, L, B> {
         };
         let tau_min = self.tau_min.get(cell).copied().unwrap_or(0.0);
         Some(MajorantSegment { t_min, t_max, sigma_maj, tau_max, bound: self.shape, tau_min })
+    }
+}
+
+impl<L: ExtinctionLaw, B: CellBound> GridSegments<'_, L, B> {
+    /// The next piece of a refined cell: the first piece of the in-order dyadic bisection of
+    /// `[t0, t1]`, from where `b` stands, that is tight, cheap or at f32 resolution.
+    #[cold]
+    fn next_piece(&mut self, mut b: Bisection) -> MajorantSegment {
+        let local = self.local.expect("only refined cells are bisected");
+        loop {
+            let n = (1u64 << b.level) as f64;
+            let (t0, len) = (f64::from(b.t0), f64::from(b.t1) - f64::from(b.t0));
+            let a = (t0 + len * b.k as f64 / n) as f32;
+            let z = if b.k + 1 == 1u64 << b.level { b.t1 } else { (t0 + len * (b.k + 1) as f64 / n) as f32 };
+            let (pa, pz) = (self.ray.at(a), self.ray.at(z));
+            let (max, min) = local.field.tau_range_between(pa, pz);
+            let (s_near, s_far) = (self.s_offset + a, self.s_offset + z);
+            // No table: method B's bins belong to the whole cell; every rule's untabulated
+            // bound at the piece's own max is valid.
+            let bound = |tau: f32| {
+                if tau > 0.0 { self.bound.bound(&self.law, None, 0, tau, s_near, s_far) } else { 0.0 }
+            };
+            let sigma_maj = bound(max);
+            // Resolved in space: the rule's bound at the piece's max is within 2× of its bound at
+            // the piece's min (what refining further could gain), or the piece is cheap. (How
+            // loose the rule itself is in the age is the rule's business, not the bisection's.)
+            let tight = sigma_maj <= 2.0 * bound(min) || sigma_maj * (z - a) <= 1.0;
+            // Unresolved: the piece is shorter than the rounding of the lookup points on it
+            // (measured in position, not in t, which may be near 0 at a flight's start).
+            let resolution = 4.0 * f32::EPSILON * pa.abs().max(pz.abs()).max_element().max(f32::MIN_POSITIVE);
+            let unresolved = z - a <= resolution || b.level >= MAX_BISECTIONS;
+            if !tight && !unresolved {
+                b.level += 1;
+                b.k *= 2;
+                continue;
+            }
+            // Emit [a, z]; then step to the next piece: the right sibling, or up while the
+            // piece just done was a right child.
+            b.k += 1;
+            while b.level > 0 && b.k.is_multiple_of(2) {
+                b.k /= 2;
+                b.level -= 1;
+            }
+            self.bisection = (b.level > 0).then_some(b);
+            if !tight {
+                // Below f32 resolution. Where the piece is optically thin or moderate its own
+                // bound is cheap (σ̄·length ≤ 2 × the trapezoid depth) and exact; an opaque one
+                // is stepped over (see the module docs).
+                let depth = 0.5 * (z - a) * (sigma_maj + bound(min));
+                if depth > OPAQUE_DEPTH {
+                    return MajorantSegment {
+                        t_min: a,
+                        t_max: z,
+                        sigma_maj: 0.0,
+                        tau_max: 0.0,
+                        bound: SegmentBound::Constant,
+                        tau_min: 0.0,
+                    };
+                }
+            }
+            let shape = if self.shape == SegmentBound::Constant {
+                SegmentBound::Constant
+            } else {
+                SegmentBound::AgeLaw
+            };
+            return MajorantSegment {
+                t_min: a,
+                t_max: z,
+                sigma_maj,
+                tau_max: max,
+                bound: shape,
+                tau_min: min,
+            };
+        }
     }
 }
 
@@ -190,6 +412,9 @@ impl<R: CellBound> MajorantStructure for GridMajorant<R> {
         s_offset: f32,
     ) -> Self::Segments<'a, L> {
         GridSegments {
+            ray: *ray,
+            local: self.grid.local.as_deref(),
+            bisection: None,
             dda: Dda::start(&self.grid.frame, ray, t_min, t_max),
             tau_max: &self.grid.tau_max,
             tau_min: &self.grid.tau_min,

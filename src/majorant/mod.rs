@@ -42,8 +42,8 @@ pub use costs::TrackingCosts;
 pub use dda::{Dda, GridFrame};
 pub use global::{GlobalAgeMajorant, GlobalMajorant};
 pub use grid::{
-    CellBound, GridA, GridAge, GridB, GridBDirect, GridMajorant, MajorantGrid, MethodA, MethodAge, MethodB,
-    MethodBDirect,
+    CellBound, ExtremeCell, GridA, GridAge, GridB, GridBDirect, GridMajorant, MajorantGrid, MethodA,
+    MethodAge, MethodB, MethodBDirect,
 };
 
 /// `adaptive-a`: a coarse grid refined per cell by the cost model, method A's bound per cell.
@@ -288,6 +288,29 @@ impl Majorant {
             Majorant::GlobalAge(_) => MajorantKind::GlobalAge,
             Majorant::GridAge(_) => MajorantKind::GridAge,
         }
+    }
+
+    /// The extreme voxels the structure refines along the ray (uniform grids), or that it
+    /// cannot isolate (the others, checked on a default grid): what the render banner warns
+    /// about.
+    pub fn extreme_cells(&self, field: &DensityField) -> Option<ExtremeCell> {
+        match self {
+            Majorant::GridA(m) => m.grid().extreme_cells().copied(),
+            Majorant::GridB(m) => m.grid().extreme_cells().copied(),
+            Majorant::GridBDirect(m) => m.grid().extreme_cells().copied(),
+            Majorant::GridAge(m) => m.grid().extreme_cells().copied(),
+            _ => MajorantGrid::new(field, DEFAULT_GRID_RES).extreme_cells().copied(),
+        }
+    }
+
+    /// Whether flights through this structure stay bounded near extreme voxels: only the
+    /// uniform grids refine them (and method A's age-free bound stays loose by the age factor
+    /// under laws whose σ saturates in τ).
+    pub fn isolates_extreme_voxels(&self) -> bool {
+        matches!(
+            self,
+            Majorant::GridA(_) | Majorant::GridB(_) | Majorant::GridBDirect(_) | Majorant::GridAge(_)
+        )
     }
 
     /// Bytes of storage.

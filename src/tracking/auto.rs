@@ -10,7 +10,7 @@
 
 use crate::density::{DensityField, field::DensitySource};
 use crate::free_path::{FirstFlight, FreePathModel};
-use crate::majorant::{MajorantKind, MajorantSpec, TrackingCosts};
+use crate::majorant::{MajorantGrid, MajorantKind, MajorantSpec, TrackingCosts};
 use crate::sampler::Sampler;
 
 use crate::geometry::Ray;
@@ -47,19 +47,41 @@ impl std::fmt::Display for AutoChoice {
         let res = self.spec.res;
         let res =
             if res[0] == res[1] && res[1] == res[2] { format!("{}", res[0]) } else { format!("{res:?}") };
-        write!(
-            f,
-            "auto: {}@{res} of {} candidates, predicted {:.2}x the global majorant's tracking speed",
-            self.spec.kind,
-            self.candidates,
-            self.global_ns / self.predicted_ns
-        )
+        write!(f, "auto: {}@{res} of {} candidates, ", self.spec.kind, self.candidates)?;
+        if self.global_ns.is_nan() {
+            write!(f, "uniform grids only (extreme voxels: the global majorant would explode)")
+        } else {
+            write!(
+                f,
+                "predicted {:.2}x the global majorant's tracking speed",
+                self.global_ns / self.predicted_ns
+            )
+        }
     }
 }
 
+/// Whether `field` holds extreme voxels ([`crate::majorant::grid`]'s module docs): then only
+/// the uniform grids, which refine their extreme cells along the ray, keep flights bounded —
+/// the global majorant and the adaptive partition would take the speck's τ as their bound —
+/// and only with bounds that follow the age: under a law whose σ saturates in τ (davis:
+/// σ ≤ a/s), an age-free bound of 10³⁸ stays 10³⁸ however finely the speck is resolved.
+pub fn has_extreme_voxels(field: &DensityField) -> bool {
+    MajorantGrid::new(field, crate::majorant::DEFAULT_GRID_RES).extreme_cells().is_some()
+}
+
 /// The candidates for `field`: the global majorant, and grids up to the density grid's own
-/// resolution (finer cells cannot bound tighter than the voxels they read).
+/// resolution (finer cells cannot bound tighter than the voxels they read); only the uniform
+/// grids if the field has extreme voxels.
 pub fn candidates(field: &DensityField) -> Vec<MajorantSpec> {
+    let all = all_candidates(field);
+    if has_extreme_voxels(field) {
+        let uniform = [MajorantKind::GridBDirect, MajorantKind::GridAge];
+        return all.into_iter().filter(|s| uniform.contains(&s.kind)).collect();
+    }
+    all
+}
+
+fn all_candidates(field: &DensityField) -> Vec<MajorantSpec> {
     let limit = match field.source() {
         DensitySource::Grid { grid, .. } => grid.res().into_iter().max().unwrap_or(1),
         DensitySource::Constant(_) => 1,
@@ -94,7 +116,14 @@ fn pilot_paths(
     model: FreePathModel,
     first_flight: FirstFlight,
 ) -> Result<Vec<PilotPath>, MediumError> {
-    let global = Medium::new(field.clone(), model, first_flight, MajorantSpec::new(MajorantKind::Global))?;
+    // Any structure samples the same collisions; the global majorant is the simplest, unless
+    // extreme voxels would make its flights explode.
+    let reference = if has_extreme_voxels(field) {
+        MajorantSpec::new(MajorantKind::GridBDirect)
+    } else {
+        MajorantSpec::new(MajorantKind::Global)
+    };
+    let global = Medium::new(field.clone(), model, first_flight, reference)?;
     let work = flight_workload(field.bounds(), 2 * PILOT_FLIGHTS, PILOT_SEED);
     let mut stats = TrackStats::default();
     Ok(work
@@ -162,7 +191,7 @@ pub fn choose(
             best = Some((ns, spec));
         }
     }
-    let (predicted_ns, spec) = best.expect("the global majorant is always a candidate");
+    let (predicted_ns, spec) = best.expect("the global majorant or a uniform grid is always a candidate");
     Ok(AutoChoice { spec, predicted_ns, global_ns, candidates: priced })
 }
 
