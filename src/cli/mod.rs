@@ -4,6 +4,7 @@
 pub mod args;
 pub mod bench_flights;
 pub mod experiment;
+pub mod merge;
 pub mod render;
 pub mod sample_free_paths;
 
@@ -25,6 +26,8 @@ pub struct Cli {
 pub enum Command {
     /// Render a scene file, or the built-in default scene: writes an EXR and a PNG.
     Render(render::RenderArgs),
+    /// Merge partial renders (--passes A..B --partial FILE) of one scene into one image.
+    Merge(merge::MergeArgs),
     /// Run an experiment file (reproduces the seed paper's figures): CSV, plots, summary.
     Experiment(experiment::ExperimentArgs),
     /// Sample free-path distances through a medium and write them to CSV, one per line.
@@ -38,6 +41,7 @@ pub fn run() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => render::run(args),
+        Command::Merge(args) => merge::run(args),
         Command::SampleFreePaths(args) => sample_free_paths::run(args),
         Command::Experiment(args) => experiment::run(args),
         Command::BenchFlights(args) => bench_flights::run(args),

@@ -1,12 +1,27 @@
 //! `kiri render`: render a scene file (or the built-in default scene), write a linear EXR and a
 //! tone-mapped PNG beside it, and print where they went with a one-line summary.
+//!
+//! With `--checkpoint FILE` the film is saved every `--checkpoint-interval` seconds and when
+//! the render ends; `--resume` continues from that file, refusing one of another scene,
+//! setting or Kiri version. SIGINT and SIGTERM stop the render at the next pass boundary: the
+//! checkpoint (if any) and the images of the passes done are written and the process exits
+//! with the conventional status 128 + signal (130, 143); a second signal exits at once.
+//! `--passes A..B --partial FILE` renders only passes `[A, B)` into a film file for
+//! [`kiri merge`](super::merge).
 
-use std::path::PathBuf;
+use std::io::Write as _;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Duration;
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use clap::Args;
 
-use crate::integrator::{IntegratorKind, StopCondition, render};
+use crate::film::file::{FilmFile, Provenance};
+use crate::integrator::identity::identity;
+use crate::integrator::{Checkpointing, IntegratorKind, RenderControl, StopCondition, render_with};
 use crate::majorant::MajorantKind;
 use crate::scene_file::{self, LoadedScene, Resolution};
 
@@ -54,6 +69,35 @@ pub struct RenderArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Save the film to this file every --checkpoint-interval seconds and when the render
+    /// ends or is stopped (SIGINT, SIGTERM); see --resume.
+    #[arg(long, value_name = "FILE")]
+    pub checkpoint: Option<PathBuf>,
+    /// Seconds between checkpoints (saved at the first pass boundary after the interval).
+    #[arg(long, value_name = "SECONDS", default_value_t = 60.0, requires = "checkpoint")]
+    pub checkpoint_interval: f64,
+    /// Continue the render saved in the --checkpoint file (same scene, settings and Kiri
+    /// version; the final image is bit-identical to an uninterrupted render).
+    #[arg(long, requires = "checkpoint")]
+    pub resume: bool,
+    /// Render only passes [A, B) (sample indices; `--spp N` is 0..N), e.g. for `kiri merge`.
+    #[arg(long, value_name = "A..B", value_parser = parse_pass_range, conflicts_with_all = ["spp", "time_limit"])]
+    pub passes: Option<Range<u32>>,
+    /// Write the film (exact sums, pass range, scene identity) to this file for `kiri merge`;
+    /// the EXR and PNG are then written only if -o is given.
+    #[arg(long, value_name = "FILE")]
+    pub partial: Option<PathBuf>,
+}
+
+/// Parses `A..B` with A < B.
+pub fn parse_pass_range(s: &str) -> Result<Range<u32>, String> {
+    let (a, b) = s.split_once("..").ok_or_else(|| format!("expected A..B (e.g. 0..16), got '{s}'"))?;
+    let p = |v: &str| v.trim().parse::<u32>().map_err(|_| format!("'{v}' in '{s}' is not a pass number"));
+    let (a, b) = (p(a)?, p(b)?);
+    if a >= b {
+        return Err(format!("pass range '{s}' is empty: A must be less than B"));
+    }
+    Ok(a..b)
 }
 
 /// Parses `WxH`.
@@ -87,6 +131,10 @@ fn build(args: &RenderArgs) -> Result<LoadedScene> {
         file.render.spp = args.spp;
         file.render.time_limit = args.time_limit;
     }
+    if let Some(passes) = &args.passes {
+        file.render.spp = Some(passes.end);
+        file.render.time_limit = None;
+    }
     if let Some(seed) = args.seed {
         file.render.seed = seed;
     }
@@ -103,19 +151,72 @@ fn build(args: &RenderArgs) -> Result<LoadedScene> {
     Ok(doc.build()?)
 }
 
+/// The signal that asked the render to stop, if any: set by the handlers [`watch_signals`]
+/// installs.
+struct StopSignal {
+    requested: Arc<AtomicBool>,
+    signal: Arc<AtomicUsize>,
+}
+
+/// Makes SIGINT and SIGTERM request a stop at the next pass boundary (and a second one, while
+/// the first is being handled, exit at once with 128 + signal).
+fn watch_signals() -> Result<StopSignal> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    use signal_hook::flag;
+    let requested = Arc::new(AtomicBool::new(false));
+    let signal = Arc::new(AtomicUsize::new(0));
+    for sig in [SIGINT, SIGTERM] {
+        // Registered first, so it sees the flag as the previous signal left it.
+        flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&requested))?;
+        flag::register_usize(sig, Arc::clone(&signal), sig as usize)?;
+        flag::register(sig, Arc::clone(&requested))?;
+    }
+    Ok(StopSignal { requested, signal })
+}
+
+/// The checkpoint to continue, checked against this render.
+fn read_resume(path: &Path, provenance: &Provenance, first_pass: u32) -> Result<crate::film::Film> {
+    let file = FilmFile::read(path)?;
+    let theirs = &file.provenance;
+    let mut problems = Vec::new();
+    if theirs.kiri_version != provenance.kiri_version {
+        problems.push(format!(
+            "Kiri version: {} in the checkpoint, {} here (a scene may render differently across versions)",
+            theirs.kiri_version, provenance.kiri_version
+        ));
+    }
+    problems.extend(theirs.identity.differences(&provenance.identity, "the checkpoint", "this render"));
+    if file.film.passes.start != first_pass {
+        problems.push(format!(
+            "first pass: {} in the checkpoint, {first_pass} in this render (--passes)",
+            file.film.passes.start
+        ));
+    }
+    if !problems.is_empty() {
+        bail!("cannot resume from {}: it differs from this render:\n  {}", path.display(), problems.join("\n  "));
+    }
+    Ok(file.film)
+}
+
 /// Runs the subcommand.
 pub fn run(args: RenderArgs) -> Result<()> {
     let loaded = build(&args)?;
     for w in &loaded.warnings {
         eprintln!("warning: {w}");
     }
+    // A partial render writes images only when asked to with -o.
+    let write_images = args.partial.is_none() || args.output.is_some();
     let ext = loaded.output.extension().and_then(|e| e.to_str()).unwrap_or("");
-    if !ext.eq_ignore_ascii_case("exr") {
+    if write_images && !ext.eq_ignore_ascii_case("exr") {
         bail!("output {} must end in .exr (the PNG is written beside it)", loaded.output.display());
+    }
+    if !(args.checkpoint_interval.is_finite() && args.checkpoint_interval >= 0.0) {
+        bail!("--checkpoint-interval must be a non-negative number of seconds, got {}", args.checkpoint_interval);
     }
     let mut settings = loaded.settings;
     settings.progress = !args.quiet;
     let scene = &loaded.scene;
+    let first_pass = args.passes.as_ref().map_or(0, |p| p.start);
     eprintln!(
         "rendering {}x{}, {} free paths, first flight {}, majorant {}{} ({} bytes), integrator {}, {}",
         scene.camera.width,
@@ -131,26 +232,83 @@ pub fn run(args: RenderArgs) -> Result<()> {
         },
         scene.medium.majorant().bytes(),
         settings.integrator,
-        match settings.stop {
-            StopCondition::Spp(n) => format!("{n} spp"),
-            StopCondition::TimeLimit { seconds, .. } => format!("time limit {seconds} s"),
+        match (settings.stop, &args.passes) {
+            (_, Some(p)) => format!("passes {}..{}", p.start, p.end),
+            (StopCondition::Spp(n), None) => format!("{n} spp"),
+            (StopCondition::TimeLimit { seconds, .. }, None) => format!("time limit {seconds} s"),
         }
     );
     if let Some(choice) = scene.medium.auto_choice() {
         eprintln!("{choice}");
     }
-    let result = render(scene, &settings)?;
-    let exr = &loaded.output;
-    let png = exr.with_extension("png");
-    result.film.write_exr(exr)?;
-    result.film.write_png(&png, loaded.exposure)?;
-    let abs = |p: &PathBuf| std::fs::canonicalize(p).unwrap_or_else(|_| p.clone());
-    println!("wrote {} and {}", abs(exr).display(), abs(&png).display());
-    if loaded.variance {
-        let var = exr.with_extension("variance.exr");
-        result.film.write_variance_exr(&var)?;
-        println!("wrote {}", abs(&var).display());
+    let provenance = (args.checkpoint.is_some() || args.partial.is_some()).then(|| Provenance {
+        kiri_version: env!("CARGO_PKG_VERSION").into(),
+        identity: identity(scene, &settings),
+        exposure: loaded.exposure,
+    });
+    let resume = match (&args.checkpoint, &provenance) {
+        (Some(path), Some(p)) if args.resume => {
+            let film = read_resume(path, p, first_pass)?;
+            eprintln!("resuming {} at pass {} (passes {}..{} done)", path.display(), film.passes.end, film.passes.start, film.passes.end);
+            Some(film)
+        }
+        _ => None,
+    };
+    let stop = watch_signals().context("installing the SIGINT/SIGTERM handlers")?;
+    let checkpoint = match (&args.checkpoint, &provenance) {
+        (Some(path), Some(p)) => Some(Checkpointing {
+            path: path.clone(),
+            interval: Duration::from_secs_f64(args.checkpoint_interval),
+            provenance: p.clone(),
+        }),
+        _ => None,
+    };
+    let control = RenderControl { resume, first_pass, interrupt: Some(&stop.requested), checkpoint };
+    let result = render_with(scene, &settings, control)?;
+    let abs = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_owned());
+    if write_images {
+        let exr = &loaded.output;
+        let png = exr.with_extension("png");
+        result.film.write_exr(exr)?;
+        result.film.write_png(&png, loaded.exposure)?;
+        println!("wrote {} and {}", abs(exr).display(), abs(&png).display());
+        if loaded.variance {
+            let var = exr.with_extension("variance.exr");
+            result.film.write_variance_exr(&var)?;
+            println!("wrote {}", abs(&var).display());
+        }
+    }
+    if let (Some(path), Some(p)) = (&args.partial, &provenance) {
+        p.save_atomically(&result.film, path)?;
+        let passes = &result.film.passes;
+        println!("wrote partial film {} (passes {}..{})", abs(path).display(), passes.start, passes.end);
+    }
+    if let Some(path) = &args.checkpoint {
+        println!("wrote checkpoint {}", abs(path).display());
     }
     println!("{}", result.summary());
+    if result.film.bad.total() > 0 {
+        eprintln!(
+            "warning: {} samples were NaN, infinite or out of range and were dropped (see the film docs)",
+            result.film.bad
+        );
+    }
+    if result.interrupted {
+        let sig = stop.signal.load(Ordering::SeqCst) as i32;
+        let name = match sig {
+            signal_hook::consts::SIGINT => "SIGINT",
+            signal_hook::consts::SIGTERM => "SIGTERM",
+            _ => "a signal",
+        };
+        let passes = &result.film.passes;
+        eprintln!("stopped by {name} after pass {} (passes {}..{} done)", passes.end, passes.start, passes.end);
+        if let Some(path) = &args.checkpoint {
+            eprintln!("continue with the same command and --resume (checkpoint {})", path.display());
+        }
+        std::io::stdout().flush()?;
+        // The conventional status of a process stopped by a signal, so shells and batch
+        // schedulers see it was stopped, not finished.
+        std::process::exit(128 + sig);
+    }
     Ok(())
 }

@@ -3,10 +3,14 @@
 //! deterministic render loop that drives either ([`render`]).
 
 pub mod analog;
+pub mod identity;
 pub mod render;
+#[cfg(test)]
+mod test_scene;
 pub mod volpath;
 
 pub use render::{RenderResult, RenderSettings, Renderer, StopCondition, render};
+pub use render::{CheckpointStats, Checkpointing, RenderControl, RenderError, render_with};
 
 /// Which estimator to run.
 #[derive(
