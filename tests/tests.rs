@@ -11,9 +11,12 @@
 //! - `memory`: structure storage against the density grid's, and large grids.
 //! - `render`: white furnace, integrator and structure agreement per pixel, determinism.
 //! - `cli`: the real `kiri` binary, on good and bad input.
+//! - `checkpoint`: checkpoints, SIGKILL/SIGTERM/SIGINT and resume, pass ranges and `kiri merge`,
+//!   each final EXR byte for byte against one uninterrupted render.
 //! - `architecture`: modules use only their own and lower layers of `src/lib.rs`'s list.
 
 mod architecture;
+mod checkpoint;
 mod cli;
 mod common;
 mod formats;

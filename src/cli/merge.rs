@@ -70,7 +70,8 @@ pub fn run(args: MergeArgs) -> Result<()> {
         let (a, b) = (&first.provenance, &part.provenance);
         let mut problems = Vec::new();
         if a.kiri_version != b.kiri_version {
-            problems.push(format!("Kiri version: {} in one, {} in the other", a.kiri_version, b.kiri_version));
+            problems
+                .push(format!("Kiri version: {} in one, {} in the other", a.kiri_version, b.kiri_version));
         }
         let (na, nb) = (first_path.display().to_string(), path.display().to_string());
         problems.extend(a.identity.differences(&b.identity, &na, &nb));
@@ -134,7 +135,12 @@ pub fn run(args: MergeArgs) -> Result<()> {
             bail!("--partial needs parts covering one unbroken range; passes {} are missing", listed());
         }
         merged.save_atomically(path)?;
-        println!("wrote partial film {} (passes {}..{})", abs(path).display(), film.passes.start, film.passes.end);
+        println!(
+            "wrote partial film {} (passes {}..{})",
+            abs(path).display(),
+            film.passes.start,
+            film.passes.end
+        );
     }
     println!(
         "merged {} parts: passes {}..{}, spp={}{} bad_samples={}",

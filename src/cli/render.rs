@@ -193,7 +193,11 @@ fn read_resume(path: &Path, provenance: &Provenance, first_pass: u32) -> Result<
         ));
     }
     if !problems.is_empty() {
-        bail!("cannot resume from {}: it differs from this render:\n  {}", path.display(), problems.join("\n  "));
+        bail!(
+            "cannot resume from {}: it differs from this render:\n  {}",
+            path.display(),
+            problems.join("\n  ")
+        );
     }
     Ok(file.film)
 }
@@ -211,7 +215,10 @@ pub fn run(args: RenderArgs) -> Result<()> {
         bail!("output {} must end in .exr (the PNG is written beside it)", loaded.output.display());
     }
     if !(args.checkpoint_interval.is_finite() && args.checkpoint_interval >= 0.0) {
-        bail!("--checkpoint-interval must be a non-negative number of seconds, got {}", args.checkpoint_interval);
+        bail!(
+            "--checkpoint-interval must be a non-negative number of seconds, got {}",
+            args.checkpoint_interval
+        );
     }
     let mut settings = loaded.settings;
     settings.progress = !args.quiet;
@@ -249,7 +256,13 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let resume = match (&args.checkpoint, &provenance) {
         (Some(path), Some(p)) if args.resume => {
             let film = read_resume(path, p, first_pass)?;
-            eprintln!("resuming {} at pass {} (passes {}..{} done)", path.display(), film.passes.end, film.passes.start, film.passes.end);
+            eprintln!(
+                "resuming {} at pass {} (passes {}..{} done)",
+                path.display(),
+                film.passes.end,
+                film.passes.start,
+                film.passes.end
+            );
             Some(film)
         }
         _ => None,
@@ -301,7 +314,10 @@ pub fn run(args: RenderArgs) -> Result<()> {
             _ => "a signal",
         };
         let passes = &result.film.passes;
-        eprintln!("stopped by {name} after pass {} (passes {}..{} done)", passes.end, passes.start, passes.end);
+        eprintln!(
+            "stopped by {name} after pass {} (passes {}..{} done)",
+            passes.end, passes.start, passes.end
+        );
         if let Some(path) = &args.checkpoint {
             eprintln!("continue with the same command and --resume (checkpoint {})", path.display());
         }

@@ -66,7 +66,8 @@ impl Identity {
     /// One line per differing entry, `what: <value in self> vs <value in other>`, naming the
     /// two sides `self_name` and `other_name`; empty when the identities are equal.
     pub fn differences(&self, other: &Identity, self_name: &str, other_name: &str) -> Vec<String> {
-        let find = |id: &Identity, key: &str| id.entries.iter().find(|(k, _)| k == key).map(|(_, v)| v.clone());
+        let find =
+            |id: &Identity, key: &str| id.entries.iter().find(|(k, _)| k == key).map(|(_, v)| v.clone());
         let mut keys: Vec<&str> = self.entries.iter().map(|(k, _)| k.as_str()).collect();
         for (k, _) in &other.entries {
             if !keys.contains(&k.as_str()) {
@@ -179,7 +180,8 @@ impl Provenance {
     /// Writes the file's bytes for `film` to `w`; returns how many.
     pub fn write_to(&self, film: &Film, w: &mut impl Write) -> io::Result<u64> {
         let header = self.header(film);
-        let total = PREAMBLE_BYTES + header.len() as u64 + film.pixels.len() as u64 * RECORD_BYTES + CHECKSUM_BYTES;
+        let total =
+            PREAMBLE_BYTES + header.len() as u64 + film.pixels.len() as u64 * RECORD_BYTES + CHECKSUM_BYTES;
         let mut out = HashingWriter { inner: w, hasher: Sha256::new() };
         out.write_all(&MAGIC)?;
         out.write_all(&FORMAT_VERSION.to_le_bytes())?;
@@ -313,7 +315,10 @@ struct Fields<'a> {
 impl Fields<'_> {
     fn take(&mut self, n: u64, what: &str) -> Result<&[u8], FilmFileProblem> {
         if n > self.bytes.len() as u64 {
-            return Err(malformed(format!("{what} needs {n} bytes, the header has {} left", self.bytes.len())));
+            return Err(malformed(format!(
+                "{what} needs {n} bytes, the header has {} left",
+                self.bytes.len()
+            )));
         }
         let (head, tail) = self.bytes.split_at(n as usize);
         self.bytes = tail;
@@ -350,7 +355,11 @@ fn parse(mut r: impl Read, len: u64) -> Result<FilmFile, FilmFileProblem> {
     let passes: Range<u32> = f.u32("first pass")?..f.u32("end pass")?;
     let bits = f.u32("fixed-point bits")?;
     let exposure = f32::from_bits(f.u32("exposure")?);
-    let bad = BadSamples { nan: f.u64("NaN count")?, infinite: f.u64("inf count")?, out_of_range: f.u64("range count")? };
+    let bad = BadSamples {
+        nan: f.u64("NaN count")?,
+        infinite: f.u64("inf count")?,
+        out_of_range: f.u64("range count")?,
+    };
     let entries = f.u32("identity entry count")?;
     if entries > MAX_ENTRIES {
         return Err(malformed(format!("{entries} identity entries (at most {MAX_ENTRIES})")));
@@ -388,10 +397,14 @@ fn parse(mut r: impl Read, len: u64) -> Result<FilmFile, FilmFileProblem> {
     for (i, px) in film.pixels.iter_mut().enumerate() {
         r.read_exact(&mut record)?;
         let n = u64::from_le_bytes(record[..8].try_into().expect("8 bytes"));
-        let v: [i128; 6] =
-            std::array::from_fn(|k| i128::from_le_bytes(record[8 + 16 * k..24 + 16 * k].try_into().expect("16")));
+        let v: [i128; 6] = std::array::from_fn(|k| {
+            i128::from_le_bytes(record[8 + 16 * k..24 + 16 * k].try_into().expect("16"))
+        });
         if n > passes.len() as u64 || v[3..].iter().any(|&s| s < 0) {
-            return Err(malformed(format!("pixel {i}: {n} samples in {} passes, or a negative sum of squares", passes.len())));
+            return Err(malformed(format!(
+                "pixel {i}: {n} samples in {} passes, or a negative sum of squares",
+                passes.len()
+            )));
         }
         *px = PixelStats::from_raw([v[0], v[1], v[2]], [v[3], v[4], v[5]], n);
     }
@@ -446,14 +459,19 @@ mod tests {
             let err = FilmFile::decode(&bytes[..len], "cut").expect_err(&format!("{len} bytes accepted"));
             let ok = match err.problem {
                 FilmFileProblem::Short(n) => n == len as u64 && n < PREAMBLE_BYTES + CHECKSUM_BYTES,
-                FilmFileProblem::Length { declared, actual } => actual == len as u64 && declared == bytes.len() as u64,
+                FilmFileProblem::Length { declared, actual } => {
+                    actual == len as u64 && declared == bytes.len() as u64
+                }
                 _ => false,
             };
             assert!(ok, "{len} bytes: {err}");
         }
         let mut longer = bytes.clone();
         longer.push(0);
-        assert!(matches!(FilmFile::decode(&longer, "x").unwrap_err().problem, FilmFileProblem::Length { .. }));
+        assert!(matches!(
+            FilmFile::decode(&longer, "x").unwrap_err().problem,
+            FilmFileProblem::Length { .. }
+        ));
     }
 
     #[test]
@@ -463,7 +481,8 @@ mod tests {
             for flip in [0x01u8, 0x80, 0xff] {
                 let mut bad = bytes.clone();
                 bad[i] ^= flip;
-                let err = FilmFile::decode(&bad, "flipped").expect_err(&format!("byte {i} ^ {flip:#x} accepted"));
+                let err =
+                    FilmFile::decode(&bad, "flipped").expect_err(&format!("byte {i} ^ {flip:#x} accepted"));
                 // Outside the preamble's fields, only the checksum can tell.
                 if i >= PREAMBLE_BYTES as usize {
                     assert!(matches!(err.problem, FilmFileProblem::Checksum), "byte {i}: {err}");
@@ -475,11 +494,18 @@ mod tests {
     #[test]
     fn foreign_files_and_versions_are_named() {
         let mut bytes = encode(&sample_file());
-        let err = FilmFile::decode(b"P6\n3 2\n255\n012345678901234567890123456789012345678901234567890123456789", "img.ppm").unwrap_err();
+        let err = FilmFile::decode(
+            b"P6\n3 2\n255\n012345678901234567890123456789012345678901234567890123456789",
+            "img.ppm",
+        )
+        .unwrap_err();
         assert!(err.to_string().contains("not a Kiri film file"), "{err}");
         bytes[8] = 9;
         let err = FilmFile::decode(&bytes, "future.kfilm").unwrap_err();
-        assert_eq!(err.to_string(), "film file future.kfilm: film file format version 9; this Kiri reads version 1");
+        assert_eq!(
+            err.to_string(),
+            "film file future.kfilm: film file format version 9; this Kiri reads version 1"
+        );
         let missing = FilmFile::read(Path::new("no/such/film.kfilm")).unwrap_err();
         assert!(matches!(missing.problem, FilmFileProblem::Io(_)) && missing.to_string().contains("no/such"));
     }
@@ -496,7 +522,10 @@ mod tests {
         assert!(a.differences(&a.clone(), "x", "y").is_empty());
         assert_eq!(
             a.differences(&b, "the checkpoint", "this render"),
-            ["seed: 1 in the checkpoint, 2 in this render", "light: (absent) in the checkpoint, l in this render"]
+            [
+                "seed: 1 in the checkpoint, 2 in this render",
+                "light: (absent) in the checkpoint, l in this render"
+            ]
         );
     }
 }

@@ -104,7 +104,14 @@ impl AddAssign for BadSamples {
 
 impl std::fmt::Display for BadSamples {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{} (nan={} inf={} out_of_range={})", self.total(), self.nan, self.infinite, self.out_of_range)
+        write!(
+            f,
+            "{} (nan={} inf={} out_of_range={})",
+            self.total(),
+            self.nan,
+            self.infinite,
+            self.out_of_range
+        )
     }
 }
 

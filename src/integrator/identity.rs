@@ -1,21 +1,25 @@
 //! What a render's image depends on, written into its checkpoint and partial files so that a
 //! resume or a merge can refuse films of another scene or other settings, and say which.
 //!
-//! The entries describe the *resolved* scene — what the renderer actually reads, after the
-//! scene file was parsed, flags applied, the density built, `auto` decided and the light
-//! loaded — not the file's bytes: two spellings of one scene agree, and one spelling read on
-//! machines whose libm builds a different noise grid does not. Each value is the part's
-//! `Debug` text, which prints every field (f32s exactly, shortest round trip), so a field
-//! added to the scene later is covered without touching this module. Long texts (voxel
-//! grids, environment maps, majorant structures) are replaced by their SHA-256. Settings that
-//! do not change the image (threads, output paths, exposure, the number of passes, which the
-//! film file records as its range) are left out.
+//! The entries describe the *resolved* scene — what the renderer reads after the scene file
+//! was parsed, flags applied, the density built, `auto` decided and the light loaded — not
+//! the file's bytes: two spellings of one scene agree, and one spelling that builds a
+//! different grid on another machine (another libm) does not. Small parts are their `Debug`
+//! text (every field; f32s exactly, shortest round trip); bulk data — voxels, environment-map
+//! texels — is a SHA-256 of its f32 bits (formatting millions of floats as text would take
+//! seconds), and the majorant structure, derived from the rest, a SHA-256 of its `Debug` text.
+//! [`identity`] destructures the scene exhaustively, so a field added to [`Scene`] fails to
+//! compile until it is described here. Settings that do not change the image (threads,
+//! output paths, exposure, the number of passes, which a film file records as its range)
+//! are left out.
 
 use std::fmt::{Debug, Write as _};
 
 use sha2::{Digest, Sha256};
 
+use crate::density::{DensityField, field::DensitySource};
 use crate::film::file::Identity;
+use crate::light::Light;
 use crate::scene::Scene;
 
 use super::RenderSettings;
@@ -25,20 +29,19 @@ const INLINE_CHARS: usize = 160;
 
 /// The identity of rendering `scene` with `settings`.
 pub fn identity(scene: &Scene, settings: &RenderSettings) -> Identity {
+    let Scene { camera, medium, albedo, phase, light } = scene;
     let mut id = Identity::new();
-    let medium = &scene.medium;
-    id.push("image size", format!("{}x{}", scene.camera.width, scene.camera.height));
-    id.push("camera", describe(&scene.camera));
-    id.push("density field", describe(medium.field()));
+    id.push("image size", format!("{}x{}", camera.width, camera.height));
+    id.push("camera", describe(camera));
+    id.push("density field", describe_field(medium.field()));
     id.push("free-path model", describe(&medium.model()));
     id.push("first flight", medium.first_flight().to_string());
     id.push("majorant", format!("{}: {}", medium.majorant().kind(), describe(medium.majorant())));
+    id.push("auto choice", describe(&medium.auto_choice()));
     id.push("tracking", describe(&medium.tracking()));
-    id.push("albedo", describe(&scene.albedo));
-    id.push("phase function", describe(&scene.phase));
-    id.push("light", describe(&scene.light));
-    // Everything above and whatever else the scene holds, in one digest.
-    id.push("whole scene", describe(scene));
+    id.push("albedo", describe(albedo));
+    id.push("phase function", describe(phase));
+    id.push("light", describe_light(light));
     id.push("seed", settings.seed.to_string());
     id.push("integrator", settings.integrator.to_string());
     id.push("max depth", settings.path.max_depth.to_string());
@@ -46,31 +49,87 @@ pub fn identity(scene: &Scene, settings: &RenderSettings) -> Identity {
     id
 }
 
+/// Hex SHA-256 of f32 values' bits (little-endian).
+fn digest_f32s(values: impl IntoIterator<Item = f32>) -> String {
+    let mut hasher = Sha256::new();
+    let mut buf = Vec::with_capacity(1 << 14);
+    for v in values {
+        buf.extend_from_slice(&v.to_bits().to_le_bytes());
+        if buf.len() >= 1 << 14 {
+            hasher.update(&buf);
+            buf.clear();
+        }
+    }
+    hasher.update(&buf);
+    hex(&hasher.finalize())
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Box, scale and source; a grid's voxels by digest.
+fn describe_field(field: &DensityField) -> String {
+    let source = match field.source() {
+        DensitySource::Constant(v) => format!("constant {v:?}"),
+        DensitySource::Grid { grid, lookup } => format!(
+            "grid {:?} {lookup:?}, voxels sha256 {}",
+            grid.res(),
+            digest_f32s(grid.data().iter().copied())
+        ),
+    };
+    format!("{:?} scale {:?} {source}", field.bounds(), field.scale())
+}
+
+/// A constant's radiance, or an environment map's parameters and texels by digest.
+fn describe_light(light: &Light) -> String {
+    match light {
+        Light::Constant(c) => format!("constant {c:?}"),
+        Light::Envmap(map) => {
+            let [w, h] = map.size();
+            let texels = (0..h).flat_map(|y| (0..w).flat_map(move |x| map.texel(x, y).to_array()));
+            format!(
+                "envmap {w}x{h} {:?} scale {:?} rotation {:?}, texels sha256 {}",
+                map.mapping(),
+                map.scale(),
+                map.rotation_deg(),
+                digest_f32s(texels)
+            )
+        }
+    }
+}
+
 /// `value`'s `Debug` text, or its SHA-256 when longer than [`INLINE_CHARS`]; streamed, so a
-/// large grid is never held as text.
+/// large structure is never held as text.
 fn describe(value: &impl Debug) -> String {
     struct Sink {
         head: String,
         chars: usize,
+        buf: Vec<u8>,
         hasher: Sha256,
     }
     impl std::fmt::Write for Sink {
         fn write_str(&mut self, s: &str) -> std::fmt::Result {
-            self.hasher.update(s.as_bytes());
             if self.head.len() <= INLINE_CHARS {
                 self.head.push_str(s);
             }
             self.chars += s.chars().count();
+            self.buf.extend_from_slice(s.as_bytes());
+            if self.buf.len() >= 1 << 14 {
+                self.hasher.update(&self.buf);
+                self.buf.clear();
+            }
             Ok(())
         }
     }
-    let mut sink = Sink { head: String::new(), chars: 0, hasher: Sha256::new() };
+    let mut sink =
+        Sink { head: String::new(), chars: 0, buf: Vec::with_capacity(1 << 15), hasher: Sha256::new() };
     write!(sink, "{value:?}").expect("writing to memory cannot fail");
     if sink.chars <= INLINE_CHARS {
         return sink.head;
     }
-    let digest: String = sink.hasher.finalize().iter().map(|b| format!("{b:02x}")).collect();
-    format!("sha256 {digest} of {} characters of Debug text", sink.chars)
+    sink.hasher.update(&sink.buf);
+    format!("sha256 {} of {} characters of Debug text", hex(&sink.hasher.finalize()), sink.chars)
 }
 
 #[cfg(test)]
@@ -84,14 +143,24 @@ mod tests {
         let settings = RenderSettings::default();
         let id = identity(&tiny_scene(4.0, 8, 6), &settings);
         assert_eq!(id, identity(&tiny_scene(4.0, 8, 6), &settings), "rebuilding a scene gives its identity");
-        let other_run = RenderSettings { threads: 3, stop: StopCondition::Spp(1000), progress: true, ..settings };
-        assert_eq!(identity(&tiny_scene(4.0, 8, 6), &other_run), id, "threads and spp do not change the image");
+        let other_run =
+            RenderSettings { threads: 3, stop: StopCondition::Spp(1000), progress: true, ..settings };
+        assert_eq!(
+            identity(&tiny_scene(4.0, 8, 6), &other_run),
+            id,
+            "threads and spp do not change the image"
+        );
 
         let seed = RenderSettings { seed: 99, ..settings };
-        assert_eq!(id.differences(&identity(&tiny_scene(4.0, 8, 6), &seed), "a", "b"), ["seed: 1 in a, 99 in b"]);
+        assert_eq!(
+            id.differences(&identity(&tiny_scene(4.0, 8, 6), &seed), "a", "b"),
+            ["seed: 1 in a, 99 in b"]
+        );
         let diff = id.differences(&identity(&tiny_scene(4.0 * (1.0 + 1e-6), 8, 6), &settings), "a", "b");
-        assert!(diff.iter().any(|d| d.starts_with("density field: sha256 ")), "{diff:?}");
-        assert!(diff.iter().any(|d| d.starts_with("whole scene: sha256 ")), "{diff:?}");
+        assert!(
+            diff.iter().any(|d| d.starts_with("density field: ") && d.contains("voxels sha256")),
+            "{diff:?}"
+        );
         assert!(diff.iter().all(|d| !d.starts_with("camera") && !d.starts_with("seed")), "{diff:?}");
         let diff = id.differences(&identity(&tiny_scene(4.0, 9, 6), &settings), "a", "b");
         assert!(diff[0].starts_with("image size: 8x6 in a, 9x6 in b"), "{diff:?}");

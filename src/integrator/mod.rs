@@ -9,8 +9,8 @@ pub mod render;
 mod test_scene;
 pub mod volpath;
 
-pub use render::{RenderResult, RenderSettings, Renderer, StopCondition, render};
 pub use render::{CheckpointStats, Checkpointing, RenderControl, RenderError, render_with};
+pub use render::{RenderResult, RenderSettings, Renderer, StopCondition, render};
 
 /// Which estimator to run.
 #[derive(

@@ -513,7 +513,8 @@ mod tests {
         let resumed = render_with(&scene, &settings(9), control).unwrap();
         assert_eq!(resumed.film, whole.film);
         assert_eq!((resumed.resumed_passes, resumed.spp, resumed.paths), (4, 9, 5 * 24));
-        let tail = render_with(&scene, &settings(9), RenderControl { first_pass: 4, ..Default::default() }).unwrap();
+        let tail =
+            render_with(&scene, &settings(9), RenderControl { first_pass: 4, ..Default::default() }).unwrap();
         assert_eq!(tail.film.passes, 4..9);
         let mut merged = tail.film.clone();
         merged.absorb(&first.film).unwrap();
@@ -540,7 +541,8 @@ mod tests {
         };
         let checkpoint =
             Checkpointing { path: dir.join("stop.kfilm"), interval: Duration::from_secs(3600), provenance };
-        let control = RenderControl { interrupt: Some(&stop), checkpoint: Some(checkpoint), ..Default::default() };
+        let control =
+            RenderControl { interrupt: Some(&stop), checkpoint: Some(checkpoint), ..Default::default() };
         let r = render_with(&scene, &settings(8), control).unwrap();
         assert!(r.interrupted && r.spp == 0 && r.checkpoints.writes == 1, "{}", r.summary());
         let saved = crate::film::file::FilmFile::read(&dir.join("stop.kfilm")).unwrap();
