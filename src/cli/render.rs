@@ -248,10 +248,11 @@ pub fn run(args: RenderArgs) -> Result<()> {
     if let Some(choice) = scene.medium.auto_choice() {
         eprintln!("{choice}");
     }
-    let provenance = (args.checkpoint.is_some() || args.partial.is_some()).then(|| Provenance {
-        kiri_version: env!("CARGO_PKG_VERSION").into(),
-        identity: identity(scene, &settings),
-        exposure: loaded.exposure,
+    let provenance = (args.checkpoint.is_some() || args.partial.is_some()).then(|| {
+        let started = std::time::Instant::now();
+        let identity = identity(scene, &settings);
+        eprintln!("scene identity for the film file: {:.3} s", started.elapsed().as_secs_f64());
+        Provenance { kiri_version: env!("CARGO_PKG_VERSION").into(), identity, exposure: loaded.exposure }
     });
     let resume = match (&args.checkpoint, &provenance) {
         (Some(path), Some(p)) if args.resume => {

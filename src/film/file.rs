@@ -163,7 +163,8 @@ impl Provenance {
         };
         let tmp = dir.join(format!(".{}.tmp", name.to_string_lossy()));
         let write = || -> io::Result<u64> {
-            let mut w = BufWriter::new(File::create(&tmp)?);
+            // A large buffer: a film of 512² pixels is 27 MB, written in few system calls.
+            let mut w = BufWriter::with_capacity(1 << 20, File::create(&tmp)?);
             let bytes = self.write_to(film, &mut w)?;
             let file = w.into_inner().map_err(|e| e.into_error())?;
             file.sync_all()?;

@@ -116,19 +116,44 @@ impl std::fmt::Display for BadSamples {
 }
 
 /// One sample's channels and squares in fixed point, or why it cannot be added.
+#[inline]
 fn to_fixed(c: Rgb) -> Result<([i128; 3], [i128; 3]), BadSample> {
     let v = c.to_array();
-    if v.iter().any(|x| x.is_nan()) {
-        return Err(BadSample::NaN);
-    }
-    if v.iter().any(|x| x.is_infinite()) {
-        return Err(BadSample::Infinite);
-    }
-    if v.iter().any(|x| x.abs() > MAX_SAMPLE) {
-        return Err(BadSample::OutOfRange);
+    // One test for the common case: NaN fails every comparison, ±∞ exceeds the bound.
+    if !v.iter().all(|x| x.abs() <= MAX_SAMPLE) {
+        return Err(if v.iter().any(|x| x.is_nan()) {
+            BadSample::NaN
+        } else if v.iter().any(|x| x.is_infinite()) {
+            BadSample::Infinite
+        } else {
+            BadSample::OutOfRange
+        });
     }
     let x = v.map(f64::from);
-    Ok((x.map(|x| (x * SCALE).round() as i128), x.map(|x| (x * x * SCALE).round() as i128)))
+    Ok((x.map(fixed), x.map(|x| fixed(x * x))))
+}
+
+/// `round(x · 2^64)` (half away from zero) for |x| ≤ 2^62, exactly, from the f64's bits with
+/// integer shifts only: `(x * 2^64).round() as i128` gives the same integer but goes through
+/// two library calls, which made adding a sample ~20x slower.
+#[inline]
+fn fixed(x: f64) -> i128 {
+    let bits = x.to_bits();
+    let exponent = ((bits >> 52) & 0x7ff) as i32;
+    if exponent == 0 {
+        // Zero or subnormal: below 2^-1022, rounds to 0.
+        return 0;
+    }
+    // x = ±m · 2^(exponent − 1075) with the implicit bit, so x · 2^64 = ±m · 2^shift.
+    let m = ((bits & ((1 << 52) - 1)) | (1 << 52)) as i128;
+    let shift = exponent - 1075 + FIXED_POINT_BITS as i32;
+    let magnitude = match shift {
+        0.. => m << shift,
+        // m < 2^53: from 54 places down, m · 2^shift < 1/2 rounds to 0.
+        -53..0 => (m + (1 << (-shift - 1))) >> -shift,
+        _ => 0,
+    };
+    if bits >> 63 == 1 { -magnitude } else { magnitude }
 }
 
 /// Exact sums of one pixel's accepted samples, in units of 2^−[`FIXED_POINT_BITS`].
@@ -158,13 +183,17 @@ impl PixelStats {
             Ok(q) => q,
             Err(bad) => return Some(bad),
         };
-        match self.plus(&Self { sum: q, sum_sq: q2, n: 1 }) {
-            Some(sum) => {
-                *self = sum;
-                None
-            }
-            None => Some(BadSample::OutOfRange),
+        let (mut sum, mut sum_sq, mut overflow) = (self.sum, self.sum_sq, false);
+        for k in 0..3 {
+            let (s, o) = sum[k].overflowing_add(q[k]);
+            let (s2, o2) = sum_sq[k].overflowing_add(q2[k]);
+            (sum[k], sum_sq[k], overflow) = (s, s2, overflow | o | o2);
         }
+        if overflow {
+            return Some(BadSample::OutOfRange);
+        }
+        (self.sum, self.sum_sq, self.n) = (sum, sum_sq, self.n + 1);
+        None
     }
 
     /// The sums of both pixels' samples, or `None` if a sum would overflow.
@@ -364,6 +393,37 @@ mod tests {
         let mut p = PixelStats::default();
         assert_eq!(p.add(Rgb::splat(2.0f32.powi(-66))), None);
         assert_eq!(p.mean(), [0.0; 3]);
+    }
+
+    #[test]
+    fn bit_conversion_equals_rounding_the_scaled_float() {
+        let reference = |x: f64| (x * SCALE).round() as i128;
+        let mut s = crate::sampler::Sampler::new(1, 2, 3);
+        let mut values =
+            vec![0.0, -0.0, 1.0, -1.0, 2.0f64.powi(62), -(2.0f64.powi(62)), f64::MIN_POSITIVE, 5e-324];
+        // Exact halves and their neighbours at the rounding floor, and every binade in range.
+        for k in 1..=70 {
+            let half = 2.0f64.powi(-64 - k);
+            values.extend([
+                half,
+                3.0 * half,
+                -3.0 * half,
+                half * (1.0 + f64::EPSILON),
+                half * (1.0 - f64::EPSILON / 2.0),
+            ]);
+        }
+        for e in -130..62 {
+            for _ in 0..20 {
+                let v = (1.0 + s.next_f32() as f64) * 2.0f64.powi(e);
+                values.extend([v, -v]);
+                if e < 31 {
+                    values.push((v as f32) as f64 * (v as f32) as f64);
+                }
+            }
+        }
+        for x in values {
+            assert_eq!(fixed(x), reference(x), "{x:e}");
+        }
     }
 
     #[test]
