@@ -230,6 +230,8 @@ fn resume_refuses_another_seed_scene_or_range_and_says_what_differs() {
     assert!(stderr(&o).contains("already holds passes 0..4"), "{}", stderr(&o));
     let o = run(&[&base[..], &["--resume", "--passes", "2..6"]].concat());
     assert!(stderr(&o).contains("first pass: 0 in the checkpoint, 2 in this render"), "{}", stderr(&o));
+    let o = run(&["render", s(&scene), "--quiet", "--checkpoint", s(&dir.join("no/such/c.kfilm"))]);
+    assert!(!o.status.success() && stderr(&o).contains("does not exist"), "{}", stderr(&o));
     let o = run(&["render", s(&scene), "--quiet", "--checkpoint", s(&dir.join("none.kfilm")), "--resume"]);
     assert!(!o.status.success() && stderr(&o).contains("none.kfilm"), "{}", stderr(&o));
     // A corrupted checkpoint is refused, not resumed.

@@ -248,6 +248,15 @@ pub fn run(args: RenderArgs) -> Result<()> {
     if let Some(choice) = scene.medium.auto_choice() {
         eprintln!("{choice}");
     }
+    // Fail now, not at the first checkpoint a minute into the render.
+    for (flag, path) in [("--checkpoint", &args.checkpoint), ("--partial", &args.partial)] {
+        if let Some(path) = path {
+            let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+            if !dir.is_dir() {
+                bail!("{flag} {}: the folder {} does not exist", path.display(), dir.display());
+            }
+        }
+    }
     let provenance = (args.checkpoint.is_some() || args.partial.is_some()).then(|| {
         let started = std::time::Instant::now();
         let identity = identity(scene, &settings);
