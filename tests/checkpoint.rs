@@ -272,6 +272,9 @@ fn merge(parts: &[&Path], out: &Path, extra: &[&str]) -> Output {
 #[test]
 fn partial_renders_merged_in_any_grouping_equal_one_render() {
     let (dir, scene) = workdir("merge", 12);
+    // 150×70 pixels: 3×2 of the EXR's 64×64 tiles, whose order in the file must not vary.
+    let text = std::fs::read_to_string(&scene).unwrap();
+    std::fs::write(&scene, text.replace("width = 40\nheight = 30", "width = 150\nheight = 70")).unwrap();
     let want = reference(&dir, &scene, &["--variance"]);
     let want_variance = std::fs::read(dir.join("reference.variance.exr")).unwrap();
     let p = |a, b| part(&dir, &scene, a, b, &[]);

@@ -51,11 +51,18 @@ pub fn write_exr(
     let path = path.as_ref();
     check_size(width, height, texels.len())
         .map_err(|problem| ImageError::Invalid { path: path.to_owned(), problem })?;
-    exr::prelude::write_rgb_file(path, width, height, |x, y| {
+    use exr::prelude::WritableImage as _;
+    // Compressed one block after another: the parallel writer puts the 64×64 tiles in the file
+    // in the order they finish, so the same image would give different bytes from run to run.
+    let channels = exr::prelude::SpecificChannels::rgb(|exr::math::Vec2(x, y): exr::math::Vec2<usize>| {
         let c = texels[y * width + x];
         (c.x, c.y, c.z)
-    })
-    .map_err(|e| ImageError::Write { path: path.to_owned(), message: e.to_string() })
+    });
+    exr::prelude::Image::from_channels((width, height), channels)
+        .write()
+        .non_parallel()
+        .to_file(path)
+        .map_err(|e| ImageError::Write { path: path.to_owned(), message: e.to_string() })
 }
 
 #[cfg(test)]
