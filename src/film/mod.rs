@@ -16,7 +16,9 @@
 //! (`(v as f64)²` is exact in f64: 48 significant bits). Integer addition is associative and
 //! commutative, so any split, any order and any thread count give the same sums; the mean is
 //! computed from them only when an image is written, `sum as f64 / 2^64 / n` (each step
-//! rounded to nearest, deterministically).
+//! rounded to nearest, deterministically). The images did not change with this: the f64 sums of f32
+//! samples were exact too wherever it was checked (`tools/image_hashes.sh`; the seed scenes at
+//! 256 spp); integer sums are exact at any spp, and in any split.
 //!
 //! # Ranges
 //!
