@@ -13,9 +13,12 @@
 //! - `render`: white furnace, integrator and structure agreement per pixel, determinism.
 //! - `cli`: the real `kiri` binary, on good and bad input.
 //! - `vdb`: the OpenVDB reader against files OpenVDB wrote, codecs, bad and broken files.
+//! - `checkpoint`: checkpoints, SIGKILL/SIGTERM/SIGINT and resume, pass ranges and `kiri merge`,
+//!   each final EXR byte for byte against one uninterrupted render.
 //! - `architecture`: modules use only their own and lower layers of `src/lib.rs`'s list.
 
 mod architecture;
+mod checkpoint;
 mod cli;
 mod common;
 mod extreme_voxels;

@@ -3,9 +3,13 @@
 //! deterministic render loop that drives either ([`render`]).
 
 pub mod analog;
+pub mod identity;
 pub mod render;
+#[cfg(test)]
+mod test_scene;
 pub mod volpath;
 
+pub use render::{CheckpointStats, Checkpointing, RenderControl, RenderError, render_with};
 pub use render::{RenderResult, RenderSettings, Renderer, StopCondition, render};
 
 /// Which estimator to run.
