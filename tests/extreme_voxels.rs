@@ -193,3 +193,34 @@ fn an_opaque_speck_renders_fast_and_as_any_opaque_speck() {
     }
     family.finish();
 }
+
+/// Through the real binary, as the mutation campaign that found the hangs ran it: a `.vol` whose
+/// one voxel is 10³⁸ renders an 8 × 8 image at 1 spp with the scene's default structure, says
+/// what it found, and finishes (the hang guard is generous; it used to take forever).
+#[test]
+fn a_vol_with_a_speck_renders_through_the_binary_and_says_so() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/test-extreme-voxels");
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut data = vec![0.5f32; 16 * 16 * 16];
+    data[9 + 16 * (6 + 16 * 7)] = 1e38;
+    let grid = VoxelGrid::new([16; 3], data).unwrap();
+    kiri::density::write_vol(&dir.join("speck.vol"), &grid, [-1.0, -1.0, -1.0, 1.0, 1.0, 1.0]).unwrap();
+    std::fs::write(
+        dir.join("speck.toml"),
+        "[render]\nspp = 1\n\n[camera]\ntype = \"perspective\"\norigin = [0.0, 0.0, 4.0]\ntarget = [0.0, 0.0, 0.0]\n\
+         fov = 40.0\nwidth = 8\nheight = 8\n\n[medium]\nbox_min = [-1.0, -1.0, -1.0]\nbox_max = [1.0, 1.0, 1.0]\n\
+         albedo = 0.8\n\n[medium.density]\ntype = \"vol\"\npath = \"speck.vol\"\n\n[light]\ntype = \"constant\"\nradiance = 1.0\n",
+    )
+    .unwrap();
+    let started = Instant::now();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_kiri"))
+        .args(["render", "--quiet", "-o"])
+        .arg(dir.join("speck.exr"))
+        .arg(dir.join("speck.toml"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(started.elapsed() < Duration::from_secs(60), "hang guard: {:?}", started.elapsed());
+    assert!(stderr.contains("extreme voxels") && stderr.contains("at voxel (9, 6, 7)"), "{stderr}");
+}

@@ -248,6 +248,18 @@ pub fn run(args: RenderArgs) -> Result<()> {
     if let Some(choice) = scene.medium.auto_choice() {
         eprintln!("{choice}");
     }
+    let majorant = scene.medium.majorant();
+    if let Some(extreme) = majorant.extreme_cells(scene.medium.field()) {
+        if majorant.isolates_extreme_voxels() {
+            eprintln!("note: {extreme}; refined along the ray (resolved to f32 precision)");
+        } else {
+            eprintln!(
+                "warning: {extreme}; majorant {} cannot isolate them and flights through them may take \
+                 ~τ·length steps: use grid-b-direct, grid-age or auto",
+                majorant.kind()
+            );
+        }
+    }
     // Fail now, not at the first checkpoint a minute into the render.
     for (flag, path) in [("--checkpoint", &args.checkpoint), ("--partial", &args.partial)] {
         if let Some(path) = path {

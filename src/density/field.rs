@@ -38,6 +38,14 @@ pub enum FieldError {
     /// The voxel grid.
     #[error(transparent)]
     Grid(#[from] GridError),
+    /// The scale times the largest voxel is beyond f32.
+    #[error("density scale {scale} times the largest voxel {max:e} overflows f32 (τ must stay below 3.4e38)")]
+    Overflow {
+        /// The scale.
+        scale: f32,
+        /// The largest voxel value.
+        max: f32,
+    },
     /// The octave-noise medium's K.
     #[error("K must be finite and > 0, got {0}")]
     K(f32),
@@ -87,6 +95,11 @@ impl DensityField {
             && !(v.is_finite() && v >= 0.0)
         {
             return Err(FieldError::Constant(v));
+        }
+        if let DensitySource::Grid { grid, .. } = &source
+            && !(scale * grid.max()).is_finite()
+        {
+            return Err(FieldError::Overflow { scale, max: grid.max() });
         }
         Ok(Self { bounds, scale, source })
     }
