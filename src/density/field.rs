@@ -5,6 +5,7 @@ use std::sync::Arc;
 use crate::geometry::{Aabb, BoxError, Vec3};
 
 use super::noise::NoiseConfigError;
+use super::sparse::SparseGrid;
 use super::{GridError, VoxelGrid};
 
 /// How a grid is read between voxel centres.
@@ -61,6 +62,14 @@ pub enum DensitySource {
         /// How they are read.
         lookup: Lookup,
     },
+    /// A sparse grid (a `.vdb` file's) over the box: its active bounding box widened by ½ voxel
+    /// (see [`SparseGrid`] for the convention).
+    Sparse {
+        /// The voxels.
+        grid: Arc<SparseGrid>,
+        /// How they are read.
+        lookup: Lookup,
+    },
 }
 
 /// τ(x) = scale · v(x) over an axis-aligned box, zero outside it.
@@ -101,6 +110,22 @@ impl DensityField {
         Self::new(bounds, scale, DensitySource::Grid { grid: Arc::new(grid), lookup })
     }
 
+    /// A sparse grid scaled by `scale` over `bounds` (the grid's index box, mapped to the
+    /// medium's frame).
+    pub fn sparse(bounds: Aabb, scale: f32, grid: Arc<SparseGrid>, lookup: Lookup) -> Result<Self, FieldError> {
+        Self::new(bounds, scale, DensitySource::Sparse { grid, lookup })
+    }
+
+    /// Voxels per axis of the grid behind the field (1 for a constant): finer majorant cells
+    /// than half a voxel cannot bound tighter.
+    pub fn voxel_res(&self) -> [usize; 3] {
+        match &self.source {
+            DensitySource::Constant(_) => [1; 3],
+            DensitySource::Grid { grid, .. } => grid.res(),
+            DensitySource::Sparse { grid, .. } => grid.res(),
+        }
+    }
+
     /// The box the medium fills.
     pub fn bounds(&self) -> Aabb {
         self.bounds
@@ -121,6 +146,7 @@ impl DensityField {
         match &self.source {
             DensitySource::Constant(_) => 0,
             DensitySource::Grid { grid, .. } => grid.bytes(),
+            DensitySource::Sparse { grid, .. } => grid.bytes(),
         }
     }
 
@@ -151,6 +177,37 @@ impl DensityField {
         (ilo, ihi)
     }
 
+    /// The same for a sparse grid, whose trilinear lookup also reads the ring of voxels just
+    /// outside its box (virtual indices −1 and res) instead of clamping.
+    fn sparse_read_range(grid: &SparseGrid, lookup: Lookup, lo: Vec3, hi: Vec3) -> (glam::IVec3, glam::IVec3) {
+        let res = grid.res();
+        let (first, last) = Self::read_span(res, lookup, lo, hi);
+        let (floor, ceil) = match lookup {
+            Lookup::Nearest => (0.0, -1.0),
+            Lookup::Trilinear => (-1.0, 0.0),
+        };
+        let clamp = |v: Vec3| {
+            let top = Vec3::new(res[0] as f32, res[1] as f32, res[2] as f32) + Vec3::splat(ceil);
+            v.clamp(Vec3::splat(floor), top).as_ivec3()
+        };
+        (clamp(first), clamp(last))
+    }
+
+    /// First and last voxel (as floats, unclamped below the ring) that a lookup in `[lo, hi]`
+    /// reads on each axis of a `res` grid, the rounding band included. The last is taken as the
+    /// dense grid's [`read_range`](Self::read_range) takes it (at least voxel 0 before the
+    /// trilinear neighbour is added), so over the same voxels both bound alike.
+    fn read_span(res: [usize; 3], lookup: Lookup, lo: Vec3, hi: Vec3) -> (Vec3, Vec3) {
+        let (shift, extra) = match lookup {
+            Lookup::Nearest => (0.0, 0.0),
+            Lookup::Trilinear => (0.5, 1.0),
+        };
+        let n = Vec3::new(res[0] as f32, res[1] as f32, res[2] as f32);
+        let first = (lo * n - Vec3::splat(shift + FACE_BAND_VOXELS)).floor();
+        let last = (hi * n - Vec3::splat(shift - FACE_BAND_VOXELS)).floor().max(Vec3::ZERO) + Vec3::splat(extra);
+        (first, last)
+    }
+
     /// Largest τ that a lookup at any point of the box-local region `[lo, hi]` (coordinates in
     /// `[0, 1]³`) can return: the largest of the voxels the lookup mode reads there.
     pub fn tau_max_in(&self, lo: Vec3, hi: Vec3) -> f32 {
@@ -158,6 +215,10 @@ impl DensityField {
             DensitySource::Constant(v) => self.scale * v,
             DensitySource::Grid { grid, lookup } => {
                 let (ilo, ihi) = Self::read_range(grid, *lookup, lo, hi);
+                self.scale * grid.max_in(ilo, ihi)
+            }
+            DensitySource::Sparse { grid, lookup } => {
+                let (ilo, ihi) = Self::sparse_read_range(grid, *lookup, lo, hi);
                 self.scale * grid.max_in(ilo, ihi)
             }
         }
@@ -171,6 +232,10 @@ impl DensityField {
             DensitySource::Constant(v) => self.scale * v,
             DensitySource::Grid { grid, lookup } => {
                 let (ilo, ihi) = Self::read_range(grid, *lookup, lo, hi);
+                self.scale * grid.min_in(ilo, ihi)
+            }
+            DensitySource::Sparse { grid, lookup } => {
+                let (ilo, ihi) = Self::sparse_read_range(grid, *lookup, lo, hi);
                 self.scale * grid.min_in(ilo, ihi)
             }
         }
@@ -207,6 +272,16 @@ macro_rules! dispatch_field {
                 }
                 $crate::density::Lookup::Trilinear => {
                     let $f = $crate::density::TrilinearTau::new(field.bounds(), field.scale(), grid);
+                    $body
+                }
+            },
+            $crate::density::field::DensitySource::Sparse { grid, lookup } => match lookup {
+                $crate::density::Lookup::Nearest => {
+                    let $f = $crate::density::sparse::SparseNearestTau::new(field.bounds(), field.scale(), grid);
+                    $body
+                }
+                $crate::density::Lookup::Trilinear => {
+                    let $f = $crate::density::sparse::SparseTrilinearTau::new(field.bounds(), field.scale(), grid);
                     $body
                 }
             },

@@ -9,6 +9,7 @@ pub mod field;
 pub mod grid;
 pub mod noise;
 pub mod octave_medium;
+pub mod sparse;
 pub mod vol;
 pub mod voxel_tree;
 
@@ -16,5 +17,6 @@ pub use field::{ConstantTau, DensityField, FieldError, Lookup, NearestTau, TauFi
 pub use grid::{GridError, VoxelGrid};
 pub use noise::OctaveNoise;
 pub use octave_medium::OctaveMedium;
+pub use sparse::{SparseError, SparseGrid};
 pub use vol::{VolError, read_vol, write_vol};
 pub use voxel_tree::{Leaf, Tile, VoxelTree};

@@ -78,10 +78,7 @@ impl<R: CellBound> AdaptiveGrid<R> {
     pub fn new(field: &DensityField, res: [usize; 3], rule: R, costs: TrackingCosts) -> Self {
         let bounds = field.bounds();
         // Finer than half a voxel gains nothing: a cell's bound covers the voxels it reads.
-        let limit = match field.source() {
-            crate::density::field::DensitySource::Grid { grid, .. } => grid.res(),
-            crate::density::field::DensitySource::Constant(_) => [1; 3],
-        };
+        let limit = field.voxel_res();
         let mut f = MAX_REFINE;
         while f > 1 && (0..3).any(|a| res[a] * f > 2 * limit[a].max(1) || res[a] * f > 1024) {
             f /= 2;

@@ -8,7 +8,7 @@
 //! machine's measured [`TrackingCosts`], and the cheapest predicted structure wins. The choice depends on counters only, never on a clock, so it is the same on
 //! every run and a render stays reproducible bit for bit.
 
-use crate::density::{DensityField, field::DensitySource};
+use crate::density::DensityField;
 use crate::free_path::{FirstFlight, FreePathModel};
 use crate::majorant::{MajorantKind, MajorantSpec, TrackingCosts};
 use crate::sampler::Sampler;
@@ -60,10 +60,7 @@ impl std::fmt::Display for AutoChoice {
 /// The candidates for `field`: the global majorant, and grids up to the density grid's own
 /// resolution (finer cells cannot bound tighter than the voxels they read).
 pub fn candidates(field: &DensityField) -> Vec<MajorantSpec> {
-    let limit = match field.source() {
-        DensitySource::Grid { grid, .. } => grid.res().into_iter().max().unwrap_or(1),
-        DensitySource::Constant(_) => 1,
-    };
+    let limit = field.voxel_res().into_iter().max().unwrap_or(1);
     let mut v = vec![MajorantSpec::new(MajorantKind::Global), MajorantSpec::new(MajorantKind::GlobalAge)];
     for r in [4, 8, 16, 32, 64] {
         if r > 2 * limit {

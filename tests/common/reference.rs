@@ -32,6 +32,11 @@ impl OpticalDepth {
                 Lookup::Nearest => (grid.res(), 0.0, true),
                 Lookup::Trilinear => (grid.res(), 0.5, false),
             },
+            // The same voxel planes: a sparse grid is read as a dense one over its box.
+            DensitySource::Sparse { grid, lookup } => match lookup {
+                Lookup::Nearest => (grid.res(), 0.0, true),
+                Lookup::Trilinear => (grid.res(), 0.5, false),
+            },
         };
         // Every t where the ray crosses a voxel face (nearest) or a voxel-centre plane
         // (trilinear): between two such t the lookup is constant or a cubic in t.
