@@ -20,8 +20,12 @@
 //! box costs one comparison per block it covers fully, and per-voxel work only in the partly
 //! covered non-constant blocks at its faces: over empty space and tiles, none.
 
+mod convert;
 mod grid;
 mod lookup;
+#[cfg(test)]
+mod tests;
 
+pub use convert::tree_from_dense;
 pub use grid::{MAX_TABLE_BLOCKS, SparseError, SparseGrid};
 pub use lookup::{SparseNearestTau, SparseTrilinearTau};
