@@ -2,13 +2,16 @@
 
 pub use glam::Vec3;
 
-/// A ray `o + t·d`. Kiri keeps `d` normalized so that the ray parameter `t` is a distance in
-/// world units — the age `s` of a non-exponential flight is measured in those units.
+/// A ray `o + t·d`. Kiri keeps `d` normalized in world space so that the ray parameter `t` is a
+/// distance in world units — the age `s` of a non-exponential flight is measured in those
+/// units. A ray mapped into a medium's [`LocalFrame`] keeps the world's `t` and so has a
+/// direction of any length there; everything that walks rays (box intersection, the DDA,
+/// tracking) works in `t` and never assumes |d| = 1.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ray {
     /// Origin.
     pub o: Vec3,
-    /// Unit direction.
+    /// Direction: unit length in world space (see above).
     pub d: Vec3,
 }
 
@@ -130,6 +133,78 @@ impl Aabb {
     }
 }
 
+/// A medium's own frame, in which its box is axis-aligned: a world ray is mapped into it with
+/// its direction mapped as a vector and *not* renormalized, so that the ray parameter — and the
+/// age s of a flight — stays the world distance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LocalFrame {
+    to_local: glam::Affine3A,
+}
+
+/// What is wrong with a placement.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum PlacementError {
+    /// The map is singular, or not finite.
+    #[error("the transform is singular or not finite")]
+    Singular,
+}
+
+impl LocalFrame {
+    /// The world → local map.
+    pub fn to_local(&self) -> glam::Affine3A {
+        self.to_local
+    }
+
+    /// The ray in the local frame, with the same parameter t.
+    #[inline(always)]
+    pub fn ray_to_local(&self, ray: &Ray) -> Ray {
+        Ray { o: self.to_local.transform_point3(ray.o), d: self.to_local.transform_vector3(ray.d) }
+    }
+}
+
+/// Places the box `[lo, hi]` of a source space (a volume's index space) in the world by the
+/// affine map `to_world`: the box the medium fills in its frame, and the frame (None: the
+/// world's own). An axis-aligned map with positive scales needs no frame — the box is mapped
+/// into the world and tracked there, as every analytic medium is. A similarity (rotation or
+/// reflection times a uniform scale c) is tracked in the world's units rotated back, where the
+/// box is c·[lo, hi], so cell sizes in the majorant structures' cost models are world lengths.
+/// Any other affine map (shear, non-uniform scale under a rotation) is tracked in the source
+/// space itself: exact still, since t stays the world distance, only the cost models see
+/// distorted cells.
+pub fn place_box(to_world: glam::DAffine3, lo: glam::DVec3, hi: glam::DVec3) -> Result<(Aabb, Option<LocalFrame>), PlacementError> {
+    let a = to_world.matrix3;
+    let det = a.determinant();
+    if !(det.is_finite() && det != 0.0 && to_world.translation.is_finite()) {
+        return Err(PlacementError::Singular);
+    }
+    let to_f32 = |v: glam::DVec3| v.as_vec3();
+    let diagonal = a.x_axis.y == 0.0 && a.x_axis.z == 0.0 && a.y_axis.x == 0.0 && a.y_axis.z == 0.0
+        && a.z_axis.x == 0.0 && a.z_axis.y == 0.0;
+    if diagonal && a.x_axis.x > 0.0 && a.y_axis.y > 0.0 && a.z_axis.z > 0.0 {
+        let b = Aabb::new(to_f32(to_world.transform_point3(lo)), to_f32(to_world.transform_point3(hi)));
+        return Ok((b, None));
+    }
+    let gram = a.transpose() * a;
+    let c2 = gram.x_axis.x;
+    let similar = (gram - glam::DMat3::from_diagonal(glam::DVec3::splat(c2)))
+        .to_cols_array()
+        .iter()
+        .all(|e| e.abs() <= 1e-9 * c2);
+    let (local_from_source, world_to_local) = if similar {
+        // to_world = t + c·Q: local = Qᵀ(x − t) = c·source.
+        let c = c2.sqrt();
+        let q = a * (1.0 / c);
+        let to_local = glam::DAffine3::from_mat3(q.transpose()) * glam::DAffine3::from_translation(-to_world.translation);
+        (c, to_local)
+    } else {
+        (1.0, to_world.inverse())
+    };
+    let b = Aabb::new(to_f32(lo * local_from_source), to_f32(hi * local_from_source));
+    let m = world_to_local.matrix3.as_mat3();
+    let to_local = glam::Affine3A::from_mat3_translation(m, to_f32(world_to_local.translation));
+    Ok((b, Some(LocalFrame { to_local })))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -145,6 +220,33 @@ mod tests {
         let (t0, t1) = b.intersect(&inside, 0.0, f32::INFINITY).unwrap();
         assert_eq!(t0, 0.0);
         assert!((t1 - 0.5f32.hypot(0.5)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn placements_keep_the_ray_parameter_a_world_distance() {
+        use glam::{DAffine3, DQuat, DVec3};
+        let (lo, hi) = (DVec3::new(-0.5, 2.5, 0.5), DVec3::new(9.5, 4.5, 3.5));
+        let axis_aligned = DAffine3::from_scale_rotation_translation(DVec3::new(0.1, 0.2, 0.1), DQuat::IDENTITY, DVec3::X);
+        let (b, frame) = place_box(axis_aligned, lo, hi).unwrap();
+        assert!(frame.is_none());
+        assert!((b.min - Vec3::new(0.95, 0.5, 0.05)).abs().max_element() < 1e-6, "{b:?}");
+        let rot = DQuat::from_axis_angle(DVec3::new(1.0, 2.0, 3.0).normalize(), 0.7);
+        for scale in [DVec3::splat(0.1), DVec3::new(0.1, 0.3, 0.2)] {
+            let map = DAffine3::from_scale_rotation_translation(scale, rot, DVec3::new(1.0, -2.0, 0.5));
+            let (b, frame) = place_box(map, lo, hi).unwrap();
+            let frame = frame.unwrap();
+            // A world ray through the box's source-space centre: its local image hits the local
+            // box at the same t, and the point at t maps back to the world point at t.
+            let centre = map.transform_point3((lo + hi) / 2.0).as_vec3();
+            let ray = Ray::new(centre - 3.0 * Vec3::new(0.6, 0.0, 0.8), Vec3::new(0.6, 0.0, 0.8));
+            let local = frame.ray_to_local(&ray);
+            let (t0, t1) = b.intersect(&local, 0.0, f32::INFINITY).unwrap();
+            assert!(t0 < 3.0 && t1 > 3.0);
+            let back = map.inverse().transform_point3(ray.at(2.5).as_dvec3());
+            let via_local = local.at(2.5).as_dvec3() / if scale.x == scale.y { 0.1 } else { 1.0 };
+            assert!((back - via_local).abs().max_element() < 1e-4, "{back} vs {via_local}");
+        }
+        assert_eq!(place_box(DAffine3::from_scale(DVec3::new(1.0, 0.0, 1.0)), lo, hi), Err(PlacementError::Singular));
     }
 
     #[test]

@@ -146,8 +146,8 @@ impl MediumArgs {
             DensityFlag::Vol(path) => DensitySection::Vol { path: path.clone() },
         };
         MediumSection {
-            box_min: self.box_min.into(),
-            box_max: self.box_max.into(),
+            box_min: Some(self.box_min.into()),
+            box_max: Some(self.box_max.into()),
             density,
             scale: self.scale,
             lookup: self.lookup,

@@ -2,7 +2,7 @@
 
 use std::sync::Arc;
 
-use crate::geometry::{Aabb, BoxError, Vec3};
+use crate::geometry::{Aabb, BoxError, LocalFrame, PlacementError, Vec3, place_box};
 
 use super::noise::NoiseConfigError;
 use super::sparse::SparseGrid;
@@ -48,6 +48,9 @@ pub enum FieldError {
     /// The octave noise's parameters.
     #[error(transparent)]
     Noise(#[from] NoiseConfigError),
+    /// A sparse grid's placement in the world.
+    #[error("sparse grid placement: {0}")]
+    Placement(#[from] PlacementError),
 }
 
 /// Where the values v(x) come from.
@@ -114,6 +117,21 @@ impl DensityField {
     /// medium's frame).
     pub fn sparse(bounds: Aabb, scale: f32, grid: Arc<SparseGrid>, lookup: Lookup) -> Result<Self, FieldError> {
         Self::new(bounds, scale, DensitySource::Sparse { grid, lookup })
+    }
+
+    /// A sparse grid placed in the world by `to_world ∘ index_to_world` (the file's map, then
+    /// the scene's): the field over the grid's index box (its active voxels widened by ½) in
+    /// the medium's frame, and that frame (see [`place_box`]: None when the map is axis-aligned,
+    /// so the box is tracked in world space).
+    pub fn placed_sparse(
+        grid: Arc<SparseGrid>,
+        to_world: glam::DAffine3,
+        scale: f32,
+        lookup: Lookup,
+    ) -> Result<(Self, Option<LocalFrame>), FieldError> {
+        let (lo, hi) = grid.index_box();
+        let (bounds, frame) = place_box(to_world * grid.index_to_world(), lo, hi)?;
+        Ok((Self::sparse(bounds, scale, grid, lookup)?, frame))
     }
 
     /// Voxels per axis of the grid behind the field (1 for a constant): finer majorant cells

@@ -7,8 +7,12 @@ use std::path::{Path, PathBuf};
 
 use crate::camera::{Camera, Projection};
 use crate::color::Rgb;
-use crate::density::{DensityField, OctaveMedium, OctaveNoise, read_vol};
-use crate::geometry::{Aabb, Vec3};
+use std::sync::Arc;
+
+use glam::{DAffine3, DQuat, DVec3};
+
+use crate::density::{DensityField, OctaveMedium, OctaveNoise, SparseGrid, VoxelTree, read_vol};
+use crate::geometry::{Aabb, LocalFrame, Vec3};
 use crate::integrator::{PathOptions, RenderSettings, StopCondition};
 use crate::light::{Envmap, Light};
 use crate::majorant::MajorantSpec;
@@ -17,7 +21,9 @@ use crate::tracking::{Medium, TrackingOptions};
 
 use super::default_scene::bundled_probe;
 use super::error::{AtKey, KeyError, range};
-use super::format::{CameraSection, DensitySection, LightSection, MediumSection, RenderSection, SceneFile};
+use super::format::{
+    CameraSection, DensitySection, LightSection, MediumSection, RenderSection, SceneFile, TransformSection,
+};
 
 /// A scene and the render settings its file asks for.
 #[derive(Clone, Debug)]
@@ -136,20 +142,30 @@ impl CameraSection {
 }
 
 impl MediumSection {
-    /// The box.
+    /// The box: `box_min`/`box_max`, required for every density type but `vdb`.
     pub fn bounds(&self) -> Result<Aabb, KeyError> {
-        let b = Aabb::new(vec3(self.box_min), vec3(self.box_max));
-        b.validate().at("[medium] box_min/box_max")?;
+        const KEY: &str = "[medium] box_min/box_max";
+        let (Some(min), Some(max)) = (self.box_min, self.box_max) else {
+            return Err(range(KEY, "box_min and box_max are required (the medium's box)".into()));
+        };
+        let b = Aabb::new(vec3(min), vec3(max));
+        b.validate().at(KEY)?;
         Ok(b)
     }
 
     /// The density field: `[medium.density]` over the box, times `scale`; a `.vol` path is
     /// resolved against `dir`.
     pub fn field(&self, dir: &Path) -> Result<DensityField, KeyError> {
+        Ok(self.placed_field(dir)?.0)
+    }
+
+    /// The density field and the frame its box lives in (None: the world's; only a rotated or
+    /// otherwise non-axis-aligned `vdb` medium has its own).
+    pub fn placed_field(&self, dir: &Path) -> Result<(DensityField, Option<LocalFrame>), KeyError> {
         const KEY: &str = "[medium.density]";
-        let bounds = self.bounds()?;
+        let bounds = || self.bounds();
         let field = match &self.density {
-            DensitySection::Constant { value } => DensityField::constant(bounds, *value).at(KEY)?,
+            DensitySection::Constant { value } => DensityField::constant(bounds()?, *value).at(KEY)?,
             DensitySection::Noise { k, e, res, octaves, seed, base_frequency } => {
                 let noise = OctaveNoise {
                     seed: *seed,
@@ -158,15 +174,53 @@ impl MediumSection {
                     ..Default::default()
                 };
                 let m = OctaveMedium { k: *k, e: *e, res: res.axes(), noise };
-                m.build(bounds, self.lookup).at(KEY)?
+                m.build(bounds()?, self.lookup).at(KEY)?
             }
             DensitySection::Vol { path } => {
                 let grid = read_vol(&dir.join(path)).at(KEY)?;
-                DensityField::grid(bounds, 1.0, grid, self.lookup).at(KEY)?
+                DensityField::grid(bounds()?, 1.0, grid, self.lookup).at(KEY)?
+            }
+            DensitySection::Vdb { path, grid, transform } => {
+                return self.vdb_field(&dir.join(path), grid, transform.as_ref());
             }
         };
         // `scale` multiplies every source; the noise medium's own K is applied first.
-        DensityField::new(bounds, field.scale() * self.scale, field.source().clone()).at("[medium] scale")
+        let field = DensityField::new(field.bounds(), field.scale() * self.scale, field.source().clone()).at("[medium] scale")?;
+        Ok((field, None))
+    }
+
+    /// A `vdb` medium: the grid `grid` of `path`, stored sparsely, placed by the file's
+    /// transform and then `transform`.
+    fn vdb_field(
+        &self,
+        path: &Path,
+        grid: &str,
+        transform: Option<&TransformSection>,
+    ) -> Result<(DensityField, Option<LocalFrame>), KeyError> {
+        if self.box_min.is_some() || self.box_max.is_some() {
+            return Err(range(
+                "[medium] box_min/box_max",
+                "a vdb medium's box is its active voxels where the file puts them: drop box_min/box_max \
+                 and move it with [medium.density.transform]"
+                    .into(),
+            ));
+        }
+        let tree = read_vdb(path, grid)?;
+        self.vdb_from_tree(&tree, transform)
+    }
+
+    /// The `vdb` medium's field over a tree already read.
+    pub(crate) fn vdb_from_tree(
+        &self,
+        tree: &VoxelTree,
+        transform: Option<&TransformSection>,
+    ) -> Result<(DensityField, Option<LocalFrame>), KeyError> {
+        let to_world = match transform {
+            Some(t) => t.affine()?,
+            None => DAffine3::IDENTITY,
+        };
+        let sparse = Arc::new(SparseGrid::from_tree(tree).at("[medium.density]")?);
+        DensityField::placed_sparse(sparse, to_world, self.scale, self.lookup).at("[medium] scale")
     }
 
     /// The majorant structure `[medium.majorant]` asks for.
@@ -181,11 +235,48 @@ impl MediumSection {
 
     /// The medium: field, model, first-flight convention, majorant structure, tracking.
     pub fn build(&self, dir: &Path) -> Result<Medium, KeyError> {
-        let field = self.field(dir)?;
+        let (field, frame) = self.placed_field(dir)?;
         let medium =
             Medium::new(field, self.model, self.first_flight, self.majorant_spec()).at("[medium]")?;
-        Ok(medium.with_tracking(self.tracking_options()))
+        Ok(medium.with_tracking(self.tracking_options()).placed(frame))
     }
+}
+
+impl TransformSection {
+    /// The map from the file's world space to the scene's: translate · rotate · scale.
+    pub fn affine(&self) -> Result<DAffine3, KeyError> {
+        const KEY: &str = "[medium.density.transform]";
+        let t = DVec3::from(vec3(self.translate));
+        if !t.is_finite() {
+            return Err(range(KEY, format!("translate must be finite, got {t}")));
+        }
+        if !(self.scale.is_finite() && self.scale > 0.0) {
+            return Err(range(KEY, format!("scale must be finite and > 0, got {}", self.scale)));
+        }
+        let rotation = match self.rotate {
+            None => DQuat::IDENTITY,
+            Some(r) => {
+                let axis = DVec3::from(vec3(r.axis));
+                if !(axis.is_finite() && axis.length() > 0.0 && r.degrees.is_finite()) {
+                    return Err(range(
+                        KEY,
+                        format!("rotate needs a finite non-zero axis and finite degrees, got {axis} and {}", r.degrees),
+                    ));
+                }
+                DQuat::from_axis_angle(axis.normalize(), (r.degrees as f64).to_radians())
+            }
+        };
+        Ok(DAffine3::from_scale_rotation_translation(DVec3::splat(self.scale as f64), rotation, t))
+    }
+}
+
+/// The `.vdb` reader: `kiri::density::vdb::read_grid` (branch `vdb`) plugs in here when it is
+/// merged; until then a `vdb` scene is an error saying so.
+fn read_vdb(path: &Path, grid: &str) -> Result<VoxelTree, KeyError> {
+    Err(range(
+        "[medium.density]",
+        format!("{}: grid '{grid}': this build has no .vdb reader yet (kiri::density::vdb)", path.display()),
+    ))
 }
 
 impl LightSection {

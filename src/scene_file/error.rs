@@ -69,6 +69,9 @@ pub enum Problem {
     /// A `.vol` file.
     #[error(transparent)]
     Vol(#[from] VolError),
+    /// A sparse grid (from a `.vdb` file).
+    #[error(transparent)]
+    Sparse(#[from] crate::density::SparseError),
     /// The medium: model, convention, majorant structure.
     #[error(transparent)]
     Medium(#[from] MediumError),

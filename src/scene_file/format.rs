@@ -130,10 +130,12 @@ pub enum CameraSection {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MediumSection {
-    /// Box minimum corner.
-    pub box_min: [f32; 3],
-    /// Box maximum corner.
-    pub box_max: [f32; 3],
+    /// Box minimum corner (every density type but `vdb`, whose box comes from its file).
+    #[serde(default)]
+    pub box_min: Option<[f32; 3]>,
+    /// Box maximum corner (as `box_min`).
+    #[serde(default)]
+    pub box_max: Option<[f32; 3]>,
     /// `[medium.density]`.
     pub density: DensitySection,
     /// Multiplier of the density values (1/length per unit value).
@@ -253,6 +255,47 @@ pub enum DensitySection {
         /// File, relative to the scene file.
         path: PathBuf,
     },
+    /// One grid of an OpenVDB `.vdb` file, stored sparsely; the medium's box is its active
+    /// voxels' bounding box, placed where the file's transform puts it, then by `transform`.
+    Vdb {
+        /// File, relative to the scene file.
+        path: PathBuf,
+        /// The grid's name in the file.
+        #[serde(default = "density_grid")]
+        grid: String,
+        /// `[medium.density.transform]`: applied after the file's own transform.
+        #[serde(default)]
+        transform: Option<TransformSection>,
+    },
+}
+
+fn density_grid() -> String {
+    "density".into()
+}
+
+/// `[medium.density.transform]`: world = translate + rotate(scale · file-world).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TransformSection {
+    /// Translation, world units.
+    #[serde(default)]
+    pub translate: [f32; 3],
+    /// Uniform scale (> 0) about the file's origin.
+    #[serde(default = "unit")]
+    pub scale: f32,
+    /// Rotation about an axis through the file's origin.
+    #[serde(default)]
+    pub rotate: Option<RotateSection>,
+}
+
+/// `rotate = { axis = [x, y, z], degrees = d }`: right-handed rotation by `degrees` about `axis`.
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RotateSection {
+    /// The axis (any non-zero length).
+    pub axis: [f32; 3],
+    /// The angle, degrees, counter-clockwise looking down the axis.
+    pub degrees: f32,
 }
 
 fn noise_res() -> Resolution {

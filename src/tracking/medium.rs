@@ -3,7 +3,7 @@
 
 use crate::density::DensityField;
 use crate::free_path::{FirstFlight, FreePathModel, Law, ModelError};
-use crate::geometry::Ray;
+use crate::geometry::{LocalFrame, Ray};
 use crate::majorant::{Majorant, MajorantError, MajorantKind, MajorantSpec, TrackingCosts};
 use crate::sampler::Sampler;
 use crate::{dispatch_field, dispatch_law, dispatch_majorant};
@@ -67,8 +67,10 @@ pub enum MediumError {
     Majorant(#[from] MajorantError),
 }
 
-/// A non-exponential medium filling its density field's box. Flights leaving the box never
-/// re-enter it (a box is convex), so whether s carries on outside does not arise.
+/// A non-exponential medium filling its density field's box — in the world, or in the medium's
+/// own [`LocalFrame`] when it is placed rotated (rays are mapped into it with t unchanged).
+/// Flights leaving the box never re-enter it (a box is convex, in any frame), so whether s
+/// carries on outside does not arise.
 #[derive(Clone, Debug)]
 pub struct Medium {
     field: DensityField,
@@ -77,6 +79,7 @@ pub struct Medium {
     majorant: Majorant,
     tracking: TrackingOptions,
     auto: Option<AutoChoice>,
+    frame: Option<LocalFrame>,
 }
 
 impl Medium {
@@ -97,7 +100,7 @@ impl Medium {
         };
         let laws = [model.scatter_law(), model.first_flight_law(first_flight)];
         let majorant = Majorant::build(spec, &field, &laws)?;
-        Ok(Self { field, model, first_flight, majorant, tracking: TrackingOptions::default(), auto })
+        Ok(Self { field, model, first_flight, majorant, tracking: TrackingOptions::default(), auto, frame: None })
     }
 
     /// What `auto` chose, if the medium was built with it.
@@ -119,7 +122,20 @@ impl Medium {
     /// The same density, model and convention over a newly built structure `spec` (for
     /// comparisons that must differ only in the structure); tracking options are kept.
     pub fn with_majorant(&self, spec: MajorantSpec) -> Result<Self, MediumError> {
-        Ok(Medium::new(self.field.clone(), self.model, self.first_flight, spec)?.with_tracking(self.tracking))
+        Ok(Medium::new(self.field.clone(), self.model, self.first_flight, spec)?
+            .with_tracking(self.tracking)
+            .placed(self.frame))
+    }
+
+    /// The same medium with its box in `frame` (None: the world's own). The field, the
+    /// structure and `auto`'s choice all live in that frame; only rays are mapped.
+    pub fn placed(self, frame: Option<LocalFrame>) -> Self {
+        Self { frame, ..self }
+    }
+
+    /// The frame the medium's box is axis-aligned in (None: the world's).
+    pub fn frame(&self) -> Option<LocalFrame> {
+        self.frame
     }
 
     /// The density field.
@@ -165,9 +181,13 @@ impl Medium {
     /// The law and span of a flight along `ray` up to `t_max` starting as `start`; None when
     /// the ray misses the box.
     fn span(&self, ray: &Ray, t_max: f32, start: FlightStart) -> Option<(Law, FlightSpan)> {
-        let (t_min, t_max) = self.field.bounds().intersect(ray, 0.0, t_max)?;
+        let ray = match &self.frame {
+            None => *ray,
+            Some(frame) => frame.ray_to_local(ray),
+        };
+        let (t_min, t_max) = self.field.bounds().intersect(&ray, 0.0, t_max)?;
         let (law, s_offset) = self.flight_law(start, t_min);
-        Some((law, FlightSpan { ray: *ray, t_min, t_max, s_offset }))
+        Some((law, FlightSpan { ray, t_min, t_max, s_offset }))
     }
 
     /// Samples the next real collision along `ray` before `t_max` (ray parameters from 0).

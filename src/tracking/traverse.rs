@@ -24,7 +24,7 @@ use super::TrackStats;
 /// box), during which the age is `s_offset + t`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FlightSpan {
-    /// The ray (unit direction: t is a distance).
+    /// The ray in the medium's frame (t is the world distance; see [`Ray`]).
     pub ray: Ray,
     /// Start of the interval.
     pub t_min: f32,
