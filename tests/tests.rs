@@ -22,4 +22,5 @@ mod hot_path;
 mod majorant_properties;
 mod memory;
 mod render;
+mod sparse;
 mod transmittance;
