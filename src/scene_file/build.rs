@@ -180,8 +180,8 @@ impl MediumSection {
                 let grid = read_vol(&dir.join(path)).at(KEY)?;
                 DensityField::grid(bounds()?, 1.0, grid, self.lookup).at(KEY)?
             }
-            DensitySection::Vdb { path, grid, transform } => {
-                return self.vdb_field(&dir.join(path), grid, transform.as_ref());
+            DensitySection::Vdb { path, grid, transform, dense } => {
+                return self.vdb_field(&dir.join(path), grid, transform.as_ref(), *dense);
             }
         };
         // `scale` multiplies every source; the noise medium's own K is applied first.
@@ -196,6 +196,7 @@ impl MediumSection {
         path: &Path,
         grid: &str,
         transform: Option<&TransformSection>,
+        dense: bool,
     ) -> Result<(DensityField, Option<LocalFrame>), KeyError> {
         if self.box_min.is_some() || self.box_max.is_some() {
             return Err(range(
@@ -205,22 +206,35 @@ impl MediumSection {
                     .into(),
             ));
         }
+        // The transform is checked before the (possibly large) file is read.
+        if let Some(t) = transform {
+            t.affine()?;
+        }
         let tree = read_vdb(path, grid)?;
-        self.vdb_from_tree(&tree, transform)
+        self.vdb_from_tree(&tree, transform, dense)
     }
 
-    /// The `vdb` medium's field over a tree already read.
+    /// The `vdb` medium's field over a tree already read: sparse, or densified over the same
+    /// box (`dense`; its trilinear lookup then clamps at the box's faces instead of reading the
+    /// background ring, the only difference).
     pub(crate) fn vdb_from_tree(
         &self,
         tree: &VoxelTree,
         transform: Option<&TransformSection>,
+        dense: bool,
     ) -> Result<(DensityField, Option<LocalFrame>), KeyError> {
         let to_world = match transform {
             Some(t) => t.affine()?,
             None => DAffine3::IDENTITY,
         };
         let sparse = Arc::new(SparseGrid::from_tree(tree).at("[medium.density]")?);
-        DensityField::placed_sparse(sparse, to_world, self.scale, self.lookup).at("[medium] scale")
+        let (field, frame) =
+            DensityField::placed_sparse(sparse.clone(), to_world, self.scale, self.lookup).at("[medium] scale")?;
+        if !dense {
+            return Ok((field, frame));
+        }
+        let grid = sparse.to_dense().map_err(crate::density::FieldError::from).at("[medium.density] dense")?;
+        Ok((DensityField::grid(field.bounds(), self.scale, grid, self.lookup).at("[medium.density] dense")?, frame))
     }
 
     /// The majorant structure `[medium.majorant]` asks for.

@@ -266,6 +266,10 @@ pub enum DensitySection {
         /// `[medium.density.transform]`: applied after the file's own transform.
         #[serde(default)]
         transform: Option<TransformSection>,
+        /// Store the active box densely (a `VoxelGrid`) instead: for measuring what the sparse
+        /// storage costs.
+        #[serde(default)]
+        dense: bool,
     },
 }
 

@@ -12,6 +12,7 @@ use crate::density::Lookup;
 use crate::free_path::{FirstFlight, FreePathModel};
 use crate::integrator::{IntegratorKind, StopCondition};
 use crate::majorant::{MajorantKind, MajorantSpec};
+use crate::geometry::Vec3;
 use crate::phase::PhaseFunction;
 
 fn root() -> &'static Path {
@@ -71,6 +72,15 @@ fn every_shipped_scene_and_the_default_read_and_build() {
         // Keep the build cheap: the noise grids are the expensive part.
         if let DensitySection::Noise { res, .. } = &mut doc.file.medium.density {
             *res = Resolution::Cube(8);
+        }
+        // A vdb scene's file is generated (tools/make_cloud.py), not shipped: its medium keys are
+        // built over a small tree here, and the rest of the scene over a constant stand-in.
+        if let DensitySection::Vdb { transform, dense, .. } = &doc.file.medium.density {
+            let (field, _) = doc.file.medium.vdb_from_tree(&small_tree(), transform.as_ref(), *dense).unwrap();
+            assert!(field.tau_max() > 0.0);
+            doc.file.medium.density = DensitySection::Constant { value: 1.0 };
+            doc.file.medium.box_min = Some(field.bounds().min.into());
+            doc.file.medium.box_max = Some(field.bounds().max.into());
         }
         let loaded = doc.build().unwrap_or_else(|e| panic!("{}: {}", path.display(), error_text(&e)));
         let m = &loaded.scene.medium;
@@ -207,6 +217,81 @@ fn bad_scenes_name_the_file_and_the_key() {
     let missing = root().join("no-such-scene.toml");
     let err = error_text(&read(Some(&missing)).unwrap_err());
     assert!(err.contains("cannot read scene file") && err.contains("no-such-scene.toml"), "{err}");
+}
+
+/// Two active leaves of a ramp: index box x 0 ..= 15, y and z 0 ..= 7.
+fn small_tree() -> crate::density::VoxelTree {
+    use crate::density::{Leaf, VoxelTree};
+    let leaf = |x: i32| Leaf {
+        origin: glam::IVec3::new(x, 0, 0),
+        values: Box::new(std::array::from_fn(|i| (i % 7) as f32 * 0.25)),
+        active: [u64::MAX; 8],
+    };
+    VoxelTree {
+        name: "density".into(),
+        background: 0.0,
+        leaves: vec![leaf(0), leaf(8)],
+        tiles: vec![],
+        index_to_world: glam::DAffine3::from_scale(glam::DVec3::splat(0.5)),
+    }
+}
+
+/// SMALL with a vdb density (no box: it comes from the file) and `extra` keys in its section.
+fn vdb_scene(extra: &str) -> String {
+    SMALL
+        .replacen("box_min = [-1.0, -1.0, -1.0]\nbox_max = [1.0, 1.0, 1.0]\n", "", 1)
+        .replacen("type = \"constant\"\nvalue = 2.0", &format!("type = \"vdb\"\npath = \"cloud.vdb\"\n{extra}"), 1)
+}
+
+#[test]
+fn vdb_media_sit_where_the_file_and_the_transform_put_them() {
+    let file = parse(&vdb_scene(""), "t").unwrap();
+    let DensitySection::Vdb { path, grid, transform, dense } = &file.medium.density else { panic!("not vdb") };
+    assert_eq!((path.as_path(), grid.as_str(), transform.is_none(), *dense), (Path::new("cloud.vdb"), "density", true, false));
+    // The file's transform alone: the active voxels (index −½ ..= 15½, 7½) at half a unit each.
+    let (field, frame) = file.medium.vdb_from_tree(&small_tree(), None, false).unwrap();
+    assert!(frame.is_none());
+    assert_eq!(field.bounds(), crate::geometry::Aabb::new(Vec3::splat(-0.25), Vec3::new(7.75, 3.75, 3.75)));
+    // Translated and scaled: still axis-aligned, no frame.
+    let text = vdb_scene("grid = \"smoke\"\n[medium.density.transform]\ntranslate = [1.0, 0.0, 0.0]\nscale = 2.0");
+    let file = parse(&text, "t").unwrap();
+    let DensitySection::Vdb { grid, transform, .. } = &file.medium.density else { panic!("not vdb") };
+    assert_eq!(grid, "smoke");
+    let (field, frame) = file.medium.vdb_from_tree(&small_tree(), transform.as_ref(), false).unwrap();
+    assert!(frame.is_none());
+    assert_eq!(field.bounds(), crate::geometry::Aabb::new(Vec3::new(0.5, -0.5, -0.5), Vec3::new(16.5, 7.5, 7.5)));
+    // Rotated: its own frame, the box in world units there; densified, the same box.
+    let text = vdb_scene("dense = true\n[medium.density.transform]\nrotate = { axis = [0.0, 1.0, 1.0], degrees = 30.0 }");
+    let file = parse(&text, "t").unwrap();
+    let DensitySection::Vdb { transform, dense, .. } = &file.medium.density else { panic!("not vdb") };
+    assert!(*dense);
+    let (field, frame) = file.medium.vdb_from_tree(&small_tree(), transform.as_ref(), *dense).unwrap();
+    assert!(frame.is_some());
+    assert!(matches!(field.source(), crate::density::field::DensitySource::Grid { .. }));
+    assert!((field.bounds().extent() - Vec3::new(8.0, 4.0, 4.0)).abs().max_element() < 1e-5);
+}
+
+#[test]
+fn bad_vdb_scenes_name_the_key() {
+    let cases = [
+        (vdb_scene("").replacen("[medium]", "[medium]\nbox_min = [0.0, 0.0, 0.0]", 1), vec!["box_min/box_max", "drop"]),
+        (SMALL.replacen("box_min = [-1.0, -1.0, -1.0]\n", "", 1), vec!["box_min/box_max", "required"]),
+        (vdb_scene("[medium.density.transform]\nscale = 0.0"), vec!["[medium.density.transform]", "scale"]),
+        (
+            vdb_scene("[medium.density.transform]\nrotate = { axis = [0.0, 0.0, 0.0], degrees = 3.0 }"),
+            vec!["[medium.density.transform]", "axis"],
+        ),
+        (vdb_scene("[medium.density.transform]\nshear = 1.0"), vec!["shear"]),
+        (vdb_scene("[medium.density.transform]\nrotate = { axis = [0.0, 0.0, 1.0] }"), vec!["degrees"]),
+        // The file is read relative to the scene file, and its absence names it.
+        (vdb_scene(""), vec!["[medium.density]", "cloud.vdb"]),
+    ];
+    for (text, needles) in cases {
+        let err = error_text(&parse_small(&text).expect_err(&text));
+        for n in needles {
+            assert!(err.contains(n), "{text}: expected '{n}' in: {err}");
+        }
+    }
 }
 
 #[test]
