@@ -99,7 +99,7 @@ def cloud():
         d = np.sqrt((x - sx) ** 2 + (y - sy) ** 2 + (z - sz) ** 2)
         np.maximum(coverage, 1.0 - d / r, out=coverage)
     # Billowy surface: displace by fractal noise (in units of the sphere radius).
-    coverage += 0.45 * (fbm(SHAPE, rng, base_cell=48, octaves=4) - 0.5)
+    coverage += 0.7 * (fbm(SHAPE, rng, base_cell=40, octaves=5) - 0.5)
     # Soft edge: density rises from 0 at the displaced surface to full over a band inside it.
     edge = np.clip(coverage / 0.22, 0.0, 1.0)
     density = edge * edge * (3.0 - 2.0 * edge)
