@@ -171,15 +171,23 @@ impl LocalFrame {
 /// Any other affine map (shear, non-uniform scale under a rotation) is tracked in the source
 /// space itself: exact still, since t stays the world distance, only the cost models see
 /// distorted cells.
-pub fn place_box(to_world: glam::DAffine3, lo: glam::DVec3, hi: glam::DVec3) -> Result<(Aabb, Option<LocalFrame>), PlacementError> {
+pub fn place_box(
+    to_world: glam::DAffine3,
+    lo: glam::DVec3,
+    hi: glam::DVec3,
+) -> Result<(Aabb, Option<LocalFrame>), PlacementError> {
     let a = to_world.matrix3;
     let det = a.determinant();
     if !(det.is_finite() && det != 0.0 && to_world.translation.is_finite()) {
         return Err(PlacementError::Singular);
     }
     let to_f32 = |v: glam::DVec3| v.as_vec3();
-    let diagonal = a.x_axis.y == 0.0 && a.x_axis.z == 0.0 && a.y_axis.x == 0.0 && a.y_axis.z == 0.0
-        && a.z_axis.x == 0.0 && a.z_axis.y == 0.0;
+    let diagonal = a.x_axis.y == 0.0
+        && a.x_axis.z == 0.0
+        && a.y_axis.x == 0.0
+        && a.y_axis.z == 0.0
+        && a.z_axis.x == 0.0
+        && a.z_axis.y == 0.0;
     if diagonal && a.x_axis.x > 0.0 && a.y_axis.y > 0.0 && a.z_axis.z > 0.0 {
         let b = Aabb::new(to_f32(to_world.transform_point3(lo)), to_f32(to_world.transform_point3(hi)));
         return Ok((b, None));
@@ -194,7 +202,8 @@ pub fn place_box(to_world: glam::DAffine3, lo: glam::DVec3, hi: glam::DVec3) -> 
         // to_world = t + c·Q: local = Qᵀ(x − t) = c·source.
         let c = c2.sqrt();
         let q = a * (1.0 / c);
-        let to_local = glam::DAffine3::from_mat3(q.transpose()) * glam::DAffine3::from_translation(-to_world.translation);
+        let to_local = glam::DAffine3::from_mat3(q.transpose())
+            * glam::DAffine3::from_translation(-to_world.translation);
         (c, to_local)
     } else {
         (1.0, to_world.inverse())
@@ -226,7 +235,8 @@ mod tests {
     fn placements_keep_the_ray_parameter_a_world_distance() {
         use glam::{DAffine3, DQuat, DVec3};
         let (lo, hi) = (DVec3::new(-0.5, 2.5, 0.5), DVec3::new(9.5, 4.5, 3.5));
-        let axis_aligned = DAffine3::from_scale_rotation_translation(DVec3::new(0.1, 0.2, 0.1), DQuat::IDENTITY, DVec3::X);
+        let axis_aligned =
+            DAffine3::from_scale_rotation_translation(DVec3::new(0.1, 0.2, 0.1), DQuat::IDENTITY, DVec3::X);
         let (b, frame) = place_box(axis_aligned, lo, hi).unwrap();
         assert!(frame.is_none());
         assert!((b.min - Vec3::new(0.95, 0.5, 0.05)).abs().max_element() < 1e-6, "{b:?}");
@@ -246,7 +256,10 @@ mod tests {
             let via_local = local.at(2.5).as_dvec3() / if scale.x == scale.y { 0.1 } else { 1.0 };
             assert!((back - via_local).abs().max_element() < 1e-4, "{back} vs {via_local}");
         }
-        assert_eq!(place_box(DAffine3::from_scale(DVec3::new(1.0, 0.0, 1.0)), lo, hi), Err(PlacementError::Singular));
+        assert_eq!(
+            place_box(DAffine3::from_scale(DVec3::new(1.0, 0.0, 1.0)), lo, hi),
+            Err(PlacementError::Singular)
+        );
     }
 
     #[test]

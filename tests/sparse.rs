@@ -146,8 +146,10 @@ fn sky() -> Light {
     use kiri::image_io::RgbImage;
     use kiri::light::{EnvMapping, Envmap};
     let (w, h) = (16, 8);
-    let texels = (0..w * h).map(|i| Rgb::new(0.2 + (i % w) as f32 / 16.0, 0.3, 0.5 + (i / w) as f32 / 8.0)).collect();
-    let map = Envmap::new(RgbImage { width: w, height: h, texels }, EnvMapping::Equirectangular, 1.0, 0.0).unwrap();
+    let texels =
+        (0..w * h).map(|i| Rgb::new(0.2 + (i % w) as f32 / 16.0, 0.3, 0.5 + (i / w) as f32 / 8.0)).collect();
+    let map =
+        Envmap::new(RgbImage { width: w, height: h, texels }, EnvMapping::Equirectangular, 1.0, 0.0).unwrap();
     Light::Envmap(Box::new(map))
 }
 
@@ -176,8 +178,13 @@ fn every_structure_builds_over_a_sparse_field_without_violations() {
     let mut kinds = MajorantKind::ALL.to_vec();
     kinds.push(MajorantKind::Auto);
     for kind in kinds {
-        let m = Medium::new(sparse.clone(), FreePathModel::Gamma2, FirstFlight::Reciprocal, MajorantSpec::new(kind).with_res([5, 7, 6]))
-            .unwrap();
+        let m = Medium::new(
+            sparse.clone(),
+            FreePathModel::Gamma2,
+            FirstFlight::Reciprocal,
+            MajorantSpec::new(kind).with_res([5, 7, 6]),
+        )
+        .unwrap();
         let r = render(&scene(camera_for(sparse.bounds()), m, sky()), &settings(16, 3)).unwrap();
         assert_eq!(r.stats.majorant_violations, 0, "{kind}");
         assert!(r.stats.lookups > 0, "{kind}: the medium was never entered");
@@ -194,7 +201,9 @@ fn dense_and_sparse_storage_render_the_same_image() {
         let cam = camera_for(dense.bounds());
         for kind in kinds {
             let spec = MajorantSpec::new(kind).with_res([5, 7, 6]);
-            let medium = |f: &DensityField| Medium::new(f.clone(), FreePathModel::Gamma2, FirstFlight::Reciprocal, spec).unwrap();
+            let medium = |f: &DensityField| {
+                Medium::new(f.clone(), FreePathModel::Gamma2, FirstFlight::Reciprocal, spec).unwrap()
+            };
             let (d, s) = (scene(cam, medium(&dense), sky()), scene(cam, medium(&sparse), sky()));
             // Same seed: the same voxels, bounds and structure make the same image bit for bit.
             let (a, b) = (render(&d, &settings(64, 5)).unwrap(), render(&s, &settings(64, 5)).unwrap());
@@ -215,7 +224,8 @@ fn placed(scene_map: DAffine3, file: DAffine3, kind: MajorantKind) -> (Medium, A
     let DensitySource::Sparse { grid, .. } = sparse.source() else { unreachable!() };
     let tree = tree_from_dense(&grid.to_dense().unwrap(), IVec3::new(-5, 3, 11), 0.0, file);
     let grid = Arc::new(SparseGrid::from_tree(&tree).unwrap());
-    let (field, frame) = DensityField::placed_sparse(grid, scene_map, sparse.scale(), Lookup::Trilinear).unwrap();
+    let (field, frame) =
+        DensityField::placed_sparse(grid, scene_map, sparse.scale(), Lookup::Trilinear).unwrap();
     let b = field.bounds();
     let spec = MajorantSpec::new(kind).with_res([5, 7, 6]);
     let m = Medium::new(field, FreePathModel::Gamma2, FirstFlight::Reciprocal, spec).unwrap().placed(frame);
@@ -227,9 +237,17 @@ fn a_rotated_medium_renders_as_the_unrotated_one_from_the_rotated_camera() {
     let pixels = 6 * 5 * 3;
     let files = [
         // A similarity (uniform voxels): tracked in world units rotated back.
-        DAffine3::from_scale_rotation_translation(DVec3::splat(0.1), DQuat::IDENTITY, DVec3::new(0.2, -0.4, 0.1)),
+        DAffine3::from_scale_rotation_translation(
+            DVec3::splat(0.1),
+            DQuat::IDENTITY,
+            DVec3::new(0.2, -0.4, 0.1),
+        ),
         // Anisotropic voxels: rotated, tracked in index space (|d| ≠ 1 there).
-        DAffine3::from_scale_rotation_translation(DVec3::new(0.12, 0.08, 0.1), DQuat::IDENTITY, DVec3::new(0.2, -0.4, 0.1)),
+        DAffine3::from_scale_rotation_translation(
+            DVec3::new(0.12, 0.08, 0.1),
+            DQuat::IDENTITY,
+            DVec3::new(0.2, -0.4, 0.1),
+        ),
     ];
     let kinds = [MajorantKind::GridA, MajorantKind::GridBDirect];
     let mut family = TestFamily::new(0.01, files.len() * kinds.len() * pixels);

@@ -115,7 +115,12 @@ impl DensityField {
 
     /// A sparse grid scaled by `scale` over `bounds` (the grid's index box, mapped to the
     /// medium's frame).
-    pub fn sparse(bounds: Aabb, scale: f32, grid: Arc<SparseGrid>, lookup: Lookup) -> Result<Self, FieldError> {
+    pub fn sparse(
+        bounds: Aabb,
+        scale: f32,
+        grid: Arc<SparseGrid>,
+        lookup: Lookup,
+    ) -> Result<Self, FieldError> {
         Self::new(bounds, scale, DensitySource::Sparse { grid, lookup })
     }
 
@@ -197,7 +202,12 @@ impl DensityField {
 
     /// The same for a sparse grid, whose trilinear lookup also reads the ring of voxels just
     /// outside its box (virtual indices −1 and res) instead of clamping.
-    fn sparse_read_range(grid: &SparseGrid, lookup: Lookup, lo: Vec3, hi: Vec3) -> (glam::IVec3, glam::IVec3) {
+    fn sparse_read_range(
+        grid: &SparseGrid,
+        lookup: Lookup,
+        lo: Vec3,
+        hi: Vec3,
+    ) -> (glam::IVec3, glam::IVec3) {
         let res = grid.res();
         let (first, last) = Self::read_span(res, lookup, lo, hi);
         let (floor, ceil) = match lookup {
@@ -222,7 +232,8 @@ impl DensityField {
         };
         let n = Vec3::new(res[0] as f32, res[1] as f32, res[2] as f32);
         let first = (lo * n - Vec3::splat(shift + FACE_BAND_VOXELS)).floor();
-        let last = (hi * n - Vec3::splat(shift - FACE_BAND_VOXELS)).floor().max(Vec3::ZERO) + Vec3::splat(extra);
+        let last =
+            (hi * n - Vec3::splat(shift - FACE_BAND_VOXELS)).floor().max(Vec3::ZERO) + Vec3::splat(extra);
         (first, last)
     }
 
@@ -295,11 +306,13 @@ macro_rules! dispatch_field {
             },
             $crate::density::field::DensitySource::Sparse { grid, lookup } => match lookup {
                 $crate::density::Lookup::Nearest => {
-                    let $f = $crate::density::sparse::SparseNearestTau::new(field.bounds(), field.scale(), grid);
+                    let $f =
+                        $crate::density::sparse::SparseNearestTau::new(field.bounds(), field.scale(), grid);
                     $body
                 }
                 $crate::density::Lookup::Trilinear => {
-                    let $f = $crate::density::sparse::SparseTrilinearTau::new(field.bounds(), field.scale(), grid);
+                    let $f =
+                        $crate::density::sparse::SparseTrilinearTau::new(field.bounds(), field.scale(), grid);
                     $body
                 }
             },

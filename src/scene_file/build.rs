@@ -185,7 +185,8 @@ impl MediumSection {
             }
         };
         // `scale` multiplies every source; the noise medium's own K is applied first.
-        let field = DensityField::new(field.bounds(), field.scale() * self.scale, field.source().clone()).at("[medium] scale")?;
+        let field = DensityField::new(field.bounds(), field.scale() * self.scale, field.source().clone())
+            .at("[medium] scale")?;
         Ok((field, None))
     }
 
@@ -228,13 +229,17 @@ impl MediumSection {
             None => DAffine3::IDENTITY,
         };
         let sparse = Arc::new(SparseGrid::from_tree(tree).at("[medium.density]")?);
-        let (field, frame) =
-            DensityField::placed_sparse(sparse.clone(), to_world, self.scale, self.lookup).at("[medium] scale")?;
+        let (field, frame) = DensityField::placed_sparse(sparse.clone(), to_world, self.scale, self.lookup)
+            .at("[medium] scale")?;
         if !dense {
             return Ok((field, frame));
         }
-        let grid = sparse.to_dense().map_err(crate::density::FieldError::from).at("[medium.density] dense")?;
-        Ok((DensityField::grid(field.bounds(), self.scale, grid, self.lookup).at("[medium.density] dense")?, frame))
+        let grid =
+            sparse.to_dense().map_err(crate::density::FieldError::from).at("[medium.density] dense")?;
+        Ok((
+            DensityField::grid(field.bounds(), self.scale, grid, self.lookup).at("[medium.density] dense")?,
+            frame,
+        ))
     }
 
     /// The majorant structure `[medium.majorant]` asks for.
@@ -274,7 +279,10 @@ impl TransformSection {
                 if !(axis.is_finite() && axis.length() > 0.0 && r.degrees.is_finite()) {
                     return Err(range(
                         KEY,
-                        format!("rotate needs a finite non-zero axis and finite degrees, got {axis} and {}", r.degrees),
+                        format!(
+                            "rotate needs a finite non-zero axis and finite degrees, got {axis} and {}",
+                            r.degrees
+                        ),
                     ));
                 }
                 DQuat::from_axis_angle(axis.normalize(), (r.degrees as f64).to_radians())

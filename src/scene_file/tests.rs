@@ -10,9 +10,9 @@ use serde::Deserialize;
 use super::*;
 use crate::density::Lookup;
 use crate::free_path::{FirstFlight, FreePathModel};
+use crate::geometry::Vec3;
 use crate::integrator::{IntegratorKind, StopCondition};
 use crate::majorant::{MajorantKind, MajorantSpec};
-use crate::geometry::Vec3;
 use crate::phase::PhaseFunction;
 
 fn root() -> &'static Path {
@@ -76,7 +76,8 @@ fn every_shipped_scene_and_the_default_read_and_build() {
         // A vdb scene's file is generated (tools/make_cloud.py), not shipped: its medium keys are
         // built over a small tree here, and the rest of the scene over a constant stand-in.
         if let DensitySection::Vdb { transform, dense, .. } = &doc.file.medium.density {
-            let (field, _) = doc.file.medium.vdb_from_tree(&small_tree(), transform.as_ref(), *dense).unwrap();
+            let (field, _) =
+                doc.file.medium.vdb_from_tree(&small_tree(), transform.as_ref(), *dense).unwrap();
             assert!(field.tau_max() > 0.0);
             doc.file.medium.density = DensitySection::Constant { value: 1.0 };
             doc.file.medium.box_min = Some(field.bounds().min.into());
@@ -238,30 +239,43 @@ fn small_tree() -> crate::density::VoxelTree {
 
 /// SMALL with a vdb density (no box: it comes from the file) and `extra` keys in its section.
 fn vdb_scene(extra: &str) -> String {
-    SMALL
-        .replacen("box_min = [-1.0, -1.0, -1.0]\nbox_max = [1.0, 1.0, 1.0]\n", "", 1)
-        .replacen("type = \"constant\"\nvalue = 2.0", &format!("type = \"vdb\"\npath = \"cloud.vdb\"\n{extra}"), 1)
+    SMALL.replacen("box_min = [-1.0, -1.0, -1.0]\nbox_max = [1.0, 1.0, 1.0]\n", "", 1).replacen(
+        "type = \"constant\"\nvalue = 2.0",
+        &format!("type = \"vdb\"\npath = \"cloud.vdb\"\n{extra}"),
+        1,
+    )
 }
 
 #[test]
 fn vdb_media_sit_where_the_file_and_the_transform_put_them() {
     let file = parse(&vdb_scene(""), "t").unwrap();
-    let DensitySection::Vdb { path, grid, transform, dense } = &file.medium.density else { panic!("not vdb") };
-    assert_eq!((path.as_path(), grid.as_str(), transform.is_none(), *dense), (Path::new("cloud.vdb"), "density", true, false));
+    let DensitySection::Vdb { path, grid, transform, dense } = &file.medium.density else {
+        panic!("not vdb")
+    };
+    assert_eq!(
+        (path.as_path(), grid.as_str(), transform.is_none(), *dense),
+        (Path::new("cloud.vdb"), "density", true, false)
+    );
     // The file's transform alone: the active voxels (index −½ ..= 15½, 7½) at half a unit each.
     let (field, frame) = file.medium.vdb_from_tree(&small_tree(), None, false).unwrap();
     assert!(frame.is_none());
     assert_eq!(field.bounds(), crate::geometry::Aabb::new(Vec3::splat(-0.25), Vec3::new(7.75, 3.75, 3.75)));
     // Translated and scaled: still axis-aligned, no frame.
-    let text = vdb_scene("grid = \"smoke\"\n[medium.density.transform]\ntranslate = [1.0, 0.0, 0.0]\nscale = 2.0");
+    let text =
+        vdb_scene("grid = \"smoke\"\n[medium.density.transform]\ntranslate = [1.0, 0.0, 0.0]\nscale = 2.0");
     let file = parse(&text, "t").unwrap();
     let DensitySection::Vdb { grid, transform, .. } = &file.medium.density else { panic!("not vdb") };
     assert_eq!(grid, "smoke");
     let (field, frame) = file.medium.vdb_from_tree(&small_tree(), transform.as_ref(), false).unwrap();
     assert!(frame.is_none());
-    assert_eq!(field.bounds(), crate::geometry::Aabb::new(Vec3::new(0.5, -0.5, -0.5), Vec3::new(16.5, 7.5, 7.5)));
+    assert_eq!(
+        field.bounds(),
+        crate::geometry::Aabb::new(Vec3::new(0.5, -0.5, -0.5), Vec3::new(16.5, 7.5, 7.5))
+    );
     // Rotated: its own frame, the box in world units there; densified, the same box.
-    let text = vdb_scene("dense = true\n[medium.density.transform]\nrotate = { axis = [0.0, 1.0, 1.0], degrees = 30.0 }");
+    let text = vdb_scene(
+        "dense = true\n[medium.density.transform]\nrotate = { axis = [0.0, 1.0, 1.0], degrees = 30.0 }",
+    );
     let file = parse(&text, "t").unwrap();
     let DensitySection::Vdb { transform, dense, .. } = &file.medium.density else { panic!("not vdb") };
     assert!(*dense);
@@ -274,7 +288,10 @@ fn vdb_media_sit_where_the_file_and_the_transform_put_them() {
 #[test]
 fn bad_vdb_scenes_name_the_key() {
     let cases = [
-        (vdb_scene("").replacen("[medium]", "[medium]\nbox_min = [0.0, 0.0, 0.0]", 1), vec!["box_min/box_max", "drop"]),
+        (
+            vdb_scene("").replacen("[medium]", "[medium]\nbox_min = [0.0, 0.0, 0.0]", 1),
+            vec!["box_min/box_max", "drop"],
+        ),
         (SMALL.replacen("box_min = [-1.0, -1.0, -1.0]\n", "", 1), vec!["box_min/box_max", "required"]),
         (vdb_scene("[medium.density.transform]\nscale = 0.0"), vec!["[medium.density.transform]", "scale"]),
         (

@@ -100,7 +100,15 @@ impl Medium {
         };
         let laws = [model.scatter_law(), model.first_flight_law(first_flight)];
         let majorant = Majorant::build(spec, &field, &laws)?;
-        Ok(Self { field, model, first_flight, majorant, tracking: TrackingOptions::default(), auto, frame: None })
+        Ok(Self {
+            field,
+            model,
+            first_flight,
+            majorant,
+            tracking: TrackingOptions::default(),
+            auto,
+            frame: None,
+        })
     }
 
     /// What `auto` chose, if the medium was built with it.

@@ -10,7 +10,12 @@ use crate::density::voxel_tree::{LEAF_DIM, LEAF_VOXELS, Leaf, VoxelTree};
 /// The voxels of `grid` (x fastest) as a tree whose voxel (i, j, k) of the grid is index
 /// `origin + (i, j, k)`, all active; leaf voxels outside the grid hold `background` and are
 /// inactive.
-pub fn tree_from_dense(grid: &VoxelGrid, origin: IVec3, background: f32, index_to_world: DAffine3) -> VoxelTree {
+pub fn tree_from_dense(
+    grid: &VoxelGrid,
+    origin: IVec3,
+    background: f32,
+    index_to_world: DAffine3,
+) -> VoxelTree {
     let res = grid.res().map(|r| r as i32);
     let hi = origin + IVec3::from(res) - IVec3::ONE;
     let first = origin.div_euclid(IVec3::splat(LEAF_DIM));

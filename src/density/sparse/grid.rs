@@ -193,14 +193,17 @@ impl SparseGrid {
         // Tiles: shared constant slots over the blocks they cover inside the table.
         for tile in &tree.tiles {
             let what = || format!("tile at {} of size {}", tile.origin, tile.size);
-            if tile.size < LEAF_DIM || tile.size % LEAF_DIM != 0 || tile.origin.rem_euclid(IVec3::splat(tile.size)) != IVec3::ZERO
+            if tile.size < LEAF_DIM
+                || tile.size % LEAF_DIM != 0
+                || tile.origin.rem_euclid(IVec3::splat(tile.size)) != IVec3::ZERO
             {
                 return Err(malformed(format!("{} is not an aligned multiple of 8", what())));
             }
             let t_lo = tile.origin.as_i64vec3();
             let t_hi = t_lo + (tile.size as i64 - 1);
             let table_lo = table_origin.as_i64vec3();
-            let table_hi = table_lo + glam::I64Vec3::new(blocks[0] as i64, blocks[1] as i64, blocks[2] as i64) * 8 - 1;
+            let table_hi =
+                table_lo + glam::I64Vec3::new(blocks[0] as i64, blocks[1] as i64, blocks[2] as i64) * 8 - 1;
             let c_lo = t_lo.max(table_lo);
             let c_hi = t_hi.min(table_hi);
             if (0..3).any(|a| c_lo[a] > c_hi[a]) {

@@ -97,7 +97,16 @@ impl TauField for SparseTrilinearTau<'_> {
         } else {
             let g = self.grid;
             let at = |dx: i32, dy: i32, dz: i32| g.at_table(v + IVec3::new(dx, dy, dz));
-            [at(0, 0, 0), at(1, 0, 0), at(0, 1, 0), at(1, 1, 0), at(0, 0, 1), at(1, 0, 1), at(0, 1, 1), at(1, 1, 1)]
+            [
+                at(0, 0, 0),
+                at(1, 0, 0),
+                at(0, 1, 0),
+                at(1, 1, 0),
+                at(0, 0, 1),
+                at(1, 0, 1),
+                at(0, 1, 1),
+                at(1, 1, 1),
+            ]
         };
         let c00 = lerp(d000, d100, f.x);
         let c10 = lerp(d010, d110, f.x);

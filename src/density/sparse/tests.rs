@@ -22,7 +22,13 @@ fn shelled_block(res: [usize; 3], seed: u64) -> VoxelGrid {
             let shell = (0..3).any(|a| c[a] == 0 || c[a] == res[a] - 1);
             let v = 2.0 * s.next_f32();
             // Some exact zeros and a flat patch, as clouds have.
-            if shell || v < 0.3 { 0.0 } else if c[0] < 4 { 1.25 } else { v }
+            if shell || v < 0.3 {
+                0.0
+            } else if c[0] < 4 {
+                1.25
+            } else {
+                v
+            }
         })
         .collect();
     VoxelGrid::new(res, data).unwrap()
