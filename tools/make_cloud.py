@@ -13,7 +13,7 @@ The cloud: a cluster of overlapping spheres (a broad base puff, smaller ones hea
 each surface displaced by fractal value noise, with soft edges (density rises over a band
 inside the displaced surface) and a flattened base, in a 384 x 256 x 384 voxel box of 1 cm
 voxels. Densities are in [0, 1]; the scene's `scale` makes them extinction. Every voxel with a
-non-zero density is active (a few million), everything else is background 0 and inactive.
+non-zero density is active (5.2 million), everything else is background 0 and inactive.
 Deterministic: the same file (values) on every run.
 """
 
