@@ -35,6 +35,20 @@ unsafe impl GlobalAlloc for CountingAlloc {
 #[global_allocator]
 static GLOBAL: CountingAlloc = CountingAlloc;
 
+/// The noise field's voxels stored sparsely (a brick map's lookups).
+fn sparse_noise_field() -> DensityField {
+    let dense = noise_field(Lookup::Trilinear);
+    let kiri::density::field::DensitySource::Grid { grid, .. } = dense.source() else { panic!("a grid") };
+    let tree = kiri::density::sparse::tree_from_dense(
+        grid,
+        glam::IVec3::new(3, -9, 0),
+        0.0,
+        glam::DAffine3::IDENTITY,
+    );
+    let sparse = std::sync::Arc::new(kiri::density::SparseGrid::from_tree(&tree).unwrap());
+    DensityField::sparse(dense.bounds(), dense.scale(), sparse, Lookup::Trilinear).unwrap()
+}
+
 #[test]
 fn flights_and_transmittance_allocate_nothing() {
     // The counter must see an allocation when there is one, or this test could not fail.
@@ -43,10 +57,11 @@ fn flights_and_transmittance_allocate_nothing() {
     assert_eq!(ALLOCATIONS.with(Cell::get) - before, 1);
 
     // The noise field exercises every structure's lookups; the constant one, the age-exact
-    // structures' certain collisions (no lookup at all).
+    // structures' certain collisions (no lookup at all); the sparse one, the brick map's.
     let fields = [
         noise_field(Lookup::Trilinear),
         DensityField::constant(noise_field(Lookup::Nearest).bounds(), 3.0).unwrap(),
+        sparse_noise_field(),
     ];
     for (field, model, kind) in fields.iter().flat_map(|f| {
         [FreePathModel::Gamma2, FreePathModel::Davis { a: 2.0 }]
