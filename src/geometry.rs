@@ -208,7 +208,11 @@ pub fn place_box(
     } else {
         (1.0, to_world.inverse())
     };
-    let b = Aabb::new(to_f32(lo * local_from_source), to_f32(hi * local_from_source));
+    // The local box is centred on the origin, so that f32 coordinates keep their precision even
+    // for a volume far from its index origin.
+    let centre = (lo + hi) * (0.5 * local_from_source);
+    let world_to_local = glam::DAffine3::from_translation(-centre) * world_to_local;
+    let b = Aabb::new(to_f32(lo * local_from_source - centre), to_f32(hi * local_from_source - centre));
     let m = world_to_local.matrix3.as_mat3();
     let to_local = glam::Affine3A::from_mat3_translation(m, to_f32(world_to_local.translation));
     Ok((b, Some(LocalFrame { to_local })))
@@ -253,7 +257,8 @@ mod tests {
             let (t0, t1) = b.intersect(&local, 0.0, f32::INFINITY).unwrap();
             assert!(t0 < 3.0 && t1 > 3.0);
             let back = map.inverse().transform_point3(ray.at(2.5).as_dvec3());
-            let via_local = local.at(2.5).as_dvec3() / if scale.x == scale.y { 0.1 } else { 1.0 };
+            let centre = (lo + hi) / 2.0;
+            let via_local = local.at(2.5).as_dvec3() / if scale.x == scale.y { 0.1 } else { 1.0 } + centre;
             assert!((back - via_local).abs().max_element() < 1e-4, "{back} vs {via_local}");
         }
         assert_eq!(

@@ -43,9 +43,10 @@ pub enum SparseError {
         /// The background value.
         value: f32,
     },
-    /// The active voxels span more blocks than [`MAX_TABLE_BLOCKS`].
+    /// The active voxels span more blocks than [`MAX_TABLE_BLOCKS`], or their ring leaves the
+    /// i32 index range.
     #[error(
-        "grid '{grid}': the active voxels span index {lo} ..= {hi}, {blocks} blocks of 8^3, more than the {MAX_TABLE_BLOCKS} Kiri stores"
+        "grid '{grid}': the active voxels span index {lo} ..= {hi}, {blocks} blocks of 8^3 with their ring: more than the {MAX_TABLE_BLOCKS} Kiri stores, or beyond the i32 index range"
     )]
     Extent {
         /// The grid's name.
@@ -165,7 +166,9 @@ impl SparseGrid {
         let block_hi = (hi.as_i64vec3() + 1).div_euclid(glam::I64Vec3::splat(LEAF_DIM as i64));
         let nb = block_hi - block_lo + 1;
         let total = (nb.x as u64).saturating_mul(nb.y as u64).saturating_mul(nb.z as u64);
-        if total > MAX_TABLE_BLOCKS as u64 {
+        let corners_fit = (block_lo * 8).cmpge(glam::I64Vec3::splat(i32::MIN as i64)).all()
+            && ((block_hi + 1) * 8).cmple(glam::I64Vec3::splat(i32::MAX as i64)).all();
+        if total > MAX_TABLE_BLOCKS as u64 || !corners_fit {
             return Err(SparseError::Extent { grid: name.into(), lo, hi, blocks: total });
         }
         let blocks = [nb.x as usize, nb.y as usize, nb.z as usize];

@@ -213,6 +213,12 @@ fn bad_trees_are_errors_naming_what_is_wrong() {
     let mut t = base.clone();
     t.tiles.push(Tile { origin: IVec3::new(1 << 20, 1 << 20, 0), size: 8, value: 1.0, active: true });
     assert!(err(&t).contains("more than the 67108864 Kiri stores"), "{}", err(&t));
+    // An active voxel at the edge of index space: its ring would not fit in i32.
+    let mut t = base.clone();
+    t.tiles.clear();
+    t.leaves.truncate(1);
+    t.leaves[0].origin = IVec3::new(i32::MIN, 0, 0);
+    assert!(err(&t).contains("Kiri stores"), "{}", err(&t));
     let mut t = base.clone();
     t.leaves[0].origin = IVec3::new(129, 8, 0);
     assert!(err(&t).contains("leaf at [129, 8, 0] is not aligned"), "{}", err(&t));
