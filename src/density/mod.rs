@@ -10,6 +10,7 @@ pub mod grid;
 pub mod noise;
 pub mod octave_medium;
 pub mod sparse;
+pub mod vdb;
 pub mod vol;
 pub mod voxel_tree;
 

@@ -292,13 +292,9 @@ impl TransformSection {
     }
 }
 
-/// The `.vdb` reader: `kiri::density::vdb::read_grid` (branch `vdb`) plugs in here when it is
-/// merged; until then a `vdb` scene is an error saying so.
+/// The grid `grid` of the `.vdb` file at `path`, as OpenVDB's tree.
 fn read_vdb(path: &Path, grid: &str) -> Result<VoxelTree, KeyError> {
-    Err(range(
-        "[medium.density]",
-        format!("{}: grid '{grid}': this build has no .vdb reader yet (kiri::density::vdb)", path.display()),
-    ))
+    crate::density::vdb::read_grid(path, grid).at("[medium.density]")
 }
 
 impl LightSection {
