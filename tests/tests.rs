@@ -28,5 +28,6 @@ mod hot_path;
 mod majorant_properties;
 mod memory;
 mod render;
+mod sparse;
 mod transmittance;
 mod vdb;

@@ -34,11 +34,18 @@ impl DensityField {
     /// two points `p` and `q` (world points on one ray, in either order): exact for the
     /// lookup's interpolant up to f32 rounding, so it shrinks with the segment.
     pub fn tau_range_between(&self, p: Vec3, q: Vec3) -> (f32, f32) {
+        let bounds = self.bounds();
         let (grid, lookup) = match self.source() {
             DensitySource::Constant(v) => return (self.scale() * v, self.scale() * v),
             DensitySource::Grid { grid, lookup } => (grid.as_ref(), *lookup),
+            DensitySource::Sparse { .. } => {
+                // The sparse grid's region bounds (its voxels, not yet its interpolant):
+                // conservative, and exact down to one voxel's support.
+                let lo = bounds.to_local(p.min(q));
+                let hi = bounds.to_local(p.max(q));
+                return (self.tau_max_in(lo, hi), self.tau_min_in(lo, hi));
+            }
         };
-        let bounds = self.bounds();
         let band = ROUNDING_ULPS * f32::EPSILON * p.abs().max(q.abs()).max_element().max(1e-30);
         let lo_w = p.min(q) - Vec3::splat(band);
         let hi_w = p.max(q) + Vec3::splat(band);

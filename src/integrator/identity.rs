@@ -77,6 +77,20 @@ fn describe_field(field: &DensityField) -> String {
             grid.res(),
             digest_f32s(grid.data().iter().copied())
         ),
+        DensitySource::Sparse { grid, lookup } => {
+            let [nx, ny, nz] = grid.res().map(|n| n as i32);
+            let lo = grid.active_lo();
+            let voxels = (0..nz).flat_map(move |z| {
+                (0..ny).flat_map(move |y| (0..nx).map(move |x| glam::IVec3::new(x, y, z)))
+            });
+            format!(
+                "sparse {:?} from {lo:?} {lookup:?}, background {:?}, index-to-world {:?}, voxels sha256 {}",
+                grid.res(),
+                grid.background(),
+                grid.index_to_world(),
+                digest_f32s(voxels.map(|n| grid.at(n)))
+            )
+        }
     };
     format!("{:?} scale {:?} {source}", field.bounds(), field.scale())
 }

@@ -167,7 +167,7 @@ impl MajorantGrid {
                 let ihi = [0, 1, 2].map(|a| range(a, lo[a] + inv[a]));
                 Some(crate::density::exact_range::argmax_in(grid, ilo, ihi).0)
             }
-            DensitySource::Constant(_) => None,
+            DensitySource::Constant(_) | DensitySource::Sparse { .. } => None,
         };
         let count = cells.len();
         Some(LocalCells {

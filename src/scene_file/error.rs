@@ -69,6 +69,12 @@ pub enum Problem {
     /// A `.vol` file.
     #[error(transparent)]
     Vol(#[from] VolError),
+    /// A `.vdb` file.
+    #[error(transparent)]
+    Vdb(#[from] crate::density::vdb::VdbError),
+    /// A sparse grid (from a `.vdb` file).
+    #[error(transparent)]
+    Sparse(#[from] crate::density::SparseError),
     /// The medium: model, convention, majorant structure.
     #[error(transparent)]
     Medium(#[from] MediumError),
