@@ -9,7 +9,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 
 use crate::density::vdb::{self, GridInfo, NODE_CASES};
-use crate::density::{VoxelTree, read_vol};
+use crate::density::{SparseGrid, VoxelTree, read_vol};
 
 /// Arguments of `kiri info`.
 #[derive(Debug, Args)]
@@ -58,12 +58,12 @@ fn vdb_info(path: &Path) -> Result<()> {
     let grids = vdb::list_grids(path)?;
     println!("{}: OpenVDB, {} grid(s)", path.display(), grids.len());
     for grid in &grids {
-        print_grid(grid);
+        print_grid(path, grid);
     }
     Ok(())
 }
 
-fn print_grid(g: &GridInfo) {
+fn print_grid(path: &Path, g: &GridInfo) {
     let precision = if g.half { "16-bit half" } else { "32-bit" };
     println!("grid '{}'", g.name);
     println!("  type        {} ({precision})", g.tree_type);
@@ -103,20 +103,21 @@ fn print_grid(g: &GridInfo) {
         .map(|(n, name)| format!("{name} x{n}"))
         .collect();
     println!("  node values {}", cases.join(", "));
-    let bytes = sparse_bytes_estimate(c.leaves, c.tiles.root + c.tiles.upper + c.tiles.lower);
-    println!(
-        "  memory      ~{bytes} bytes (estimate: leaves and tiles as read; sparse storage not yet wired)"
-    );
-}
-
-/// Memory of the grid in Kiri, estimated from the leaf and tile counts as the [`VoxelTree`]
-/// holds them (a boxed 8³ value array plus mask and origin per leaf, one record per tile).
-///
-/// The lead replaces this with `SparseGrid::from_tree(&tree).bytes()` once the sparse storage
-/// lands (it needs the tree: `vdb::read_grid`).
-fn sparse_bytes_estimate(leaves: u64, tiles: u64) -> u64 {
-    let per_leaf = std::mem::size_of::<crate::density::Leaf>() + std::mem::size_of::<[f32; 512]>();
-    leaves * per_leaf as u64 + tiles * std::mem::size_of::<crate::density::Tile>() as u64
+    // The real figure: the grid read and built into the sparse storage renders use.
+    let built = vdb::read_grid(path, &g.name)
+        .map_err(anyhow::Error::from)
+        .and_then(|tree| Ok((tree.active_voxel_count(), SparseGrid::from_tree(&tree)?)));
+    match built {
+        Ok((active, sparse)) => {
+            let data = 4 * active.max(1);
+            println!(
+                "  memory      {} bytes in Kiri's sparse storage ({:.2}x the active voxels' f32 data)",
+                sparse.bytes(),
+                sparse.bytes() as f64 / data as f64
+            );
+        }
+        Err(e) => println!("  memory      (not renderable: {e:#})"),
+    }
 }
 
 fn bench(path: &Path, grid: &str, repeats: u32) -> Result<()> {
