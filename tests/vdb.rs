@@ -529,3 +529,122 @@ fn a_zlib_leaf_must_inflate_to_exactly_512_values() {
         );
     }
 }
+
+/// The same density as a `.vdb` (this reader, sparse storage) and as a Mitsuba `.vol` (written
+/// from the same voxels, read back by the `.vol` reader, dense storage), for a dense block and for
+/// a sparse grid with tiles: lookups agree at random points — exactly for nearest; for trilinear
+/// exactly away from the outer half voxel at the box faces, where the sparse grid blends towards
+/// its background and the dense one clamps — and renders agree per pixel (Šidák z-tests,
+/// α = 0.01 over both files).
+#[test]
+fn the_same_density_as_vol_and_vdb_agrees() {
+    use kiri::camera::{Camera, Projection};
+    use kiri::color::Rgb;
+    use kiri::density::{DensityField, Lookup, SparseGrid, read_vol, write_vol};
+    use kiri::free_path::{FirstFlight, FreePathModel};
+    use kiri::geometry::{Aabb, Vec3};
+    use kiri::integrator::{IntegratorKind, PathOptions, RenderSettings, StopCondition, render};
+    use kiri::light::Light;
+    use kiri::majorant::{MajorantKind, MajorantSpec};
+    use kiri::phase::PhaseFunction;
+    use kiri::scene::Scene;
+    use kiri::stats::{TestFamily, z_test};
+    use kiri::tracking::Medium;
+    use std::sync::Arc;
+
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/test-vol-vs-vdb");
+    std::fs::create_dir_all(&dir).unwrap();
+    let (side, spp) = (8u32, 256u32);
+    let names = ["small_zip_f32", "sparse_tiles"];
+    let mut family = TestFamily::new(0.01, names.len() * (side * side) as usize * 3);
+    for name in names {
+        // The fixtures hold a signed test function; a density is its magnitude.
+        let mut tree = vdb::read_grid(&fixture(name), "density").unwrap();
+        tree.background = tree.background.abs();
+        tree.leaves.iter_mut().for_each(|l| l.values.iter_mut().for_each(|v| *v = v.abs()));
+        tree.tiles.iter_mut().for_each(|t| t.value = t.value.abs());
+        // A 4096³ root tile is beyond the sparse grid's flat table (and a dense copy): keep
+        // the tiles of 8³ and 128³.
+        tree.tiles.retain(|t| t.size < 4096);
+        if name == "sparse_tiles" {
+            assert!(tree.tiles.iter().any(|t| t.size == 128 && t.active), "{name} keeps a 128³ tile");
+        }
+        let sparse = Arc::new(SparseGrid::from_tree(&tree).unwrap());
+        let (sparse_field, frame) =
+            DensityField::placed_sparse(sparse.clone(), glam::DAffine3::IDENTITY, 1.0, Lookup::Nearest)
+                .unwrap();
+        assert!(frame.is_none(), "{name}: the fixtures' maps are axis-aligned");
+        let b = sparse_field.bounds();
+        let vol_path = dir.join(format!("{name}.vol"));
+        let bbox = [b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z];
+        write_vol(&vol_path, &sparse.to_dense().unwrap(), bbox).unwrap();
+        let vol = Arc::new(read_vol(&vol_path).unwrap());
+        let res = vol.res();
+        let voxel = b.extent() / Vec3::new(res[0] as f32, res[1] as f32, res[2] as f32);
+        let fields = |lookup| {
+            let s = DensityField::sparse(b, 1.0, sparse.clone(), lookup).unwrap();
+            let d = DensityField::grid(b, 1.0, (*vol).clone(), lookup).unwrap();
+            (s, d)
+        };
+        // Lookups.
+        let mut rng = rand_pcg::Pcg32::seed_from_u64(5);
+        for lookup in [Lookup::Nearest, Lookup::Trilinear] {
+            let (s, d) = fields(lookup);
+            let inner = Aabb::new(b.min + voxel, b.max - voxel);
+            for _ in 0..20_000 {
+                let u = Vec3::new(rng.random(), rng.random(), rng.random());
+                let p = if lookup == Lookup::Nearest {
+                    b.min + u * b.extent()
+                } else {
+                    inner.min + u * inner.extent()
+                };
+                assert_eq!(s.tau(p), d.tau(p), "{name} {lookup} at {p}");
+            }
+        }
+        // Renders: the medium seen whole, under a constant sky.
+        let c = 0.5 * (b.min + b.max);
+        let camera = Camera::look_at(
+            c + Vec3::new(0.3, 0.4, 3.0) * b.extent().max_element(),
+            c,
+            Vec3::Y,
+            Projection::Perspective { fov_deg: 25.0 },
+            side,
+            side,
+        )
+        .unwrap();
+        let (s, d) = fields(Lookup::Trilinear);
+        // Optical thickness of a few across the box, whatever its size and values.
+        let k = 3.0 / (d.tau_max().max(1e-6) * b.extent().max_element());
+        let scene = |f: &DensityField| {
+            let f = DensityField::new(f.bounds(), k, f.source().clone()).unwrap();
+            let spec = MajorantSpec::new(MajorantKind::GridA);
+            Scene {
+                camera,
+                medium: Medium::new(f, FreePathModel::Gamma2, FirstFlight::Reciprocal, spec).unwrap(),
+                albedo: Rgb::splat(0.8),
+                phase: PhaseFunction::HenyeyGreenstein { g: 0.0 },
+                light: Light::Constant(Rgb::ONE),
+            }
+        };
+        let settings = |seed| RenderSettings {
+            stop: StopCondition::Spp(spp),
+            seed,
+            threads: 0,
+            integrator: IntegratorKind::VolPath,
+            path: PathOptions::default(),
+            progress: false,
+        };
+        let a = render(&scene(&s), &settings(1)).unwrap();
+        let z = render(&scene(&d), &settings(2)).unwrap();
+        for (i, (pa, pz)) in a.film.pixels.iter().zip(&z.film.pixels).enumerate() {
+            let (ma, mz, va, vz) = (pa.mean(), pz.mean(), pa.variance_of_mean(), pz.variance_of_mean());
+            for ch in 0..3 {
+                family.check(
+                    &format!("{name} pixel {i} ch {ch}: {:.4} vs {:.4}", ma[ch], mz[ch]),
+                    z_test(ma[ch] - mz[ch], (va[ch] + vz[ch]).sqrt(), 0.0),
+                );
+            }
+        }
+    }
+    family.finish();
+}
