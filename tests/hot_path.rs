@@ -1,9 +1,6 @@
 //! The hot path allocates nothing: a counting allocator (per thread, so parallel tests do not
 //! interfere) watches a batch of flights and transmittance estimates through every structure.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use kiri::density::{DensityField, Lookup};
 use kiri::free_path::{FirstFlight, FreePathModel};
 use kiri::majorant::MajorantKind;
@@ -11,36 +8,16 @@ use kiri::sampler::Sampler;
 use kiri::tracking::TrackStats;
 use kiri::tracking::pilot::flight_workload;
 
+use crate::common::alloc::allocations;
 use crate::common::{medium, noise_field};
 
-struct CountingAlloc;
-
-thread_local! {
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards every call to the system allocator unchanged; only counts.
-unsafe impl GlobalAlloc for CountingAlloc {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: CountingAlloc = CountingAlloc;
 
 #[test]
 fn flights_and_transmittance_allocate_nothing() {
     // The counter must see an allocation when there is one, or this test could not fail.
-    let before = ALLOCATIONS.with(Cell::get);
+    let before = allocations();
     std::hint::black_box(vec![0u8; 16]);
-    assert_eq!(ALLOCATIONS.with(Cell::get) - before, 1);
+    assert_eq!(allocations() - before, 1);
 
     // The noise field exercises every structure's lookups; the constant one, the age-exact
     // structures' certain collisions (no lookup at all).
@@ -57,13 +34,13 @@ fn flights_and_transmittance_allocate_nothing() {
             let m = medium(field, model, FirstFlight::Reciprocal, kind);
             let work = flight_workload(field.bounds(), 2000, 5);
             let mut stats = TrackStats::default();
-            let before = ALLOCATIONS.with(Cell::get);
+            let before = allocations();
             for (i, f) in work.iter().enumerate() {
                 let mut s = Sampler::new(1, i as u64, 0);
                 std::hint::black_box(m.sample_flight(&f.ray, f32::INFINITY, f.start, &mut s, &mut stats));
                 std::hint::black_box(m.transmittance(&f.ray, f32::INFINITY, f.start, &mut s, &mut stats));
             }
-            let after = ALLOCATIONS.with(Cell::get);
+            let after = allocations();
             assert_eq!(after - before, 0, "{kind}: {} allocations on the hot path", after - before);
             assert!(stats.real_collisions > 0);
         }

@@ -11,12 +11,15 @@
 //! - `memory`: structure storage against the density grid's, and large grids.
 //! - `render`: white furnace, integrator and structure agreement per pixel, determinism.
 //! - `cli`: the real `kiri` binary, on good and bad input.
+//! - `fuzz`: a fixed-seed campaign of mutated inputs of every file parser (no panic, hang or
+//!   oversized allocation; valid scenes render).
 //! - `architecture`: modules use only their own and lower layers of `src/lib.rs`'s list.
 
 mod architecture;
 mod cli;
 mod common;
 mod formats;
+mod fuzz;
 mod free_paths;
 mod hot_path;
 mod majorant_properties;

@@ -1,5 +1,8 @@
 //! Shared references and helpers for the statistical tests.
 
+pub mod alloc;
+pub mod fuzz;
+pub mod mutate;
 pub mod reference;
 
 use kiri::density::{DensityField, Lookup, OctaveMedium, OctaveNoise};

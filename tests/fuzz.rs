@@ -1,0 +1,306 @@
+//! The fuzz campaign (issue 12): mutated valid inputs of every file parser, a fixed seed and a
+//! bounded number of inputs, CI-sized. Each input must give a clear error naming the file or a
+//! valid result: no panic, no hang, no single allocation beyond what the file can justify (see
+//! `common::fuzz` for how each is caught). Valid scenes are also rendered (8 × 8, 1 spp).
+//!
+//! Adding a parser is one line in [`targets`] plus, if it needs them, its seeds.
+//!
+//! Reproduce a finding: it names the target and input index and writes the input's bytes to
+//! `target/tmp/fuzz-findings/<target>-<index>.bin`; `KIRI_FUZZ_SCALE=0.01` runs a 1 % campaign.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use exr::prelude::{
+    Blocks, Compression, Encoding, Image, Layer, LayerAttributes, LineOrder, SpecificChannels, Vec2, WritableImage,
+    f16,
+};
+use kiri::color::Rgb;
+use kiri::density::{VoxelGrid, read_vol, write_vol};
+use kiri::image_io::write_exr;
+use kiri::integrator::{StopCondition, render};
+use kiri::light::{EnvMapping, Envmap};
+use kiri::scene_file::{self, CameraSection};
+
+use crate::common::fuzz::{Outcome, Scratch, Target, hex_head, run_campaign};
+use crate::common::mutate::{Field, Shape};
+
+const CAMPAIGN_SEED: u64 = 0x6b69_7269_6675_7a7a;
+
+/// The parsers under fuzz, with their seeds and input counts (about 105,000 inputs in all).
+fn targets(scratch: &Path, scale: f64) -> Vec<Target> {
+    let n = |count: f64| (count * scale).ceil() as u64;
+    let exr_seeds = exr_seeds(scratch);
+    let exr_fields = exr_seeds.iter().flat_map(|s| exr_header_fields(s)).collect();
+    vec![
+        Target { name: "vol", seeds: vol_seeds(scratch), shape: vol_shape(), inputs: n(30_000.0), run: run_vol, names: "input-" },
+        Target { name: "exr", seeds: exr_seeds, shape: Shape::Binary { fields: exr_fields, f32_data_from: None }, inputs: n(25_000.0), run: run_exr, names: "input-" },
+        Target { name: "hdr", seeds: hdr_seeds(), shape: Shape::Text, inputs: n(25_000.0), run: run_hdr, names: "input-" },
+        Target { name: "scene", seeds: scene_seeds(), shape: Shape::Text, inputs: n(25_000.0), run: run_scene, names: "input-" },
+    ]
+}
+
+fn run_vol(bytes: &[u8], scratch: &Scratch) -> Outcome {
+    match read_vol(&scratch.write_input("vol", bytes)) {
+        Ok(_) => Outcome::Valid,
+        Err(e) => Outcome::Rejected(e.to_string()),
+    }
+}
+
+/// An environment map file as scenes load it: decoded, then the map (with its sampling
+/// distribution) built, as equirectangular and, when square, as angular.
+fn run_envmap(bytes: &[u8], scratch: &Scratch, ext: &str) -> Outcome {
+    let path = scratch.write_input(ext, bytes);
+    let mut outcome = Outcome::Valid;
+    for mapping in [EnvMapping::Equirectangular, EnvMapping::Angular] {
+        match Envmap::load(&path, mapping, 1.0, 30.0) {
+            Ok(map) => {
+                assert!(map.size()[0] > 0);
+            }
+            Err(e) => {
+                let message = e.to_string();
+                if mapping == EnvMapping::Equirectangular || !message.contains("square") {
+                    outcome = Outcome::Rejected(message);
+                }
+            }
+        }
+    }
+    outcome
+}
+
+fn run_exr(bytes: &[u8], scratch: &Scratch) -> Outcome {
+    run_envmap(bytes, scratch, "exr")
+}
+
+fn run_hdr(bytes: &[u8], scratch: &Scratch) -> Outcome {
+    run_envmap(bytes, scratch, "hdr")
+}
+
+/// A scene file: read, built at its own settings, then rendered at 8 × 8 and 1 spp.
+fn run_scene(bytes: &[u8], scratch: &Scratch) -> Outcome {
+    let path = scratch.write_input("toml", bytes);
+    let mut doc = match scene_file::read(Some(&path)) {
+        Ok(doc) => doc,
+        Err(e) => return Outcome::Rejected(e.to_string()),
+    };
+    let mut loaded = match doc.build() {
+        Ok(loaded) => loaded,
+        Err(e) => return Outcome::Rejected(e.to_string()),
+    };
+    match &mut doc.file.camera {
+        CameraSection::Perspective { width, height, .. } | CameraSection::Orthographic { width, height, .. } => {
+            (*width, *height) = (8, 8);
+        }
+    }
+    loaded.scene.camera = doc.file.camera.build().expect("the camera built at its own size");
+    loaded.settings.stop = StopCondition::Spp(1);
+    loaded.settings.threads = 1;
+    let result = render(&loaded.scene, &loaded.settings).expect("a one-thread pool");
+    assert_eq!(result.spp, 1);
+    Outcome::Valid
+}
+
+fn vol_shape() -> Shape {
+    let mut fields = vec![Field::U8(3)];
+    fields.extend((4..24).step_by(4).map(Field::I32));
+    fields.extend((24..48).step_by(4).map(Field::F32));
+    Shape::Binary { fields, f32_data_from: Some(48) }
+}
+
+fn vol_seeds(scratch: &Path) -> Vec<Vec<u8>> {
+    let mut seeds = vec![std::fs::read(data_file("mitsuba-3x4x5.vol")).expect("tests/data/mitsuba-3x4x5.vol")];
+    for res in [[1, 1, 1], [4, 3, 2], [8, 8, 8]] {
+        let count = res.iter().product::<usize>();
+        let data = (0..count).map(|i| (i % 7) as f32 * 0.5).collect();
+        let path = scratch.join("seed.vol");
+        write_vol(&path, &VoxelGrid::new(res, data).unwrap(), [0.0, 0.0, 0.0, 1.0, 1.0, 1.0]).unwrap();
+        seeds.push(std::fs::read(&path).unwrap());
+    }
+    seeds
+}
+
+fn data_file(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
+}
+
+fn texel(x: usize, y: usize) -> (f32, f32, f32) {
+    (x as f32 * 0.25, y as f32 * 0.5 + 0.1, 1.0 / (1.0 + x as f32 + y as f32))
+}
+
+/// EXRs as Kiri writes them and as other tools do: every lossless compression, f16 and f32,
+/// scan lines and tiles, wide and square.
+fn exr_seeds(scratch: &Path) -> Vec<Vec<u8>> {
+    let path = scratch.join("seed.exr");
+    let texels: Vec<Rgb> = (0..16 * 8).map(|i| Rgb::from(<[f32; 3]>::from(texel(i % 16, i / 16)))).collect();
+    write_exr(&path, 16, 8, &texels).unwrap();
+    let mut seeds = vec![std::fs::read(&path).unwrap()];
+    let encodings = [
+        (Compression::RLE, Blocks::ScanLines, false, (16, 8)),
+        (Compression::ZIP16, Blocks::ScanLines, false, (8, 8)),
+        (Compression::ZIP1, Blocks::Tiles(Vec2(8, 4)), true, (16, 8)),
+        (Compression::PIZ, Blocks::ScanLines, true, (16, 8)),
+        (Compression::PXR24, Blocks::Tiles(Vec2(4, 4)), false, (8, 8)),
+        (Compression::B44, Blocks::ScanLines, true, (16, 8)),
+    ];
+    for (compression, blocks, half, (w, h)) in encodings {
+        let encoding = Encoding { compression, blocks, line_order: LineOrder::Increasing };
+        let mut out = std::io::Cursor::new(Vec::new());
+        if half {
+            let channels = SpecificChannels::rgb(|Vec2(x, y)| {
+                let (r, g, b) = texel(x, y);
+                (f16::from_f32(r), f16::from_f32(g), f16::from_f32(b))
+            });
+            let layer = Layer::new((w, h), LayerAttributes::named("rgb"), encoding, channels);
+            Image::from_layer(layer).write().to_buffered(&mut out).unwrap();
+        } else {
+            let channels = SpecificChannels::rgb(|Vec2(x, y)| texel(x, y));
+            let layer = Layer::new((w, h), LayerAttributes::named("rgb"), encoding, channels);
+            Image::from_layer(layer).write().to_buffered(&mut out).unwrap();
+        }
+        seeds.push(out.into_inner());
+    }
+    seeds
+}
+
+/// Offsets of the integer, float and enum fields of an EXR header (the attributes' values, the
+/// channel list, the chunk offset table and the first chunk's own header), found by walking the
+/// attributes of a valid file.
+fn exr_header_fields(bytes: &[u8]) -> Vec<Field> {
+    let mut fields = vec![Field::U8(4), Field::U8(5)];
+    let cstr = |at: usize| -> Option<(&[u8], usize)> {
+        let len = bytes[at..].iter().position(|&b| b == 0)?;
+        Some((&bytes[at..at + len], at + len + 1))
+    };
+    let int = |at: usize| i32::from_le_bytes(bytes[at..at + 4].try_into().unwrap());
+    let mut at = 8;
+    loop {
+        let (name, next) = cstr(at).expect("a valid EXR header");
+        if name.is_empty() {
+            at = next;
+            break;
+        }
+        let (kind, next) = cstr(next).unwrap();
+        let size = int(next) as usize;
+        let value = next + 4;
+        fields.push(Field::I32(next));
+        match kind {
+            b"box2i" => fields.extend((0..4).map(|i| Field::I32(value + 4 * i))),
+            b"int" => fields.push(Field::I32(value)),
+            b"float" => fields.push(Field::F32(value)),
+            b"v2f" => fields.extend([Field::F32(value), Field::F32(value + 4)]),
+            b"compression" | b"lineOrder" => fields.push(Field::U8(value)),
+            b"tiledesc" => fields.extend([Field::I32(value), Field::I32(value + 4), Field::U8(value + 8)]),
+            b"chlist" => {
+                let mut c = value;
+                while let Some((channel, after)) = cstr(c) {
+                    if channel.is_empty() {
+                        break;
+                    }
+                    fields.extend([Field::I32(after), Field::U8(after + 4), Field::I32(after + 8), Field::I32(after + 12)]);
+                    c = after + 16;
+                }
+            }
+            _ => {}
+        }
+        at = value + size;
+    }
+    // The offset table, and the first chunk's coordinates and size.
+    fields.extend((0..4).map(|i| Field::U64(at + 8 * i)));
+    let first = u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap()) as usize;
+    fields.extend((0..5).map(|i| Field::I32(first + 4 * i)));
+    fields
+}
+
+/// Radiance files: run-length encoded (what `image` writes for widths 8 to 32767) and flat.
+fn hdr_seeds() -> Vec<Vec<u8>> {
+    let mut seeds = Vec::new();
+    for (w, h) in [(16, 8), (8, 8), (4, 2)] {
+        let pixels: Vec<image::Rgb<f32>> = (0..w * h)
+            .map(|i| {
+                let (r, g, b) = texel(i % w, i / w);
+                image::Rgb([r, g, b])
+            })
+            .collect();
+        let mut out = Vec::new();
+        image::codecs::hdr::HdrEncoder::new(&mut out).encode(&pixels, w, h).unwrap();
+        seeds.push(out);
+    }
+    seeds
+}
+
+/// Scene files covering every section and variant, small enough to build and render in
+/// milliseconds; they use the companion files `grid.vol`, `env.exr`, `probe.exr`, `env.hdr`.
+fn scene_seeds() -> Vec<Vec<u8>> {
+    let camera = "[camera]\ntype = \"perspective\"\norigin = [0.0, 1.0, 5.0]\ntarget = [0.0, 0.0, 0.0]\nfov = 40.0\nwidth = 8\nheight = 8\n";
+    let scenes = [
+        format!(
+            "[render]\nspp = 2\nseed = 3\n\n{camera}\n[medium]\nbox_min = [-1.0, -1.0, -1.0]\nbox_max = [1.0, 1.0, 1.0]\nalbedo = 0.9\nfirst_flight = \"reciprocal\"\n\n[medium.density]\ntype = \"noise\"\nK = 4.0\nE = 2.0\nres = 8\noctaves = 2\nseed = 1\n\n[medium.model]\ntype = \"gamma2\"\n\n[medium.majorant]\nstructure = \"grid-a\"\nres = 4\n\n[light]\ntype = \"envmap\"\npath = \"env.exr\"\nrotation = 20.0\n"
+        ),
+        "[render]\nspp = 1\nintegrator = \"analog\"\nmax_depth = 8\nrussian_roulette = false\n\n[camera]\ntype = \"orthographic\"\norigin = [0.0, 0.0, 4.0]\ntarget = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\nview_width = 3.0\nwidth = 6\nheight = 4\n\n[medium]\nbox_min = [-1.0, -0.5, -1.0]\nbox_max = [1.0, 0.5, 1.0]\nscale = 2.0\nlookup = \"nearest\"\nalbedo = [0.8, 0.9, 1.0]\nfirst_flight = \"entry\"\n\n[medium.density]\ntype = \"constant\"\nvalue = 1.5\n\n[medium.phase]\ntype = \"hg\"\ng = 0.5\n\n[medium.model]\ntype = \"davis\"\na = 2.0\n\n[medium.majorant]\nstructure = \"grid-b\"\nres = [2, 3, 4]\n\n[light]\ntype = \"constant\"\nradiance = [1.0, 0.5, 0.25]\n".to_owned(),
+        format!(
+            "{camera}\n[medium]\nbox_min = [0.0, 0.0, 0.0]\nbox_max = [1.0, 2.0, 1.0]\nalbedo = 0.5\nfirst_flight = \"origin\"\n\n[medium.density]\ntype = \"vol\"\npath = \"grid.vol\"\n\n[medium.model]\ntype = \"exponential\"\n\n[medium.majorant]\nstructure = \"adaptive-b-direct\"\nres = 2\n\n[medium.tracking]\ntwo_stage = true\nresidual = true\n\n[light]\ntype = \"envmap\"\npath = \"probe.exr\"\nmapping = \"angular\"\nscale = 2.0\n"
+        ),
+        format!(
+            "[render]\ntime_limit = 5.0\nspp = 1\nexposure = 1.0\nvariance = true\noutput = \"x.exr\"\nthreads = 1\n\n{camera}\n[medium]\nbox_min = [-1.0, -1.0, -1.0]\nbox_max = [1.0, 1.0, 1.0]\nalbedo = 1.0\n\n[medium.density]\ntype = \"noise\"\nK = 2.0\nE = 1.0\nres = [4, 5, 6]\noctaves = 1\nbase_frequency = 2.0\n\n[medium.majorant]\nstructure = \"grid-age\"\nres = 3\n\n[light]\ntype = \"envmap\"\npath = \"env.hdr\"\n"
+        ),
+    ];
+    scenes.into_iter().map(String::into_bytes).collect()
+}
+
+/// The companion files the scene seeds name, written into the scratch folder.
+fn write_companions(scratch: &Path) {
+    write_vol(
+        &scratch.join("grid.vol"),
+        &VoxelGrid::new([3, 4, 5], (0..60).map(|i| (i % 5) as f32).collect()).unwrap(),
+        [0.0; 6],
+    )
+    .unwrap();
+    let square: Vec<Rgb> = (0..64).map(|i| Rgb::from(<[f32; 3]>::from(texel(i % 8, i / 8)))).collect();
+    write_exr(scratch.join("probe.exr"), 8, 8, &square).unwrap();
+    let wide: Vec<Rgb> = (0..128).map(|i| Rgb::from(<[f32; 3]>::from(texel(i % 16, i / 16)))).collect();
+    write_exr(scratch.join("env.exr"), 16, 8, &wide).unwrap();
+    std::fs::write(scratch.join("env.hdr"), &hdr_seeds()[0]).unwrap();
+}
+
+#[test]
+fn fuzz_campaign_finds_no_panic_hang_or_oversized_allocation() {
+    let scale = match std::env::var("KIRI_FUZZ_SCALE") {
+        Ok(s) => s.parse::<f64>().expect("KIRI_FUZZ_SCALE is a number"),
+        Err(_) => 1.0,
+    };
+    let scratch = Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz-scratch");
+    let findings_dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz-findings");
+    std::fs::create_dir_all(&scratch).unwrap();
+    write_companions(&scratch);
+    let targets = targets(&scratch, scale);
+    // The seeds themselves must be valid, or the campaign would only mutate garbage.
+    for t in &targets {
+        for (i, seed) in t.seeds.iter().enumerate() {
+            let s = Scratch { dir: scratch.clone(), worker: 99 };
+            if let Outcome::Rejected(e) = (t.run)(seed, &s) {
+                panic!("seed {i} of {} is not valid: {e}", t.name);
+            }
+        }
+    }
+    let workers = std::thread::available_parallelism().map_or(2, |n| n.get()).min(4);
+    let report = run_campaign(targets, CAMPAIGN_SEED, &scratch, &findings_dir, workers, Duration::from_secs(20));
+    let total: u64 = report.counts.iter().map(|(_, c)| c.inputs).sum();
+    eprintln!("fuzz: {total} inputs in {:.1} s on {workers} threads (seed {CAMPAIGN_SEED:#x})", report.seconds);
+    for (name, c) in &report.counts {
+        eprintln!(
+            "fuzz: {name:>6}: {:>6} inputs, {:>6} valid, {:>6} rejected, {} panics contained by the library, largest allocation {} bytes",
+            c.inputs, c.valid, c.rejected, c.contained_panics, c.largest_allocation
+        );
+    }
+    for f in &report.findings {
+        let input = std::fs::read(&f.file).unwrap_or_default();
+        eprintln!("fuzz FINDING {} #{}: {}\n  input {} ({})", f.target, f.index, f.problem, f.file.display(), hex_head(&input));
+    }
+    assert!(report.findings.is_empty(), "{} fuzz findings (above)", report.findings.len());
+    if scale >= 1.0 {
+        assert!(total >= 100_000, "only {total} inputs ran");
+    }
+    for (name, c) in &report.counts {
+        assert!(c.valid > 0 && c.rejected > 0, "{name}: mutations should give both valid and rejected inputs");
+    }
+}
