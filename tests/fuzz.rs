@@ -6,7 +6,8 @@
 //! Adding a parser is one line in [`targets`] plus, if it needs them, its seeds.
 //!
 //! Reproduce a finding: it names the target and input index and writes the input's bytes to
-//! `target/tmp/fuzz-findings/<target>-<index>.bin`; `KIRI_FUZZ_SCALE=0.01` runs a 1 % campaign.
+//! `target/tmp/fuzz-findings/<target>-<index>.bin`; `KIRI_FUZZ_INPUT=exr:4540` runs
+//! that one input alone (unguarded, for a debugger) and `KIRI_FUZZ_SCALE=0.01` a 1 % campaign.
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -22,7 +23,7 @@ use kiri::integrator::{StopCondition, render};
 use kiri::light::{EnvMapping, Envmap};
 use kiri::scene_file::{self, CameraSection};
 
-use crate::common::fuzz::{Outcome, Scratch, Target, hex_head, run_campaign};
+use crate::common::fuzz::{Outcome, Scratch, Target, hex_head, run_campaign, run_one};
 use crate::common::mutate::{Field, Shape};
 
 const CAMPAIGN_SEED: u64 = 0x6b69_7269_6675_7a7a;
@@ -273,6 +274,23 @@ fn fuzz_campaign_finds_no_panic_hang_or_oversized_allocation() {
     std::fs::create_dir_all(&scratch).unwrap();
     write_companions(&scratch);
     let targets = targets(&scratch, scale);
+    if let Ok(which) = std::env::var("KIRI_FUZZ_INPUT") {
+        // Reproduce one input, outside the campaign's guards: KIRI_FUZZ_INPUT=exr:4540.
+        let (name, index) = which.split_once(':').expect("KIRI_FUZZ_INPUT is TARGET:INDEX");
+        let target = targets.iter().find(|t| t.name == name).expect("a target of that name");
+        let input = target.input(CAMPAIGN_SEED, index.parse().expect("an input index"));
+        std::fs::create_dir_all(&findings_dir).unwrap();
+        let file = findings_dir.join(format!("{name}-{index}.bin"));
+        std::fs::write(&file, &input).unwrap();
+        eprintln!("fuzz: {which} written to {} ({})", file.display(), hex_head(&input));
+        let s = Scratch { dir: scratch.clone(), worker: 0 };
+        let (outcome, largest) = run_one(input, file, |input| (target.run)(input, &s));
+        match outcome {
+            Outcome::Valid => eprintln!("fuzz: {which} is valid; largest allocation {largest} bytes"),
+            Outcome::Rejected(e) => eprintln!("fuzz: {which} rejected: {e}; largest allocation {largest} bytes"),
+        }
+        return;
+    }
     // The seeds themselves must be valid, or the campaign would only mutate garbage.
     for t in &targets {
         for (i, seed) in t.seeds.iter().enumerate() {
@@ -303,4 +321,33 @@ fn fuzz_campaign_finds_no_panic_hang_or_oversized_allocation() {
     for (name, c) in &report.counts {
         assert!(c.valid > 0 && c.rejected > 0, "{name}: mutations should give both valid and rejected inputs");
     }
+}
+
+/// Findings of the campaign, rebuilt from valid files (not from the campaign's generator, so
+/// they stay checked if the mutations change): each must be rejected or read within the
+/// allocation limit.
+#[test]
+fn fuzz_findings_stay_fixed() {
+    let scratch = Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz-regressions");
+    std::fs::create_dir_all(&scratch).unwrap();
+    // exr #4540: a ZIP16 file whose dataWindow claims x from 16777216 to 7 (134 M texels)
+    // once made the reader allocate 1.6 GB before the first chunk failed to inflate.
+    let zip16 = exr_seeds(&scratch).swap_remove(2);
+    let window = find(&zip16, b"dataWindow\0box2i\0") + b"dataWindow\0box2i\0".len() + 4;
+    let mut huge = zip16.clone();
+    huge[window..window + 4].copy_from_slice(&16_777_216i32.to_le_bytes());
+    let mut tall = zip16;
+    tall[window + 12..window + 16].copy_from_slice(&(i32::MAX - 1).to_le_bytes());
+    for (name, bytes) in [("exr-huge-window", huge), ("exr-tall-window", tall)] {
+        let limit = Target::allocation_limit(bytes.len());
+        let file = scratch.join(format!("{name}.bin"));
+        let s = Scratch { dir: scratch.clone(), worker: 0 };
+        let (outcome, largest) = run_one(bytes, file, |b| run_exr(b, &s));
+        assert!(matches!(outcome, Outcome::Rejected(_)), "{name} was read as valid");
+        assert!(largest <= limit, "{name}: allocated {largest} bytes (limit {limit})");
+    }
+}
+
+fn find(haystack: &[u8], needle: &[u8]) -> usize {
+    haystack.windows(needle.len()).position(|w| w == needle).expect("the seed has the attribute")
 }

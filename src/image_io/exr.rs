@@ -10,32 +10,39 @@ use std::path::Path;
 /// ignored.
 pub(super) fn decode_exr(bytes: &[u8]) -> Result<RgbImage, DecodeFailure> {
     use exr::prelude::*;
-    // The size comes from the file header, so refuse absurd sizes before allocating.
+    // The size comes from the file header, which a corrupt file can set to anything: the
+    // texels are allocated as decoded rows arrive (up to the row of each pixel), so memory
+    // follows what the file holds, not what it claims (the fuzz campaign found a 630-byte file
+    // claiming 134 M texels, 1.6 GB allocated before its first chunk failed to inflate).
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
         .rgba_channels(
-            |size: Vec2<usize>, _: &RgbaChannels| {
-                let (width, height) = (size.width(), size.height());
-                let n = width.checked_mul(height).filter(|&n| n <= MAX_TEXELS);
-                (width, height, vec![Rgb::ZERO; n.unwrap_or(0)])
-            },
-            |(width, _, texels): &mut (usize, usize, Vec<Rgb>),
+            |size: Vec2<usize>, _: &RgbaChannels| (size.width(), size.height(), Vec::new()),
+            |(width, height, texels): &mut (usize, usize, Vec<Rgb>),
              pos: Vec2<usize>,
              (r, g, b, _a): (f32, f32, f32, f32)| {
-                if let Some(t) = texels.get_mut(pos.y() * *width + pos.x()) {
-                    *t = Rgb::new(r, g, b);
+                let in_range = width.checked_mul(*height).is_some_and(|n| n <= MAX_TEXELS);
+                if !in_range || pos.x() >= *width || pos.y() >= *height {
+                    return;
                 }
+                let i = pos.y() * *width + pos.x();
+                if i >= texels.len() {
+                    texels.resize((pos.y() + 1) * *width, Rgb::ZERO);
+                }
+                texels[i] = Rgb::new(r, g, b);
             },
         )
         .first_valid_layer()
         .all_attributes()
         .from_buffered(Cursor::new(bytes))
         .map_err(|e| DecodeFailure::Message(e.to_string()))?;
-    let (width, height, texels) = image.layer_data.channel_data.pixels;
-    if texels.len() != width * height {
+    let (width, height, mut texels) = image.layer_data.channel_data.pixels;
+    if width.checked_mul(height).is_none_or(|n| n > MAX_TEXELS) {
         return Err(DecodeFailure::Problem(ImageProblem::TooLarge { width, height }));
     }
+    // Rows the decoder never delivered stay black, as they did when the buffer came first.
+    texels.resize(width * height, Rgb::ZERO);
     Ok(RgbImage { width, height, texels })
 }
 

@@ -140,6 +140,17 @@ thread_local! {
     static CURRENT: RefCell<(Vec<u8>, PathBuf)> = const { RefCell::new((Vec::new(), PathBuf::new())) };
 }
 
+/// Runs `f` on `input` as the campaign does, except for `catch_unwind`: the largest allocation
+/// is watched (and one above the hard cap refused and reported with a backtrace).
+pub fn run_one<R>(input: Vec<u8>, file: PathBuf, f: impl FnOnce(&[u8]) -> R) -> (R, usize) {
+    set_oversize_hook(save_current_on_oversize);
+    CURRENT.with(|c| *c.borrow_mut() = (input, file));
+    CURRENT.with(|c| {
+        let current = c.borrow();
+        watch_largest(|| f(&current.0))
+    })
+}
+
 /// Installs (once) a panic hook that records panics on fuzz threads silently and leaves every
 /// other thread to the previous hook.
 fn install_panic_hook() {
@@ -165,11 +176,15 @@ fn install_panic_hook() {
 
 /// Saves the running input before the allocator refuses a request above its hard cap (a
 /// plain `Vec` then aborts the process: the file is what is left to reproduce it).
-fn save_current_on_oversize(size: usize) {
+pub fn save_current_on_oversize(size: usize) {
     CURRENT.with(|c| {
         let (input, file) = &*c.borrow();
-        let _ = std::fs::write(file, input);
-        eprintln!("fuzz: a request for {size} bytes (above {HARD_CAP}) refused; input saved to {}", file.display());
+        let saved = match std::fs::write(file, input) {
+            Ok(()) => format!("input saved to {}", file.display()),
+            Err(e) => format!("cannot save the input to {}: {e}", file.display()),
+        };
+        let trace = std::backtrace::Backtrace::force_capture();
+        eprintln!("fuzz: a request for {size} bytes (above {HARD_CAP}) refused; {saved}; made at\n{trace}");
     });
 }
 
@@ -206,6 +221,7 @@ pub fn run_campaign(
     budget: Duration,
 ) -> Report {
     install_panic_hook();
+    std::fs::create_dir_all(findings_dir).expect("the findings folder can be created");
     let targets = Arc::new(targets);
     let start = Instant::now();
     let next: Arc<Vec<AtomicU64>> = Arc::new(targets.iter().map(|_| AtomicU64::new(0)).collect());
