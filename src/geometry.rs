@@ -44,6 +44,14 @@ pub enum BoxError {
         /// Maximum corner.
         max: Vec3,
     },
+    /// The extent or the diagonal is beyond f32 (distances inside could not be represented).
+    #[error("box {min} .. {max} is too large: its diagonal exceeds the largest f32")]
+    TooLarge {
+        /// Minimum corner.
+        min: Vec3,
+        /// Maximum corner.
+        max: Vec3,
+    },
 }
 
 /// An axis-aligned box `[min, max]`.
@@ -53,6 +61,19 @@ pub struct Aabb {
     pub min: Vec3,
     /// Upper corner.
     pub max: Vec3,
+}
+
+/// |v|, without the overflow of its f32 squares: a box wider than ~1.8·10¹⁹ has a finite
+/// diagonal whose square is not, and an infinite diagonal made method B's age bins infinitely
+/// wide and every bound NaN — a flight that never ended (fuzz finding scene #9982). Lengths
+/// whose squares fit are computed as before, bit for bit.
+pub fn scaled_length(v: Vec3) -> f32 {
+    let plain = v.length();
+    if plain.is_finite() {
+        return plain;
+    }
+    let largest = v.abs().max_element();
+    largest * (v / largest).length()
 }
 
 impl Aabb {
@@ -73,6 +94,9 @@ impl Aabb {
         if !(self.max.cmpgt(self.min).all()) {
             return Err(BoxError::Empty { min: self.min, max: self.max });
         }
+        if !self.diagonal().is_finite() {
+            return Err(BoxError::TooLarge { min: self.min, max: self.max });
+        }
         Ok(())
     }
 
@@ -83,7 +107,7 @@ impl Aabb {
 
     /// Length of the main diagonal: the longest distance a straight ray can travel inside.
     pub fn diagonal(&self) -> f32 {
-        self.extent().length()
+        scaled_length(self.extent())
     }
 
     /// Maps a world point to box-local coordinates in `[0, 1]³` (outside the box, beyond it).
@@ -152,5 +176,17 @@ mod tests {
         let r = Ray::new(Vec3::new(-1.0, 0.5, 0.5), Vec3::X);
         assert_eq!(Aabb::UNIT.intersect(&r, 0.0, 1.5), Some((1.0, 1.5)));
         assert_eq!(Aabb::UNIT.intersect(&r, 0.0, 0.5), None);
+    }
+
+    #[test]
+    fn huge_boxes_have_finite_diagonals_or_are_rejected() {
+        // Squares overflow f32 past ~1.8e19; the diagonal itself does not until ~2e38.
+        let huge = Aabb::new(Vec3::new(-1.0, -0.5, -1.0), Vec3::splat(1e30));
+        let d = huge.diagonal();
+        assert!(d.is_finite() && (d / (1e30 * 3f32.sqrt()) - 1.0).abs() < 1e-6, "{d}");
+        assert_eq!(huge.validate(), Ok(()));
+        assert_eq!(Aabb::UNIT.diagonal(), Vec3::ONE.length(), "small boxes: unchanged, bit for bit");
+        let beyond = Aabb::new(Vec3::splat(-3e38), Vec3::splat(3e38));
+        assert!(matches!(beyond.validate(), Err(BoxError::TooLarge { .. })));
     }
 }

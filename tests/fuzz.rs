@@ -13,8 +13,8 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use exr::prelude::{
-    Blocks, Compression, Encoding, Image, Layer, LayerAttributes, LineOrder, SpecificChannels, Vec2, WritableImage,
-    f16,
+    Blocks, Compression, Encoding, Image, Layer, LayerAttributes, LineOrder, SpecificChannels, Vec2,
+    WritableImage, f16,
 };
 use kiri::color::Rgb;
 use kiri::density::{VoxelGrid, read_vol, write_vol};
@@ -34,10 +34,38 @@ fn targets(scratch: &Path, scale: f64) -> Vec<Target> {
     let exr_seeds = exr_seeds(scratch);
     let exr_fields = exr_seeds.iter().flat_map(|s| exr_header_fields(s)).collect();
     vec![
-        Target { name: "vol", seeds: vol_seeds(scratch), shape: vol_shape(), inputs: n(30_000.0), run: run_vol, names: "input-" },
-        Target { name: "exr", seeds: exr_seeds, shape: Shape::Binary { fields: exr_fields, f32_data_from: None }, inputs: n(25_000.0), run: run_exr, names: "input-" },
-        Target { name: "hdr", seeds: hdr_seeds(), shape: Shape::Text, inputs: n(25_000.0), run: run_hdr, names: "input-" },
-        Target { name: "scene", seeds: scene_seeds(), shape: Shape::Text, inputs: n(25_000.0), run: run_scene, names: "input-" },
+        Target {
+            name: "vol",
+            seeds: vol_seeds(scratch),
+            shape: vol_shape(),
+            inputs: n(30_000.0),
+            run: run_vol,
+            names: "input-",
+        },
+        Target {
+            name: "exr",
+            seeds: exr_seeds,
+            shape: Shape::Binary { fields: exr_fields, f32_data_from: None },
+            inputs: n(25_000.0),
+            run: run_exr,
+            names: "input-",
+        },
+        Target {
+            name: "hdr",
+            seeds: hdr_seeds(),
+            shape: Shape::Text,
+            inputs: n(25_000.0),
+            run: run_hdr,
+            names: "input-",
+        },
+        Target {
+            name: "scene",
+            seeds: scene_seeds(),
+            shape: Shape::Text,
+            inputs: n(25_000.0),
+            run: run_scene,
+            names: "input-",
+        },
     ]
 }
 
@@ -89,7 +117,8 @@ fn run_scene(bytes: &[u8], scratch: &Scratch) -> Outcome {
         Err(e) => return Outcome::Rejected(e.to_string()),
     };
     match &mut doc.file.camera {
-        CameraSection::Perspective { width, height, .. } | CameraSection::Orthographic { width, height, .. } => {
+        CameraSection::Perspective { width, height, .. }
+        | CameraSection::Orthographic { width, height, .. } => {
             (*width, *height) = (8, 8);
         }
     }
@@ -109,7 +138,8 @@ fn vol_shape() -> Shape {
 }
 
 fn vol_seeds(scratch: &Path) -> Vec<Vec<u8>> {
-    let mut seeds = vec![std::fs::read(data_file("mitsuba-3x4x5.vol")).expect("tests/data/mitsuba-3x4x5.vol")];
+    let mut seeds =
+        vec![std::fs::read(data_file("mitsuba-3x4x5.vol")).expect("tests/data/mitsuba-3x4x5.vol")];
     for res in [[1, 1, 1], [4, 3, 2], [8, 8, 8]] {
         let count = res.iter().product::<usize>();
         let data = (0..count).map(|i| (i % 7) as f32 * 0.5).collect();
@@ -197,7 +227,12 @@ fn exr_header_fields(bytes: &[u8]) -> Vec<Field> {
                     if channel.is_empty() {
                         break;
                     }
-                    fields.extend([Field::I32(after), Field::U8(after + 4), Field::I32(after + 8), Field::I32(after + 12)]);
+                    fields.extend([
+                        Field::I32(after),
+                        Field::U8(after + 4),
+                        Field::I32(after + 8),
+                        Field::I32(after + 12),
+                    ]);
                     c = after + 16;
                 }
             }
@@ -273,7 +308,11 @@ fn fuzz_campaign_finds_no_panic_hang_or_oversized_allocation() {
     let findings_dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz-findings");
     std::fs::create_dir_all(&scratch).unwrap();
     write_companions(&scratch);
-    let targets = targets(&scratch, scale);
+    let mut targets = targets(&scratch, scale);
+    if let Ok(names) = std::env::var("KIRI_FUZZ_TARGETS") {
+        // A subset while chasing a finding: KIRI_FUZZ_TARGETS=scene,vol.
+        targets.retain(|t| names.split(',').any(|n| n == t.name));
+    }
     if let Ok(which) = std::env::var("KIRI_FUZZ_INPUT") {
         // Reproduce one input, outside the campaign's guards: KIRI_FUZZ_INPUT=exr:4540.
         let (name, index) = which.split_once(':').expect("KIRI_FUZZ_INPUT is TARGET:INDEX");
@@ -287,7 +326,9 @@ fn fuzz_campaign_finds_no_panic_hang_or_oversized_allocation() {
         let (outcome, largest) = run_one(input, file, |input| (target.run)(input, &s));
         match outcome {
             Outcome::Valid => eprintln!("fuzz: {which} is valid; largest allocation {largest} bytes"),
-            Outcome::Rejected(e) => eprintln!("fuzz: {which} rejected: {e}; largest allocation {largest} bytes"),
+            Outcome::Rejected(e) => {
+                eprintln!("fuzz: {which} rejected: {e}; largest allocation {largest} bytes")
+            }
         }
         return;
     }
@@ -301,9 +342,13 @@ fn fuzz_campaign_finds_no_panic_hang_or_oversized_allocation() {
         }
     }
     let workers = std::thread::available_parallelism().map_or(2, |n| n.get()).min(4);
-    let report = run_campaign(targets, CAMPAIGN_SEED, &scratch, &findings_dir, workers, Duration::from_secs(20));
+    let report =
+        run_campaign(targets, CAMPAIGN_SEED, &scratch, &findings_dir, workers, Duration::from_secs(20));
     let total: u64 = report.counts.iter().map(|(_, c)| c.inputs).sum();
-    eprintln!("fuzz: {total} inputs in {:.1} s on {workers} threads (seed {CAMPAIGN_SEED:#x})", report.seconds);
+    eprintln!(
+        "fuzz: {total} inputs in {:.1} s on {workers} threads (seed {CAMPAIGN_SEED:#x})",
+        report.seconds
+    );
     for (name, c) in &report.counts {
         eprintln!(
             "fuzz: {name:>6}: {:>6} inputs, {:>6} valid, {:>6} rejected, {} panics contained by the library, largest allocation {} bytes",
@@ -312,14 +357,24 @@ fn fuzz_campaign_finds_no_panic_hang_or_oversized_allocation() {
     }
     for f in &report.findings {
         let input = std::fs::read(&f.file).unwrap_or_default();
-        eprintln!("fuzz FINDING {} #{}: {}\n  input {} ({})", f.target, f.index, f.problem, f.file.display(), hex_head(&input));
+        eprintln!(
+            "fuzz FINDING {} #{}: {}\n  input {} ({})",
+            f.target,
+            f.index,
+            f.problem,
+            f.file.display(),
+            hex_head(&input)
+        );
     }
     assert!(report.findings.is_empty(), "{} fuzz findings (above)", report.findings.len());
-    if scale >= 1.0 {
+    if scale >= 1.0 && std::env::var("KIRI_FUZZ_TARGETS").is_err() {
         assert!(total >= 100_000, "only {total} inputs ran");
     }
     for (name, c) in &report.counts {
-        assert!(c.valid > 0 && c.rejected > 0, "{name}: mutations should give both valid and rejected inputs");
+        assert!(
+            c.valid > 0 && c.rejected > 0,
+            "{name}: mutations should give both valid and rejected inputs"
+        );
     }
 }
 
@@ -345,6 +400,28 @@ fn fuzz_findings_stay_fixed() {
         let (outcome, largest) = run_one(bytes, file, |b| run_exr(b, &s));
         assert!(matches!(outcome, Outcome::Rejected(_)), "{name} was read as valid");
         assert!(largest <= limit, "{name}: allocated {largest} bytes (limit {limit})");
+    }
+}
+
+/// scene #9982: the second seed scene with `box_max = [1e30, 1e30, 1e30]`. Squaring the box's
+/// extent overflowed f32, method B's age bins became infinitely wide and every bound NaN, and
+/// the first flight never ended. It must now render (at its own 6 × 4, 1 spp) in moments.
+#[test]
+fn fuzz_finding_huge_box_renders() {
+    let scratch = Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz-regressions");
+    std::fs::create_dir_all(&scratch).unwrap();
+    let text = String::from_utf8(scene_seeds().swap_remove(1)).unwrap();
+    let huge = text.replace("box_max = [1.0, 0.5, 1.0]", "box_max = [1e30, 1e30, 1e30]");
+    assert_ne!(huge, text, "the seed has the box the finding changed");
+    let (done, finished) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let s = Scratch { dir: scratch, worker: 98 };
+        let valid = matches!(run_scene(huge.as_bytes(), &s), Outcome::Valid);
+        let _ = done.send(valid);
+    });
+    match finished.recv_timeout(Duration::from_secs(20)) {
+        Ok(valid) => assert!(valid, "the huge box is a valid scene"),
+        Err(_) => panic!("the huge-box scene still renders after 20 s: the flight does not end"),
     }
 }
 

@@ -11,7 +11,6 @@ use kiri::tracking::pilot::flight_workload;
 use crate::common::alloc::allocations;
 use crate::common::{medium, noise_field};
 
-
 #[test]
 fn flights_and_transmittance_allocate_nothing() {
     // The counter must see an allocation when there is one, or this test could not fail.

@@ -10,40 +10,62 @@ use std::path::Path;
 /// ignored.
 pub(super) fn decode_exr(bytes: &[u8]) -> Result<RgbImage, DecodeFailure> {
     use exr::prelude::*;
-    // The size comes from the file header, which a corrupt file can set to anything: the
-    // texels are allocated as decoded rows arrive (up to the row of each pixel), so memory
-    // follows what the file holds, not what it claims (the fuzz campaign found a 630-byte file
-    // claiming 134 M texels, 1.6 GB allocated before its first chunk failed to inflate).
+    check_claimed_size(bytes)?;
+    // The size comes from the file header: check_claimed_size has refused sizes the file
+    // cannot hold, and absurd ones are refused here before allocating.
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
         .rgba_channels(
-            |size: Vec2<usize>, _: &RgbaChannels| (size.width(), size.height(), Vec::new()),
-            |(width, height, texels): &mut (usize, usize, Vec<Rgb>),
+            |size: Vec2<usize>, _: &RgbaChannels| {
+                let (width, height) = (size.width(), size.height());
+                let n = width.checked_mul(height).filter(|&n| n <= MAX_TEXELS);
+                (width, height, vec![Rgb::ZERO; n.unwrap_or(0)])
+            },
+            |(width, _, texels): &mut (usize, usize, Vec<Rgb>),
              pos: Vec2<usize>,
              (r, g, b, _a): (f32, f32, f32, f32)| {
-                let in_range = width.checked_mul(*height).is_some_and(|n| n <= MAX_TEXELS);
-                if !in_range || pos.x() >= *width || pos.y() >= *height {
-                    return;
+                if let Some(t) = texels.get_mut(pos.y() * *width + pos.x()) {
+                    *t = Rgb::new(r, g, b);
                 }
-                let i = pos.y() * *width + pos.x();
-                if i >= texels.len() {
-                    texels.resize((pos.y() + 1) * *width, Rgb::ZERO);
-                }
-                texels[i] = Rgb::new(r, g, b);
             },
         )
         .first_valid_layer()
         .all_attributes()
         .from_buffered(Cursor::new(bytes))
         .map_err(|e| DecodeFailure::Message(e.to_string()))?;
-    let (width, height, mut texels) = image.layer_data.channel_data.pixels;
-    if width.checked_mul(height).is_none_or(|n| n > MAX_TEXELS) {
+    let (width, height, texels) = image.layer_data.channel_data.pixels;
+    if texels.len() != width * height {
         return Err(DecodeFailure::Problem(ImageProblem::TooLarge { width, height }));
     }
-    // Rows the decoder never delivered stay black, as they did when the buffer came first.
-    texels.resize(width * height, Rgb::ZERO);
     Ok(RgbImage { width, height, texels })
+}
+
+/// How many bytes of samples one byte of an EXR file may decode to. Deflate cannot exceed
+/// 1032:1 and the other lossless codecs stay well below it; 8 KiB leaves room for DWA on flat
+/// images while a header claiming gigabytes in a file of kilobytes is refused.
+const MAX_EXPANSION: u128 = 8192;
+
+/// Refuses a file whose layers claim more sample bytes than it can hold, before the decoder
+/// allocates for them: the `exr` crate sizes each chunk's inflate buffer from the header (the
+/// fuzz campaign's exr #4540, 630 bytes claiming 134 M texels, asked for 1.6 GB).
+fn check_claimed_size(bytes: &[u8]) -> Result<(), DecodeFailure> {
+    let meta = exr::meta::MetaData::read_from_buffered(Cursor::new(bytes), false)
+        .map_err(|e| DecodeFailure::Message(e.to_string()))?;
+    for header in meta.headers.iter() {
+        let size = header.layer_size;
+        let per_texel: usize = header.channels.list.iter().map(|c| c.sample_type.bytes_per_sample()).sum();
+        let claimed = size.width() as u128 * size.height() as u128 * per_texel as u128;
+        if claimed > bytes.len() as u128 * MAX_EXPANSION {
+            return Err(DecodeFailure::Message(format!(
+                "the header claims {} × {} texels ({claimed} bytes of samples), more than a {}-byte file can hold",
+                size.width(),
+                size.height(),
+                bytes.len()
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// Writes a `width × height` RGB image (row-major from the top-left, as [`RgbImage`]) as a

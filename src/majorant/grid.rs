@@ -82,7 +82,7 @@ impl MajorantGrid {
     /// W: the diagonal of one cell, the longest distance a ray can travel inside it.
     pub fn cell_diagonal(&self) -> f32 {
         let r = Vec3::new(self.res[0] as f32, self.res[1] as f32, self.res[2] as f32);
-        (self.bounds.extent() / r).length()
+        crate::geometry::scaled_length(self.bounds.extent() / r)
     }
 
     fn bytes(&self) -> usize {

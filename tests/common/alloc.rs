@@ -12,6 +12,7 @@
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Requests above this size, while watched, are refused (null) instead of attempted.
 pub const HARD_CAP: usize = 1 << 30;
@@ -25,10 +26,17 @@ thread_local! {
     static OVERSIZE_HOOK: Cell<Option<fn(usize)>> = const { Cell::new(None) };
 }
 
+/// While set (a `fn(usize)` as usize, 0 = unset), requests above [`HARD_CAP`] on threads that
+/// are not watched — the worker pools a watched thread hands work to — are refused as well,
+/// after calling it: the fuzz campaign then saves every input in flight.
+static UNWATCHED_OVERSIZE_HOOK: AtomicUsize = AtomicUsize::new(0);
+
 /// Records a request of `size` bytes; false if it must be refused.
 fn observe(size: usize) -> bool {
     let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-    let Ok(Some(largest)) = LARGEST.try_with(Cell::get) else { return true };
+    let Ok(Some(largest)) = LARGEST.try_with(Cell::get) else {
+        return size <= HARD_CAP || !unwatched_oversize(size);
+    };
     LARGEST.with(|l| l.set(Some(largest.max(size))));
     if size <= HARD_CAP {
         return true;
@@ -72,6 +80,20 @@ unsafe impl GlobalAlloc for CountingAlloc {
     }
 }
 
+/// Calls the process-wide hook for a request above the cap on an unwatched thread; true if a
+/// hook is set (the request is then refused).
+fn unwatched_oversize(size: usize) -> bool {
+    let hook = UNWATCHED_OVERSIZE_HOOK.swap(0, Ordering::SeqCst);
+    if hook == 0 {
+        return false;
+    }
+    // SAFETY: the only values stored are 0 and `fn(usize)` pointers (set_unwatched_oversize_hook).
+    let f: fn(usize) = unsafe { std::mem::transmute::<usize, fn(usize)>(hook) };
+    f(size);
+    UNWATCHED_OVERSIZE_HOOK.store(hook, Ordering::SeqCst);
+    true
+}
+
 #[global_allocator]
 static GLOBAL: CountingAlloc = CountingAlloc;
 
@@ -101,4 +123,10 @@ pub fn watch_largest<R>(f: impl FnOnce() -> R) -> (R, usize) {
 /// [`HARD_CAP`], with the request's size.
 pub fn set_oversize_hook(hook: fn(usize)) {
     OVERSIZE_HOOK.with(|h| h.set(Some(hook)));
+}
+
+/// Sets (`Some`) or clears the process-wide hook for requests above [`HARD_CAP`] on threads
+/// that are not watched; while set, such requests are refused after it ran.
+pub fn set_unwatched_oversize_hook(hook: Option<fn(usize)>) {
+    UNWATCHED_OVERSIZE_HOOK.store(hook.map_or(0, |f| f as usize), Ordering::SeqCst);
 }

@@ -20,7 +20,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, Once};
 use std::time::{Duration, Instant};
 
-use super::alloc::{HARD_CAP, set_oversize_hook, watch_largest};
+use super::alloc::{HARD_CAP, set_oversize_hook, set_unwatched_oversize_hook, watch_largest};
 use super::mutate::{Shape, mutate, rng_for};
 
 /// What a target made of one input.
@@ -144,11 +144,15 @@ thread_local! {
 /// is watched (and one above the hard cap refused and reported with a backtrace).
 pub fn run_one<R>(input: Vec<u8>, file: PathBuf, f: impl FnOnce(&[u8]) -> R) -> (R, usize) {
     set_oversize_hook(save_current_on_oversize);
+    *IN_FLIGHT.lock().unwrap() = vec![(file.clone(), input.clone())];
+    set_unwatched_oversize_hook(Some(save_in_flight_on_oversize));
     CURRENT.with(|c| *c.borrow_mut() = (input, file));
-    CURRENT.with(|c| {
+    let result = CURRENT.with(|c| {
         let current = c.borrow();
         watch_largest(|| f(&current.0))
-    })
+    });
+    set_unwatched_oversize_hook(None);
+    result
 }
 
 /// Installs (once) a panic hook that records panics on fuzz threads silently and leaves every
@@ -188,6 +192,23 @@ pub fn save_current_on_oversize(size: usize) {
     });
 }
 
+/// Every worker's input in flight, with where to save it: a request above the hard cap on a
+/// helper thread (a rayon pool the target handed work to) cannot tell whose it is.
+static IN_FLIGHT: Mutex<Vec<(PathBuf, Vec<u8>)>> = Mutex::new(Vec::new());
+
+fn save_in_flight_on_oversize(size: usize) {
+    let trace = std::backtrace::Backtrace::force_capture();
+    eprintln!(
+        "fuzz: a request for {size} bytes (above {HARD_CAP}) on a helper thread refused; made at\n{trace}"
+    );
+    if let Ok(inputs) = IN_FLIGHT.try_lock() {
+        for (file, input) in inputs.iter().filter(|(_, i)| !i.is_empty()) {
+            let _ = std::fs::write(file, input);
+            eprintln!("fuzz: in flight then: {}", file.display());
+        }
+    }
+}
+
 /// Writes a failing input and describes it.
 fn record(dir: &Path, target: &'static str, index: u64, input: &[u8], problem: String) -> Finding {
     let file = dir.join(format!("{target}-{index}.bin"));
@@ -222,6 +243,8 @@ pub fn run_campaign(
 ) -> Report {
     install_panic_hook();
     std::fs::create_dir_all(findings_dir).expect("the findings folder can be created");
+    *IN_FLIGHT.lock().unwrap() = vec![(PathBuf::new(), Vec::new()); workers];
+    set_unwatched_oversize_hook(Some(save_in_flight_on_oversize));
     let targets = Arc::new(targets);
     let start = Instant::now();
     let next: Arc<Vec<AtomicU64>> = Arc::new(targets.iter().map(|_| AtomicU64::new(0)).collect());
@@ -254,15 +277,17 @@ pub fn run_campaign(
                                 break;
                             }
                             let input = target.input(campaign_seed, index);
-                            CURRENT.with(|c| {
-                                *c.borrow_mut() = (input, findings_dir.join(format!("{}-{index}.bin", target.name)))
-                            });
+                            let file = findings_dir.join(format!("{}-{index}.bin", target.name));
+                            IN_FLIGHT.lock().unwrap()[worker] = (file.clone(), input.clone());
+                            CURRENT.with(|c| *c.borrow_mut() = (input, file));
                             *slot.running.lock().unwrap() = (t, index);
                             slot.started_ms.store(start.elapsed().as_millis() as u64, Ordering::SeqCst);
                             PANIC.with(|p| p.borrow_mut().take());
                             let (result, largest) = CURRENT.with(|c| {
                                 let current = c.borrow();
-                                watch_largest(|| catch_unwind(AssertUnwindSafe(|| (target.run)(&current.0, &scratch))))
+                                watch_largest(|| {
+                                    catch_unwind(AssertUnwindSafe(|| (target.run)(&current.0, &scratch)))
+                                })
                             });
                             slot.started_ms.store(u64::MAX, Ordering::SeqCst);
                             let input = CURRENT.with(|c| std::mem::take(&mut c.borrow_mut().0));
@@ -345,13 +370,18 @@ pub fn run_campaign(
             target.name,
             index,
             &input,
-            format!("still running after {:.1} s (budget {:.1} s): a hang", ms as f64 / 1e3, budget.as_secs_f64()),
+            format!(
+                "still running after {:.1} s (budget {:.1} s): a hang",
+                ms as f64 / 1e3,
+                budget.as_secs_f64()
+            ),
         ));
     } else {
         for h in handles {
             h.join().expect("fuzz workers catch their inputs' panics");
         }
     }
+    set_unwatched_oversize_hook(None);
     let seconds = start.elapsed().as_secs_f64();
     let mut r = results.lock().unwrap();
     findings.append(&mut r.1);

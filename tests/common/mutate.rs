@@ -159,7 +159,9 @@ const TOML_WORDS: &[&str] = &[
 /// The deterministic generator of input `index` of the target named `target`.
 pub fn rng_for(campaign_seed: u64, target: &str, index: u64) -> Pcg64 {
     // FNV-1a of the name keeps the targets' streams apart and stable when targets are added.
-    let name = target.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3));
+    let name = target
+        .bytes()
+        .fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3));
     let mut seed = [0u8; 32];
     seed[..8].copy_from_slice(&campaign_seed.to_le_bytes());
     seed[8..16].copy_from_slice(&name.to_le_bytes());
@@ -175,7 +177,9 @@ pub fn mutate(seed: &[u8], shape: &Shape, rng: &mut Pcg64) -> Vec<u8> {
         // Half structure-aware, half plain bytes.
         if rng.random_bool(0.5) {
             match shape {
-                Shape::Binary { fields, f32_data_from } => binary_mutation(&mut bytes, fields, *f32_data_from, rng),
+                Shape::Binary { fields, f32_data_from } => {
+                    binary_mutation(&mut bytes, fields, *f32_data_from, rng)
+                }
                 Shape::Text => text_mutation(&mut bytes, rng),
             }
         } else {
@@ -308,7 +312,8 @@ fn text_mutation(bytes: &mut Vec<u8>, rng: &mut Pcg64) {
             if spans.len() >= 2 {
                 let i = rng.random_range(0..spans.len());
                 let j = rng.random_range(0..spans.len());
-                let (lo, hi) = if spans[i].0 <= spans[j].0 { (spans[i], spans[j]) } else { (spans[j], spans[i]) };
+                let (lo, hi) =
+                    if spans[i].0 <= spans[j].0 { (spans[i], spans[j]) } else { (spans[j], spans[i]) };
                 if lo.1 <= hi.0 {
                     let (va, vb) = (text[lo.0..lo.1].to_owned(), text[hi.0..hi.1].to_owned());
                     text.replace_range(hi.0..hi.1, &va);
@@ -323,7 +328,8 @@ fn text_mutation(bytes: &mut Vec<u8>, rng: &mut Pcg64) {
                 let v = if rng.random_bool(0.5) {
                     EXTREME_INTS[rng.random_range(0..EXTREME_INTS.len())].to_string()
                 } else {
-                    pick(rng, &["nan", "inf", "-inf", "1e39", "-0.0", "1e-45", "99999999999999999999"]).to_owned()
+                    pick(rng, &["nan", "inf", "-inf", "1e39", "-0.0", "1e-45", "99999999999999999999"])
+                        .to_owned()
                 };
                 text.replace_range(a..b, &v);
             }
