@@ -17,55 +17,34 @@ use exr::prelude::{
     WritableImage, f16,
 };
 use kiri::color::Rgb;
+use kiri::density::grid::MAX_VOXELS;
 use kiri::density::{VoxelGrid, read_vol, write_vol};
 use kiri::image_io::write_exr;
 use kiri::integrator::{StopCondition, render};
 use kiri::light::{EnvMapping, Envmap};
-use kiri::scene_file::{self, CameraSection};
+use kiri::scene_file::{self, CameraSection, DensitySection};
 
 use crate::common::fuzz::{Outcome, Scratch, Target, hex_head, run_campaign, run_one};
 use crate::common::mutate::{Field, Shape};
 
 const CAMPAIGN_SEED: u64 = 0x6b69_7269_6675_7a7a;
 
+/// The largest procedural density grid a campaign input builds (bytes of f32 voxels).
+const CAMPAIGN_GRID_BYTES: u128 = 64 << 20;
+
 /// The parsers under fuzz, with their seeds and input counts (about 105,000 inputs in all).
 fn targets(scratch: &Path, scale: f64) -> Vec<Target> {
     let n = |count: f64| (count * scale).ceil() as u64;
     let exr_seeds = exr_seeds(scratch);
-    let exr_fields = exr_seeds.iter().flat_map(|s| exr_header_fields(s)).collect();
+    let exr_shape = Shape::Binary {
+        fields: exr_seeds.iter().flat_map(|s| exr_header_fields(s)).collect(),
+        f32_data_from: None,
+    };
     vec![
-        Target {
-            name: "vol",
-            seeds: vol_seeds(scratch),
-            shape: vol_shape(),
-            inputs: n(30_000.0),
-            run: run_vol,
-            names: "input-",
-        },
-        Target {
-            name: "exr",
-            seeds: exr_seeds,
-            shape: Shape::Binary { fields: exr_fields, f32_data_from: None },
-            inputs: n(25_000.0),
-            run: run_exr,
-            names: "input-",
-        },
-        Target {
-            name: "hdr",
-            seeds: hdr_seeds(),
-            shape: Shape::Text,
-            inputs: n(25_000.0),
-            run: run_hdr,
-            names: "input-",
-        },
-        Target {
-            name: "scene",
-            seeds: scene_seeds(),
-            shape: Shape::Text,
-            inputs: n(25_000.0),
-            run: run_scene,
-            names: "input-",
-        },
+        Target::new("vol", vol_seeds(scratch), vol_shape(), n(30_000.0), run_vol),
+        Target::new("exr", exr_seeds, exr_shape, n(25_000.0), run_exr),
+        Target::new("hdr", hdr_seeds(), Shape::Text, n(25_000.0), run_hdr),
+        Target::new("scene", scene_seeds(), Shape::Text, n(25_000.0), run_scene),
     ]
 }
 
@@ -112,6 +91,14 @@ fn run_scene(bytes: &[u8], scratch: &Scratch) -> Outcome {
         Ok(doc) => doc,
         Err(e) => return Outcome::Rejected(e.to_string()),
     };
+    if let DensitySection::Noise { res, .. } = &doc.file.medium.density {
+        // A noise grid is what the file asks for, not what it holds: within Kiri's limit
+        // (MAX_VOXELS, 8 GiB) it is valid however large, but not built here.
+        let voxels = res.axes().iter().try_fold(1u128, |n, &r| n.checked_mul(r as u128));
+        if voxels.is_some_and(|v| v <= MAX_VOXELS as u128 && 4 * v > CAMPAIGN_GRID_BYTES) {
+            return Outcome::Skipped;
+        }
+    }
     let mut loaded = match doc.build() {
         Ok(loaded) => loaded,
         Err(e) => return Outcome::Rejected(e.to_string()),
@@ -329,6 +316,7 @@ fn fuzz_campaign_finds_no_panic_hang_or_oversized_allocation() {
             Outcome::Rejected(e) => {
                 eprintln!("fuzz: {which} rejected: {e}; largest allocation {largest} bytes")
             }
+            Outcome::Skipped => eprintln!("fuzz: {which} asks for a grid too large to build in the campaign"),
         }
         return;
     }
@@ -336,8 +324,10 @@ fn fuzz_campaign_finds_no_panic_hang_or_oversized_allocation() {
     for t in &targets {
         for (i, seed) in t.seeds.iter().enumerate() {
             let s = Scratch { dir: scratch.clone(), worker: 99 };
-            if let Outcome::Rejected(e) = (t.run)(seed, &s) {
-                panic!("seed {i} of {} is not valid: {e}", t.name);
+            match (t.run)(seed, &s) {
+                Outcome::Valid => {}
+                Outcome::Rejected(e) => panic!("seed {i} of {} is not valid: {e}", t.name),
+                Outcome::Skipped => panic!("seed {i} of {} is too large to build", t.name),
             }
         }
     }
@@ -351,8 +341,8 @@ fn fuzz_campaign_finds_no_panic_hang_or_oversized_allocation() {
     );
     for (name, c) in &report.counts {
         eprintln!(
-            "fuzz: {name:>6}: {:>6} inputs, {:>6} valid, {:>6} rejected, {} panics contained by the library, largest allocation {} bytes",
-            c.inputs, c.valid, c.rejected, c.contained_panics, c.largest_allocation
+            "fuzz: {name:>6}: {:>6} inputs, {:>6} valid, {:>6} rejected, {} too large to build, {} panics contained by the library, largest allocation {} bytes",
+            c.inputs, c.valid, c.rejected, c.skipped, c.contained_panics, c.largest_allocation
         );
     }
     for f in &report.findings {

@@ -29,6 +29,9 @@ pub enum Outcome {
     Valid,
     /// Rejected with this error message.
     Rejected(String),
+    /// Valid as far as read, but it asks for more memory than a campaign input may use (a
+    /// procedural grid the file explicitly requests, within Kiri's limits): not built.
+    Skipped,
 }
 
 /// Where a target writes its input when the parser under test reads files.
@@ -67,9 +70,25 @@ pub struct Target {
     pub run: fn(&[u8], &Scratch) -> Outcome,
     /// What every rejection message must mention (the input's file name).
     pub names: &'static str,
+    /// Repairs a mutated input's integrity fields (a length, a checksum) so that most inputs
+    /// get past the integrity check into the parser behind it; a tenth are left unrepaired so
+    /// the check itself is fuzzed too.
+    pub fixup: Option<fn(&mut Vec<u8>)>,
 }
 
 impl Target {
+    /// A target whose rejections must name the scratch input file (`input-N.ext`) and whose
+    /// inputs need no repair.
+    pub fn new(
+        name: &'static str,
+        seeds: Vec<Vec<u8>>,
+        shape: Shape,
+        inputs: u64,
+        run: fn(&[u8], &Scratch) -> Outcome,
+    ) -> Self {
+        Self { name, seeds, shape, inputs, run, names: "input-", fixup: None }
+    }
+
     /// Input `index`: seeds first, then mutations of a seed chosen by the input's generator.
     pub fn input(&self, campaign_seed: u64, index: u64) -> Vec<u8> {
         if let Some(seed) = self.seeds.get(index as usize) {
@@ -78,7 +97,13 @@ impl Target {
         let mut rng = rng_for(campaign_seed, self.name, index);
         use rand::RngExt;
         let seed = &self.seeds[rng.random_range(0..self.seeds.len())];
-        mutate(seed, &self.shape, &mut rng)
+        let mut input = mutate(seed, &self.shape, &mut rng);
+        if let Some(fixup) = self.fixup
+            && rng.random_bool(0.9)
+        {
+            fixup(&mut input);
+        }
+        input
     }
 
     fn total(&self) -> u64 {
@@ -101,6 +126,8 @@ pub struct Counts {
     pub valid: u64,
     /// Clear rejections.
     pub rejected: u64,
+    /// Explicit requests too large to build in the campaign ([`Outcome::Skipped`]).
+    pub skipped: u64,
     /// Panics inside a dependency that the library caught and turned into an error (counted,
     /// not failures: `RgbImage::decode` guards its decoders this way on purpose).
     pub contained_panics: u64,
@@ -306,6 +333,7 @@ pub fn run_campaign(
                                     }
                                     match outcome {
                                         Outcome::Valid => local.valid += 1,
+                                        Outcome::Skipped => local.skipped += 1,
                                         Outcome::Rejected(message) => {
                                             local.rejected += 1;
                                             if !message.contains(target.names) {
@@ -334,6 +362,7 @@ pub fn run_campaign(
                         c.inputs += local.inputs;
                         c.valid += local.valid;
                         c.rejected += local.rejected;
+                        c.skipped += local.skipped;
                         c.contained_panics += local.contained_panics;
                         c.largest_allocation = c.largest_allocation.max(local.largest_allocation);
                         r.1.extend(found);
