@@ -26,9 +26,9 @@ thread_local! {
     static OVERSIZE_HOOK: Cell<Option<fn(usize)>> = const { Cell::new(None) };
 }
 
-/// While set (a `fn(usize)` as usize, 0 = unset), requests above [`HARD_CAP`] on threads that
-/// are not watched — the worker pools a watched thread hands work to — are refused as well,
-/// after calling it: the fuzz campaign then saves every input in flight.
+/// While set (a `fn(usize) -> bool` as usize, 0 = unset), it is asked about requests above
+/// [`HARD_CAP`] on threads that are not watched — the worker pools a watched thread hands work
+/// to — and they are refused if it says so: the fuzz campaign then saves every input in flight.
 static UNWATCHED_OVERSIZE_HOOK: AtomicUsize = AtomicUsize::new(0);
 
 /// Records a request of `size` bytes; false if it must be refused.
@@ -80,18 +80,17 @@ unsafe impl GlobalAlloc for CountingAlloc {
     }
 }
 
-/// Calls the process-wide hook for a request above the cap on an unwatched thread; true if a
-/// hook is set (the request is then refused).
+/// Asks the process-wide hook about a request above the cap on an unwatched thread; true if
+/// it is to be refused.
 fn unwatched_oversize(size: usize) -> bool {
-    let hook = UNWATCHED_OVERSIZE_HOOK.swap(0, Ordering::SeqCst);
+    let hook = UNWATCHED_OVERSIZE_HOOK.load(Ordering::SeqCst);
     if hook == 0 {
         return false;
     }
-    // SAFETY: the only values stored are 0 and `fn(usize)` pointers (set_unwatched_oversize_hook).
-    let f: fn(usize) = unsafe { std::mem::transmute::<usize, fn(usize)>(hook) };
-    f(size);
-    UNWATCHED_OVERSIZE_HOOK.store(hook, Ordering::SeqCst);
-    true
+    // SAFETY: the only values stored are 0 and `fn(usize) -> bool` pointers
+    // (set_unwatched_oversize_hook).
+    let f = unsafe { std::mem::transmute::<usize, fn(usize) -> bool>(hook) };
+    f(size)
 }
 
 #[global_allocator]
@@ -125,8 +124,8 @@ pub fn set_oversize_hook(hook: fn(usize)) {
     OVERSIZE_HOOK.with(|h| h.set(Some(hook)));
 }
 
-/// Sets (`Some`) or clears the process-wide hook for requests above [`HARD_CAP`] on threads
-/// that are not watched; while set, such requests are refused after it ran.
-pub fn set_unwatched_oversize_hook(hook: Option<fn(usize)>) {
-    UNWATCHED_OVERSIZE_HOOK.store(hook.map_or(0, |f| f as usize), Ordering::SeqCst);
+/// Sets the process-wide hook asked about requests above [`HARD_CAP`] on threads that are not
+/// watched; such a request is refused when it returns true.
+pub fn set_unwatched_oversize_hook(hook: fn(usize) -> bool) {
+    UNWATCHED_OVERSIZE_HOOK.store(hook as usize, Ordering::SeqCst);
 }

@@ -164,21 +164,20 @@ thread_local! {
     static PANIC: RefCell<Option<String>> = const { RefCell::new(None) };
     static ON_FUZZ_THREAD: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
     /// The input being run on this thread and where to save it, for the oversize hook.
-    static CURRENT: RefCell<(Vec<u8>, PathBuf)> = const { RefCell::new((Vec::new(), PathBuf::new())) };
+    static CURRENT: RefCell<(Vec<u8>, PathBuf)> = RefCell::new((Vec::new(), PathBuf::new()));
 }
 
 /// Runs `f` on `input` as the campaign does, except for `catch_unwind`: the largest allocation
 /// is watched (and one above the hard cap refused and reported with a backtrace).
 pub fn run_one<R>(input: Vec<u8>, file: PathBuf, f: impl FnOnce(&[u8]) -> R) -> (R, usize) {
     set_oversize_hook(save_current_on_oversize);
-    *IN_FLIGHT.lock().unwrap() = vec![(file.clone(), input.clone())];
-    set_unwatched_oversize_hook(Some(save_in_flight_on_oversize));
+    set_in_flight(Some((file.clone(), input.clone())));
     CURRENT.with(|c| *c.borrow_mut() = (input, file));
     let result = CURRENT.with(|c| {
         let current = c.borrow();
         watch_largest(|| f(&current.0))
     });
-    set_unwatched_oversize_hook(None);
+    set_in_flight(None);
     result
 }
 
@@ -219,21 +218,45 @@ pub fn save_current_on_oversize(size: usize) {
     });
 }
 
-/// Every worker's input in flight, with where to save it: a request above the hard cap on a
-/// helper thread (a rayon pool the target handed work to) cannot tell whose it is.
-static IN_FLIGHT: Mutex<Vec<(PathBuf, Vec<u8>)>> = Mutex::new(Vec::new());
+/// Every fuzz thread's input in flight, with where to save it: a request above the hard cap on
+/// a helper thread (a rayon pool the target handed work to) cannot tell whose it is.
+static IN_FLIGHT: Mutex<Vec<(std::thread::ThreadId, PathBuf, Vec<u8>)>> = Mutex::new(Vec::new());
+/// `IN_FLIGHT`'s length, readable without the lock.
+static IN_FLIGHT_COUNT: AtomicU64 = AtomicU64::new(0);
 
-fn save_in_flight_on_oversize(size: usize) {
+fn in_flight() -> std::sync::MutexGuard<'static, Vec<(std::thread::ThreadId, PathBuf, Vec<u8>)>> {
+    IN_FLIGHT.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// Records (`Some`) or clears this thread's input in flight.
+fn set_in_flight(input: Option<(PathBuf, Vec<u8>)>) {
+    static HOOK: Once = Once::new();
+    HOOK.call_once(|| set_unwatched_oversize_hook(save_in_flight_on_oversize));
+    let me = std::thread::current().id();
+    let mut all = in_flight();
+    all.retain(|(id, _, _)| *id != me);
+    if let Some((file, bytes)) = input {
+        all.push((me, file, bytes));
+    }
+    IN_FLIGHT_COUNT.store(all.len() as u64, Ordering::SeqCst);
+}
+
+/// Refuses (true) a helper thread's request above the cap while fuzz inputs are in flight,
+/// after saving them all.
+fn save_in_flight_on_oversize(size: usize) -> bool {
+    if IN_FLIGHT_COUNT.load(Ordering::SeqCst) == 0 {
+        return false;
+    }
+    let Ok(inputs) = IN_FLIGHT.try_lock() else { return true };
     let trace = std::backtrace::Backtrace::force_capture();
     eprintln!(
         "fuzz: a request for {size} bytes (above {HARD_CAP}) on a helper thread refused; made at\n{trace}"
     );
-    if let Ok(inputs) = IN_FLIGHT.try_lock() {
-        for (file, input) in inputs.iter().filter(|(_, i)| !i.is_empty()) {
-            let _ = std::fs::write(file, input);
-            eprintln!("fuzz: in flight then: {}", file.display());
-        }
+    for (_, file, input) in inputs.iter() {
+        let _ = std::fs::write(file, input);
+        eprintln!("fuzz: in flight then: {}", file.display());
     }
+    true
 }
 
 /// Writes a failing input and describes it.
@@ -270,8 +293,6 @@ pub fn run_campaign(
 ) -> Report {
     install_panic_hook();
     std::fs::create_dir_all(findings_dir).expect("the findings folder can be created");
-    *IN_FLIGHT.lock().unwrap() = vec![(PathBuf::new(), Vec::new()); workers];
-    set_unwatched_oversize_hook(Some(save_in_flight_on_oversize));
     let targets = Arc::new(targets);
     let start = Instant::now();
     let next: Arc<Vec<AtomicU64>> = Arc::new(targets.iter().map(|_| AtomicU64::new(0)).collect());
@@ -305,7 +326,7 @@ pub fn run_campaign(
                             }
                             let input = target.input(campaign_seed, index);
                             let file = findings_dir.join(format!("{}-{index}.bin", target.name));
-                            IN_FLIGHT.lock().unwrap()[worker] = (file.clone(), input.clone());
+                            set_in_flight(Some((file.clone(), input.clone())));
                             CURRENT.with(|c| *c.borrow_mut() = (input, file));
                             *slot.running.lock().unwrap() = (t, index);
                             slot.started_ms.store(start.elapsed().as_millis() as u64, Ordering::SeqCst);
@@ -317,6 +338,7 @@ pub fn run_campaign(
                                 })
                             });
                             slot.started_ms.store(u64::MAX, Ordering::SeqCst);
+                            set_in_flight(None);
                             let input = CURRENT.with(|c| std::mem::take(&mut c.borrow_mut().0));
                             let panic = PANIC.with(|p| p.borrow_mut().take());
                             local.inputs += 1;
@@ -410,7 +432,6 @@ pub fn run_campaign(
             h.join().expect("fuzz workers catch their inputs' panics");
         }
     }
-    set_unwatched_oversize_hook(None);
     let seconds = start.elapsed().as_secs_f64();
     let mut r = results.lock().unwrap();
     findings.append(&mut r.1);
