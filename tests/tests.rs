@@ -13,6 +13,7 @@
 //! - `cli`: the real `kiri` binary, on good and bad input.
 //! - `fuzz`: a fixed-seed campaign of mutated inputs of every file parser (no panic, hang or
 //!   oversized allocation; valid scenes render).
+//! - `vdb`: the OpenVDB reader against files OpenVDB wrote, codecs, bad and broken files.
 //! - `architecture`: modules use only their own and lower layers of `src/lib.rs`'s list.
 
 mod architecture;
@@ -26,3 +27,4 @@ mod majorant_properties;
 mod memory;
 mod render;
 mod transmittance;
+mod vdb;
