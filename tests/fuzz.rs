@@ -18,6 +18,7 @@ use exr::prelude::{
 };
 use kiri::color::Rgb;
 use kiri::density::grid::MAX_VOXELS;
+use kiri::density::vdb::read_grid;
 use kiri::density::{VoxelGrid, read_vol, write_vol};
 use kiri::image_io::write_exr;
 use kiri::integrator::{StopCondition, render};
@@ -32,7 +33,10 @@ const CAMPAIGN_SEED: u64 = 0x6b69_7269_6675_7a7a;
 /// The largest procedural density grid a campaign input builds (bytes of f32 voxels).
 const CAMPAIGN_GRID_BYTES: u128 = 64 << 20;
 
-/// The parsers under fuzz, with their seeds and input counts (about 105,000 inputs in all).
+/// The most majorant cells a campaign input builds (128³).
+const CAMPAIGN_MAJORANT_CELLS: u128 = 1 << 21;
+
+/// The parsers under fuzz, with their seeds and input counts (about 115,000 inputs in all).
 fn targets(scratch: &Path, scale: f64) -> Vec<Target> {
     let n = |count: f64| (count * scale).ceil() as u64;
     let exr_seeds = exr_seeds(scratch);
@@ -45,6 +49,7 @@ fn targets(scratch: &Path, scale: f64) -> Vec<Target> {
         Target::new("exr", exr_seeds, exr_shape, n(25_000.0), run_exr),
         Target::new("hdr", hdr_seeds(), Shape::Text, n(25_000.0), run_hdr),
         Target::new("scene", scene_seeds(), Shape::Text, n(25_000.0), run_scene),
+        Target::new("vdb", vdb_seeds(), vdb_shape(), n(10_000.0), run_vdb),
     ]
 }
 
@@ -99,6 +104,12 @@ fn run_scene(bytes: &[u8], scratch: &Scratch) -> Outcome {
             return Outcome::Skipped;
         }
     }
+    // Likewise majorant grids (1–1024 cells per axis is valid; the adaptive partition keeps
+    // 32 bytes per coarse cell, method B a row of age bins per cell).
+    let cells = doc.file.medium.majorant.res.axes().iter().try_fold(1u128, |n, &r| n.checked_mul(r as u128));
+    if cells.is_some_and(|c| c <= 1 << 30 && c > CAMPAIGN_MAJORANT_CELLS) {
+        return Outcome::Skipped;
+    }
     let mut loaded = match doc.build() {
         Ok(loaded) => loaded,
         Err(e) => return Outcome::Rejected(e.to_string()),
@@ -115,6 +126,34 @@ fn run_scene(bytes: &[u8], scratch: &Scratch) -> Outcome {
     let result = render(&loaded.scene, &loaded.settings).expect("a one-thread pool");
     assert_eq!(result.spp, 1);
     Outcome::Valid
+}
+
+fn run_vdb(bytes: &[u8], scratch: &Scratch) -> Outcome {
+    match read_grid(&scratch.write_input("vdb", bytes), "density") {
+        Ok(_) => Outcome::Valid,
+        Err(e) => Outcome::Rejected(e.to_string()),
+    }
+}
+
+/// The header's version fields and grid-offsets flag; the rest (metadata, transform, tree
+/// topology and leaf buffers, compressed or not) is reached by the byte mutations and by
+/// aligned words set to extreme floats.
+fn vdb_shape() -> Shape {
+    Shape::Binary {
+        fields: vec![Field::I32(8), Field::I32(12), Field::I32(16), Field::U8(20)],
+        f32_data_from: Some(24),
+    }
+}
+
+/// OpenVDB-written files (tests/data/vdb): uncompressed-mask, zip and blosc leaves, f16 and
+/// f32, tiles, a non-trivial map.
+fn vdb_seeds() -> Vec<Vec<u8>> {
+    ["map_translation", "small_zip_f16", "small_blosc_f32", "small_mask_f16", "sparse_tiles"]
+        .map(|name| {
+            let path = data_file(&format!("vdb/{name}.vdb"));
+            std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        })
+        .into()
 }
 
 fn vol_shape() -> Shape {

@@ -30,7 +30,8 @@ pub enum Outcome {
     /// Rejected with this error message.
     Rejected(String),
     /// Valid as far as read, but it asks for more memory than a campaign input may use (a
-    /// procedural grid the file explicitly requests, within Kiri's limits): not built.
+    /// procedural or majorant grid the file explicitly requests, within Kiri's limits): not
+    /// built.
     Skipped,
 }
 
