@@ -20,7 +20,7 @@ parts_dir=$1 tasks=$2 out=$3
 kiri=${KIRI:-kiri}
 
 shopt -s nullglob
-parts=("$parts_dir"/part-*.kiripart)
+parts=("$parts_dir"/part-*.kfilm)
 if [ "${#parts[@]}" -ne "$tasks" ]; then
   echo "expected $tasks parts in $parts_dir, found ${#parts[@]}" >&2
   exit 1

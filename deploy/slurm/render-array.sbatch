@@ -40,7 +40,7 @@ fi
 
 first=$((index * total_spp / count))
 end=$(((index + 1) * total_spp / count))
-part=$(printf '%s/part-%05d.kiripart' "$parts_dir" "$index")
+part=$(printf '%s/part-%05d.kfilm' "$parts_dir" "$index")
 threads=${SLURM_CPUS_PER_TASK:-1}
 
 echo "task $index of $count: passes $first..$end of $total_spp -> $part ($threads threads, $(hostname -s))"

@@ -56,7 +56,7 @@ if [ -z "$work" ]; then
 fi
 mkdir -p "$work/parts" "$work/logs"
 work=$(cd "$work" && pwd)
-if compgen -G "$work/parts/part-*.kiripart" > /dev/null; then
+if compgen -G "$work/parts/part-*.kfilm" > /dev/null; then
   echo "$work/parts already holds parts of an earlier run: remove them or choose another -w" >&2
   exit 2
 fi
