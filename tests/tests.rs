@@ -8,17 +8,22 @@
 //! - `majorant_properties`: property tests of conservativeness and DDA covers.
 //! - `formats`: file formats read from files written by the reference implementations.
 //! - `hot_path`: the tracking hot path allocates nothing (counting allocator).
+//! - `extreme_voxels`: a speck of τ up to 10³⁸ renders in bounded time, exactly.
 //! - `memory`: structure storage against the density grid's, and large grids.
 //! - `render`: white furnace, integrator and structure agreement per pixel, determinism.
 //! - `cli`: the real `kiri` binary, on good and bad input.
 //! - `fuzz`: a fixed-seed campaign of mutated inputs of every file parser (no panic, hang or
 //!   oversized allocation; valid scenes render).
 //! - `vdb`: the OpenVDB reader against files OpenVDB wrote, codecs, bad and broken files.
+//! - `checkpoint`: checkpoints, SIGKILL/SIGTERM/SIGINT and resume, pass ranges and `kiri merge`,
+//!   each final EXR byte for byte against one uninterrupted render.
 //! - `architecture`: modules use only their own and lower layers of `src/lib.rs`'s list.
 
 mod architecture;
+mod checkpoint;
 mod cli;
 mod common;
+mod extreme_voxels;
 mod formats;
 mod free_paths;
 mod fuzz;
@@ -26,5 +31,6 @@ mod hot_path;
 mod majorant_properties;
 mod memory;
 mod render;
+mod sparse;
 mod transmittance;
 mod vdb;

@@ -5,10 +5,12 @@
 //! largest τ any lookup can return inside a given box? Bounds are exact for the lookup mode —
 //! trilinear interpolation is bounded by the corner voxels it reads, so those are included.
 
+pub mod exact_range;
 pub mod field;
 pub mod grid;
 pub mod noise;
 pub mod octave_medium;
+pub mod sparse;
 pub mod vdb;
 pub mod vol;
 pub mod voxel_tree;
@@ -17,5 +19,6 @@ pub use field::{ConstantTau, DensityField, FieldError, Lookup, NearestTau, TauFi
 pub use grid::{GridError, VoxelGrid};
 pub use noise::OctaveNoise;
 pub use octave_medium::OctaveMedium;
+pub use sparse::{SparseError, SparseGrid};
 pub use vol::{VolError, read_vol, write_vol};
 pub use voxel_tree::{Leaf, Tile, VoxelTree};
