@@ -12,6 +12,8 @@
 //! - `memory`: structure storage against the density grid's, and large grids.
 //! - `render`: white furnace, integrator and structure agreement per pixel, determinism.
 //! - `cli`: the real `kiri` binary, on good and bad input.
+//! - `fuzz`: a fixed-seed campaign of mutated inputs of every file parser (no panic, hang or
+//!   oversized allocation; valid scenes render).
 //! - `vdb`: the OpenVDB reader against files OpenVDB wrote, codecs, bad and broken files.
 //! - `checkpoint`: checkpoints, SIGKILL/SIGTERM/SIGINT and resume, pass ranges and `kiri merge`,
 //!   each final EXR byte for byte against one uninterrupted render.
@@ -24,6 +26,7 @@ mod common;
 mod extreme_voxels;
 mod formats;
 mod free_paths;
+mod fuzz;
 mod hot_path;
 mod majorant_properties;
 mod memory;

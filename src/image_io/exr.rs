@@ -10,7 +10,9 @@ use std::path::Path;
 /// ignored.
 pub(super) fn decode_exr(bytes: &[u8]) -> Result<RgbImage, DecodeFailure> {
     use exr::prelude::*;
-    // The size comes from the file header, so refuse absurd sizes before allocating.
+    check_claimed_size(bytes)?;
+    // The size comes from the file header: check_claimed_size has refused sizes the file
+    // cannot hold, and absurd ones are refused here before allocating.
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
@@ -37,6 +39,33 @@ pub(super) fn decode_exr(bytes: &[u8]) -> Result<RgbImage, DecodeFailure> {
         return Err(DecodeFailure::Problem(ImageProblem::TooLarge { width, height }));
     }
     Ok(RgbImage { width, height, texels })
+}
+
+/// How many bytes of samples one byte of an EXR file may decode to. Deflate cannot exceed
+/// 1032:1 and the other lossless codecs stay well below it; 8 KiB leaves room for DWA on flat
+/// images while a header claiming gigabytes in a file of kilobytes is refused.
+const MAX_EXPANSION: u128 = 8192;
+
+/// Refuses a file whose layers claim more sample bytes than it can hold, before the decoder
+/// allocates for them: the `exr` crate sizes each chunk's inflate buffer from the header (the
+/// fuzz campaign's exr #4540, 630 bytes claiming 134 M texels, asked for 1.6 GB).
+fn check_claimed_size(bytes: &[u8]) -> Result<(), DecodeFailure> {
+    let meta = exr::meta::MetaData::read_from_buffered(Cursor::new(bytes), false)
+        .map_err(|e| DecodeFailure::Message(e.to_string()))?;
+    for header in meta.headers.iter() {
+        let size = header.layer_size;
+        let per_texel: usize = header.channels.list.iter().map(|c| c.sample_type.bytes_per_sample()).sum();
+        let claimed = size.width() as u128 * size.height() as u128 * per_texel as u128;
+        if claimed > bytes.len() as u128 * MAX_EXPANSION {
+            return Err(DecodeFailure::Message(format!(
+                "the header claims {} × {} texels ({claimed} bytes of samples), more than a {}-byte file can hold",
+                size.width(),
+                size.height(),
+                bytes.len()
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// Writes a `width × height` RGB image (row-major from the top-left, as [`RgbImage`]) as a
