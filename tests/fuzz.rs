@@ -50,6 +50,10 @@ fn targets(scratch: &Path, scale: f64) -> Vec<Target> {
         Target::new("hdr", hdr_seeds(), Shape::Text, n(25_000.0), run_hdr),
         Target::new("scene", scene_seeds(), Shape::Text, n(25_000.0), run_scene),
         Target::new("vdb", vdb_seeds(), vdb_shape(), n(10_000.0), run_vdb),
+        Target {
+            fixup: Some(film_fixup),
+            ..Target::new("film", film_seeds(), film_shape(), n(10_000.0), run_film)
+        },
     ]
 }
 
@@ -126,6 +130,63 @@ fn run_scene(bytes: &[u8], scratch: &Scratch) -> Outcome {
     let result = render(&loaded.scene, &loaded.settings).expect("a one-thread pool");
     assert_eq!(result.spp, 1);
     Outcome::Valid
+}
+
+fn run_film(bytes: &[u8], scratch: &Scratch) -> Outcome {
+    match kiri::film::file::FilmFile::read(&scratch.write_input("kfilm", bytes)) {
+        Ok(_) => Outcome::Valid,
+        Err(e) => Outcome::Rejected(e.to_string()),
+    }
+}
+
+/// Checkpoint and partial films as `kiri render` writes them: small films with samples (one
+/// with a bad-sample count and an empty pixel), an identity of a few entries.
+fn film_seeds() -> Vec<Vec<u8>> {
+    use kiri::film::Film;
+    use kiri::film::file::{Identity, Provenance};
+    [(3u32, 2u32, 0u32, 4u32), (1, 1, 5, 6), (4, 3, 2, 2)]
+        .into_iter()
+        .map(|(w, h, first, end)| {
+            let mut film = Film::starting_at(w, h, first);
+            film.passes = first..end;
+            for (i, px) in film.pixels.iter_mut().enumerate().skip(1) {
+                for k in first..end {
+                    px.add(Rgb::new(0.25 * i as f32, 1.5, k as f32));
+                }
+            }
+            let mut identity = Identity::new();
+            identity.push("scene", "fuzz seed");
+            identity.push("seed", format!("{w}"));
+            let provenance =
+                Provenance { kiri_version: env!("CARGO_PKG_VERSION").into(), identity, exposure: 0.0 };
+            let mut bytes = Vec::new();
+            provenance.write_to(&film, &mut bytes).expect("writing to memory");
+            bytes
+        })
+        .collect()
+}
+
+/// The header's version, length, header length and size fields; the pixel records are reached
+/// by the byte mutations and by aligned words set to extreme values.
+fn film_shape() -> Shape {
+    Shape::Binary {
+        fields: vec![Field::I32(8), Field::U64(12), Field::I32(20), Field::I32(28), Field::I32(32)],
+        f32_data_from: Some(24),
+    }
+}
+
+/// Rewrites a mutated film's total length (bytes 12..20) and trailing SHA-256, so that most
+/// inputs reach the header and pixel parsers behind the integrity check.
+fn film_fixup(bytes: &mut Vec<u8>) {
+    use sha2::{Digest, Sha256};
+    if bytes.len() < 20 + 32 {
+        return;
+    }
+    let len = bytes.len() as u64;
+    bytes[12..20].copy_from_slice(&len.to_le_bytes());
+    let body = bytes.len() - 32;
+    let digest = Sha256::digest(&bytes[..body]);
+    bytes[body..].copy_from_slice(&digest);
 }
 
 fn run_vdb(bytes: &[u8], scratch: &Scratch) -> Outcome {
