@@ -177,6 +177,8 @@ fn film_shape() -> Shape {
 
 /// Rewrites a mutated film's total length (bytes 12..20) and trailing SHA-256, so that most
 /// inputs reach the header and pixel parsers behind the integrity check.
+// The signature is `Target::fixup`'s, shared with fixups that change an input's length.
+#[allow(clippy::ptr_arg)]
 fn film_fixup(bytes: &mut Vec<u8>) {
     use sha2::{Digest, Sha256};
     if bytes.len() < 20 + 32 {
