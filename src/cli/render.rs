@@ -19,6 +19,7 @@ use std::time::Duration;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 
+use crate::density::field::DensitySource;
 use crate::film::file::{FilmFile, Provenance};
 use crate::integrator::identity::identity;
 use crate::integrator::{Checkpointing, IntegratorKind, RenderControl, StopCondition, render_with};
@@ -247,6 +248,20 @@ pub fn run(args: RenderArgs) -> Result<()> {
     );
     if let Some(choice) = scene.medium.auto_choice() {
         eprintln!("{choice}");
+    }
+    // The density's memory: a sparse grid's against the f32 data of its active voxels.
+    match scene.medium.field().source() {
+        DensitySource::Sparse { grid, .. } => eprintln!(
+            "density: sparse, {} active voxels, {} bytes ({:.2}x their f32 data)",
+            grid.active_voxels(),
+            grid.bytes(),
+            grid.bytes() as f64 / (4 * grid.active_voxels().max(1)) as f64
+        ),
+        DensitySource::Grid { grid, .. } => {
+            let [x, y, z] = grid.res();
+            eprintln!("density: dense {x}x{y}x{z} voxels, {} bytes", grid.bytes());
+        }
+        DensitySource::Constant(_) => {}
     }
     let majorant = scene.medium.majorant();
     if let Some(extreme) = majorant.extreme_cells(scene.medium.field()) {
