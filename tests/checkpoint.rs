@@ -69,6 +69,11 @@ fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
+/// `kiri render SCENE -o EXR --checkpoint CK` with a checkpoint every 50 ms, quietly.
+fn checkpointed_render<'a>(scene: &'a Path, exr: &'a Path, ck: &'a Path) -> [&'a str; 9] {
+    ["render", s(scene), "--quiet", "-o", s(exr), "--checkpoint", s(ck), "--checkpoint-interval", "0.05"]
+}
+
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
@@ -107,17 +112,7 @@ fn sigkilled_five_times_and_resumed_equals_one_render() {
     let (dir, scene) = workdir("sigkill", LONG);
     let want = long_reference();
     let (ck, exr) = (dir.join("render.kfilm"), dir.join("render.exr"));
-    let args = [
-        "render",
-        s(&scene),
-        "--quiet",
-        "-o",
-        s(&exr),
-        "--checkpoint",
-        s(&ck),
-        "--checkpoint-interval",
-        "0.05",
-    ];
+    let args = checkpointed_render(&scene, &exr, &ck);
     let mut random = Sampler::new(2024, 0, 0);
     let mut done = Vec::new();
     for kill in 0..5 {
@@ -160,17 +155,7 @@ fn stopped_by(signal: &str, status: i32) {
     let (dir, scene) = workdir(signal, LONG);
     let want = long_reference();
     let (ck, exr) = (dir.join("render.kfilm"), dir.join("render.exr"));
-    let args = [
-        "render",
-        s(&scene),
-        "--quiet",
-        "-o",
-        s(&exr),
-        "--checkpoint",
-        s(&ck),
-        "--checkpoint-interval",
-        "0.05",
-    ];
+    let args = checkpointed_render(&scene, &exr, &ck);
     let mut child = kiri().args(args).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
     wait_for(&ck, &mut child);
     std::thread::sleep(Duration::from_millis(100));
