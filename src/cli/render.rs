@@ -249,6 +249,16 @@ pub fn run(args: RenderArgs) -> Result<()> {
     if let Some(choice) = scene.medium.auto_choice() {
         eprintln!("{choice}");
     }
+    if settings.integrator == IntegratorKind::VolPath {
+        // Shadow rays are ratio-tracked through their own, looser structure (see
+        // `volpath::shadow_medium`); the renderer builds the same one.
+        let shadow = crate::integrator::volpath::shadow_medium(&scene.medium);
+        eprintln!(
+            "shadow rays: majorant {} ({} bytes)",
+            shadow.majorant().label(),
+            shadow.majorant().bytes()
+        );
+    }
     // The density's memory: a sparse grid's against the f32 data of its active voxels.
     match scene.medium.field().source() {
         DensitySource::Sparse { grid, .. } => eprintln!(

@@ -58,12 +58,14 @@ impl Axis {
     fn locate(self, x: f32) -> Span {
         let n = self.n;
         let v = x * n as f32 + 0.5;
-        let c = v.floor();
-        let frac = v - c;
-        let c = c.max(0.0) as usize;
+        // v ≥ ½ for x ∈ [0, 1], so truncation is the floor: no libm call on baseline x86-64
+        // (this runs for every escaping path), and the float of an index below 2²⁴ is exact.
+        let c = v.max(0.0) as usize;
+        let frac = v - c as f32;
         if self.wrap {
-            let cell = c % n;
-            Span { cell, lower: (cell + n - 1) % n, upper: cell, frac }
+            // c ≤ n for x ≤ 1: one compare instead of an integer division.
+            let cell = if c < n { c } else { c % n };
+            Span { cell, lower: if cell == 0 { n - 1 } else { cell - 1 }, upper: cell, frac }
         } else if c == 0 {
             Span { cell: 0, lower: 0, upper: 0, frac }
         } else if c >= n {

@@ -46,22 +46,64 @@ pub(super) fn texel_index(x: f32, n: usize) -> usize {
     ((x * n as f32) as usize).min(n - 1)
 }
 
+/// atan2(y, x) ∈ [−π, π] to within 4·10⁻⁷ rad (under two f32 ulps of π), without a libm call:
+/// every escaping path maps its direction to the image, so this runs once per path.
+///
+/// The octant reduction leaves a = min(|x|, |y|) / max(|x|, |y|) ∈ [0, 1], where
+/// atan(a) = a·P(a²) with P of degree 7, fitted for the least maximum error on [0, 1]
+/// (Lawson-weighted least squares on Chebyshev nodes; 4·10⁻⁸ in exact arithmetic, 1.4·10⁻⁷
+/// evaluated in f32); the reflections π/2 − r, π − r and −r then put it in its octant.
+/// atan2(±0, ±0) is 0 (libm's sign conventions for zeros do not matter to a texel).
+#[inline]
+pub fn atan2(y: f32, x: f32) -> f32 {
+    const P: [f32; 8] = [
+        0.999_999_34,
+        -0.333_298_6,
+        0.199_465_66,
+        -0.139_086_29,
+        0.096_421_97,
+        -0.055_912_327,
+        0.021_862_958,
+        -0.004_054_567,
+    ];
+    let (ax, ay) = (x.abs(), y.abs());
+    let (lo, hi) = (ax.min(ay), ax.max(ay));
+    let a = if hi > 0.0 { lo / hi } else { 0.0 };
+    let s = a * a;
+    let p = P[7];
+    let p = p * s + P[6];
+    let p = p * s + P[5];
+    let p = p * s + P[4];
+    let p = p * s + P[3];
+    let p = p * s + P[2];
+    let p = p * s + P[1];
+    let p = p * s + P[0];
+    let r = p * a;
+    let r = if ay > ax { std::f32::consts::FRAC_PI_2 - r } else { r };
+    let r = if x < 0.0 { PI - r } else { r };
+    if y < 0.0 { -r } else { r }
+}
+
 impl EnvMapping {
     /// Normalised image coordinates `[s, t] ∈ [0, 1]²` of a unit map-space direction.
     #[inline]
     pub fn direction_to_st(self, d: Vec3) -> [f32; 2] {
         match self {
             EnvMapping::Equirectangular => {
-                let s = d.x.atan2(-d.z) * (0.5 / PI);
-                let s = s - s.floor();
-                let t = d.y.clamp(-1.0, 1.0).acos() * (1.0 / PI);
+                // atan2 ∈ [−π, π], so s ∈ [−½, ½]: one add folds it into [0, 1) (the same
+                // float as s − ⌊s⌋, without a libm floor).
+                let s = atan2(d.x, -d.z) * (0.5 / PI);
+                let s = if s < 0.0 { s + 1.0 } else { s };
+                // θ = atan2(sin θ, cos θ) rather than arccos(d.y): one routine for both
+                // angles, and accurate near the poles, where arccos loses half its digits.
+                let t = atan2((d.x * d.x + d.z * d.z).sqrt(), d.y) * (1.0 / PI);
                 [s.clamp(0.0, 1.0), t.clamp(0.0, 1.0)]
             }
             EnvMapping::Angular => {
                 // θ' = angle from −Z; atan2 keeps it accurate near both poles, where arccos is
                 // not.
                 let sin_theta = (d.x * d.x + d.y * d.y).sqrt();
-                let theta = sin_theta.atan2(-d.z);
+                let theta = atan2(sin_theta, -d.z);
                 let (u, v) = if sin_theta > 0.0 {
                     let k = theta / (PI * sin_theta);
                     (d.x * k, d.y * k)
@@ -235,6 +277,38 @@ mod tests {
     use super::reference::reference_direction;
     use super::*;
     use crate::sampler::Sampler;
+
+    #[test]
+    fn fast_atan2_is_within_4e_7_of_f64_everywhere() {
+        // Random points of every octant and scale, the axes, the diagonals and the zeros.
+        let mut rng = Sampler::new(7, 0, 0);
+        let mut cases: Vec<(f32, f32)> = vec![
+            (0.0, 1.0),
+            (1.0, 0.0),
+            (0.0, -1.0),
+            (-1.0, 0.0),
+            (1.0, 1.0),
+            (-1.0, 1.0),
+            (1.0, -1.0),
+            (-1.0, -1.0),
+            (1e-30, 1.0),
+            (1.0, 1e-30),
+            (3.0, -1e-20),
+            (0.0, 0.0),
+        ];
+        for _ in 0..200_000 {
+            let [u, v] = rng.next_2d();
+            let [w, z] = rng.next_2d();
+            let scale = 10f32.powf(12.0 * w - 6.0);
+            cases.push(((2.0 * u - 1.0) * scale, (2.0 * v - 1.0) * scale * (4.0 * z)));
+        }
+        let mut worst = 0.0f64;
+        for (y, x) in cases {
+            let exact = f64::from(y).atan2(f64::from(x));
+            worst = worst.max((f64::from(atan2(y, x)) - exact).abs());
+        }
+        assert!(worst < 4e-7, "largest error {worst:e} rad");
+    }
 
     #[test]
     fn mapping_matches_reference_and_round_trips() {

@@ -128,7 +128,7 @@ impl Dda {
 impl Iterator for Dda {
     type Item = (f32, f32, usize);
 
-    #[inline]
+    #[inline(always)]
     fn next(&mut self) -> Option<Self::Item> {
         if self.t >= self.t_end {
             return None;

@@ -275,7 +275,7 @@ pub struct GridSegments<'a, L: ExtinctionLaw, B: CellBound> {
 impl<L: ExtinctionLaw, B: CellBound> Iterator for GridSegments<'_, L, B> {
     type Item = MajorantSegment;
 
-    #[inline]
+    #[inline(always)]
     fn next(&mut self) -> Option<MajorantSegment> {
         if let Some(b) = self.bisection {
             return Some(self.next_piece(b));

@@ -276,6 +276,25 @@ impl Majorant {
         }
     }
 
+    /// The kind and, for the grids and partitions, the resolution: `grid-a@8` (what banners
+    /// print).
+    pub fn label(&self) -> String {
+        let res = match self {
+            Majorant::Global(_) | Majorant::GlobalAge(_) => None,
+            Majorant::GridA(m) => Some(m.grid().res()),
+            Majorant::GridB(m) => Some(m.grid().res()),
+            Majorant::GridBDirect(m) => Some(m.grid().res()),
+            Majorant::GridAge(m) => Some(m.grid().res()),
+            Majorant::AdaptiveA(m) => Some(m.res()),
+            Majorant::AdaptiveBDirect(m) => Some(m.res()),
+        };
+        match res {
+            None => self.kind().to_string(),
+            Some([x, y, z]) if x == y && y == z => format!("{}@{x}", self.kind()),
+            Some([x, y, z]) => format!("{}@{x},{y},{z}", self.kind()),
+        }
+    }
+
     /// The structure's kind.
     pub fn kind(&self) -> MajorantKind {
         match self {
