@@ -93,10 +93,12 @@ pub struct SummaryRow {
     pub rate: f64,
     /// Speed-up over the baseline: median, min, max over repeats.
     pub speedup: [f64; 3],
-    /// Null collisions per real collision.
+    /// Null collisions of the flights per real collision.
     pub nulls_per_real: f64,
-    /// Per path: null collisions, lookups, segments.
+    /// Per path: the flights' null collisions, lookups, segments.
     pub per_path: [f64; 3],
+    /// Ratio tracking's tentative collisions per path (shadow rays' weight updates).
+    pub shadow_points_per_path: f64,
     /// Lookups per path of the baseline ÷ this method's: the speed-up this method would have
     /// if density lookups were the whole cost of a path — the ceiling that Amdahl's law puts
     /// on it, since every other cost (env sampling, phase sampling, traversal) is the same or
@@ -132,6 +134,7 @@ pub fn summary_rows(points: &[PointResult]) -> Vec<SummaryRow> {
                     m.per_path(m.stats.lookups),
                     m.per_path(m.stats.segments),
                 ],
+                shadow_points_per_path: m.per_path(m.stats.shadow_points),
                 lookup_ratio: base.per_path(base.stats.lookups) / m.per_path(m.stats.lookups).max(1e-12),
                 violations: m.stats.majorant_violations,
                 bytes: m.bytes,
@@ -146,12 +149,13 @@ pub fn summary_rows(points: &[PointResult]) -> Vec<SummaryRow> {
 pub fn write_summary_csv(path: &Path, rows: &[SummaryRow]) -> Result<()> {
     let mut out = String::from(
         "E,K,method,paths_per_s,speedup_median,speedup_min,speedup_max,nulls_per_real,nulls_per_path,\
-         lookups_per_path,segments_per_path,lookup_ratio,majorant_violations,bytes,bytes_share_of_grid\n",
+         lookups_per_path,segments_per_path,shadow_points_per_path,lookup_ratio,majorant_violations,bytes,\
+         bytes_share_of_grid\n",
     );
     for r in rows {
         writeln!(
             out,
-            "{},{},{},{:.1},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{},{},{:.5}",
+            "{},{},{},{:.1},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{},{},{:.5}",
             r.e,
             r.k,
             csv_field(&r.method),
@@ -163,6 +167,7 @@ pub fn write_summary_csv(path: &Path, rows: &[SummaryRow]) -> Result<()> {
             r.per_path[0],
             r.per_path[1],
             r.per_path[2],
+            r.shadow_points_per_path,
             r.lookup_ratio,
             r.violations,
             r.bytes,
@@ -175,13 +180,13 @@ pub fn write_summary_csv(path: &Path, rows: &[SummaryRow]) -> Result<()> {
 /// The Markdown table of `rows`.
 pub fn summary_table(rows: &[SummaryRow]) -> String {
     let mut t = String::from(
-        "| E | K | method | paths/s | speed-up (median [min–max]) | nulls/real | nulls/path | lookups/path | segments/path | lookup ratio | violations | bytes (% grid) |\n\
-         |---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        "| E | K | method | paths/s | speed-up (median [min–max]) | nulls/real | nulls/path | lookups/path | segments/path | shadow pts/path | lookup ratio | violations | bytes (% grid) |\n\
+         |---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for r in rows {
         let _ = writeln!(
             t,
-            "| {} | {} | {} | {:.0} | {:.2}× [{:.2}–{:.2}] | {:.3} | {:.3} | {:.3} | {:.2} | {:.2}× | {} | {} ({:.2}%) |",
+            "| {} | {} | {} | {:.0} | {:.2}× [{:.2}–{:.2}] | {:.3} | {:.3} | {:.3} | {:.2} | {:.2} | {:.2}× | {} | {} ({:.2}%) |",
             r.e,
             r.k,
             r.method,
@@ -193,6 +198,7 @@ pub fn summary_table(rows: &[SummaryRow]) -> String {
             r.per_path[0],
             r.per_path[1],
             r.per_path[2],
+            r.shadow_points_per_path,
             r.lookup_ratio,
             r.violations,
             r.bytes,
@@ -273,7 +279,8 @@ pub fn write_summary_md(path: &Path, doc: &SummaryDoc) -> Result<()> {
          order; speed-ups are paths/s over the baseline (the first method), median and range over \
          repeats. The lookup ratio is the baseline's density lookups per path over the method's: \
          the speed-up if lookups were the whole cost of a path, which bounds what the structure \
-         can gain.\n"
+         can gain. Nulls count the delta-tracked flights' null collisions only; the shadow rays' \
+         ratio-tracking points are the shadow pts column.\n"
     )?;
     writeln!(f, "{}", summary_table(rows))?;
     if let Some(b) = best {
@@ -438,14 +445,15 @@ mod tests {
         let text = std::fs::read_to_string(&summary).unwrap();
         let lines: Vec<&str> = text.lines().collect();
         let header = csv_fields(lines[0]);
-        assert_eq!(header.len(), 15);
+        assert_eq!(header.len(), 16);
         assert_eq!(header[..4], ["E", "K", "method", "paths_per_s"]);
-        assert_eq!(header[14], "bytes_share_of_grid");
+        assert_eq!(header[11], "shadow_points_per_path");
+        assert_eq!(header[15], "bytes_share_of_grid");
         assert_eq!(lines.len(), 1 + rows.len());
         let a = csv_fields(lines[2]);
-        assert_eq!(a.len(), 15);
+        assert_eq!(a.len(), 16);
         assert_eq!(a[..5], ["2.5", "10", "grid-a@16", "350.0", "2.2500"]);
-        assert_eq!(a[11], "2.0000");
+        assert_eq!([a[11].as_str(), a[12].as_str()], ["0.0000", "2.0000"]);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
@@ -458,7 +466,7 @@ mod tests {
         p.methods[1].method.label = "grid-a@16,16,8".into();
         write_slices_csv(&dir.join("slices.csv"), std::slice::from_ref(&p)).unwrap();
         write_summary_csv(&dir.join("summary.csv"), &summary_rows(&[p])).unwrap();
-        for (file, columns) in [("slices.csv", 8), ("summary.csv", 15)] {
+        for (file, columns) in [("slices.csv", 8), ("summary.csv", 16)] {
             let text = std::fs::read_to_string(dir.join(file)).unwrap();
             let last = csv_fields(text.lines().last().unwrap());
             assert_eq!(last.len(), columns, "{file}: {text}");
@@ -479,7 +487,7 @@ mod tests {
         assert!(lines.iter().all(|l| l.matches('|').count() == columns), "{t}");
         assert_eq!(
             lines[3],
-            "| 2.5 | 10 | grid-a@16 | 350 | 2.25× [1.50–3.00] | 2.000 | 2.000 | 5.000 | 8.00 | 2.00× | 0 | 50 (5.00%) |"
+            "| 2.5 | 10 | grid-a@16 | 350 | 2.25× [1.50–3.00] | 2.000 | 2.000 | 5.000 | 8.00 | 0.00 | 2.00× | 0 | 50 (5.00%) |"
         );
     }
 

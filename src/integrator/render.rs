@@ -160,7 +160,7 @@ impl RenderResult {
         let passes = &self.film.passes;
         let mut line = format!(
             "spp={} paths={} paths/s={:.0} wall={:.2}s lookups/path={:.2} null/path={:.2} real/path={:.3} \
-             segments/path={:.2} majorant_violations={} bad_samples={}",
+             shadow_points/path={:.2} segments/path={:.2} majorant_violations={} bad_samples={}",
             self.spp,
             self.paths,
             self.paths_per_second(),
@@ -168,6 +168,7 @@ impl RenderResult {
             per_path(self.stats.lookups),
             per_path(self.stats.null_collisions),
             per_path(self.stats.real_collisions),
+            per_path(self.stats.shadow_points),
             per_path(self.stats.segments),
             self.stats.majorant_violations,
             self.film.bad,

@@ -41,7 +41,7 @@ pub fn ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
     stats.transmittance_calls += 1;
     let mut weight = 1.0f32;
     for_each_tentative_collision(law, field, majorant, span, sampler, stats, |c, probe, sampler, stats| {
-        stats.null_collisions += 1;
+        stats.shadow_points += 1;
         if c.certain {
             // σ = σ̄ exactly: the factor 1 − σ/σ̄ is 0, no lookup needed.
             weight = 0.0;
@@ -118,7 +118,7 @@ pub fn residual_ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>
             }
             t += depth / rate;
             stats.tentative_collisions += 1;
-            stats.null_collisions += 1;
+            stats.shadow_points += 1;
             stats.lookups += 1;
             let s = s_offset + t;
             let sigma = law.sigma(field.tau(ray.at(t)), s);

@@ -14,8 +14,15 @@ pub struct TrackStats {
     pub lookups: u64,
     /// Tentative collisions (every sampled majorant event).
     pub tentative_collisions: u64,
-    /// Tentative collisions that were fictitious.
+    /// Tentative collisions of delta-tracked flights that were fictitious: what a tighter
+    /// majorant removes.
     pub null_collisions: u64,
+    /// Tentative collisions of ratio tracking (shadow rays): every one is a point at which the
+    /// estimate's weight is multiplied by 1 − σ/σ̄, none is "null" in delta tracking's sense, and
+    /// a looser majorant adds them on purpose (it lowers the estimate's variance). Counted
+    /// apart from [`null_collisions`](Self::null_collisions) so that nulls per real collision
+    /// measure the flights' majorant alone.
+    pub shadow_points: u64,
     /// Tentative collisions accepted as real.
     pub real_collisions: u64,
     /// Majorant segments (grid cells) stepped through, empty ones included.
@@ -31,6 +38,7 @@ impl AddAssign for TrackStats {
         self.lookups += o.lookups;
         self.tentative_collisions += o.tentative_collisions;
         self.null_collisions += o.null_collisions;
+        self.shadow_points += o.shadow_points;
         self.real_collisions += o.real_collisions;
         self.segments += o.segments;
         self.majorant_violations += o.majorant_violations;
@@ -48,7 +56,7 @@ impl TrackStats {
         let per = |x: u64| x as f64 / (self.flights + self.transmittance_calls).max(1) as f64;
         format!(
             "flights={} transmittance_calls={} lookups={} ({:.3}/call) tentative={} null={} ({:.3}/call) \
-             real={} segments={} ({:.3}/call) majorant_violations={}",
+             shadow_points={} real={} segments={} ({:.3}/call) majorant_violations={}",
             self.flights,
             self.transmittance_calls,
             self.lookups,
@@ -56,6 +64,7 @@ impl TrackStats {
             self.tentative_collisions,
             self.null_collisions,
             per(self.null_collisions),
+            self.shadow_points,
             self.real_collisions,
             self.segments,
             per(self.segments),
