@@ -366,3 +366,23 @@ macro_rules! dispatch_majorant {
         }
     };
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Aabb;
+
+    #[test]
+    fn labels_name_the_kind_and_the_resolution() {
+        let field = DensityField::constant(Aabb::UNIT, 2.0).unwrap();
+        let label = |kind, res| {
+            Majorant::build(MajorantSpec::new(kind).with_res(res), &field, &[Law::Exponential])
+                .unwrap()
+                .label()
+        };
+        assert_eq!(label(MajorantKind::Global, [16; 3]), "global");
+        assert_eq!(label(MajorantKind::GridA, [8; 3]), "grid-a@8");
+        assert_eq!(label(MajorantKind::GridBDirect, [4, 2, 8]), "grid-b-direct@4,2,8");
+        assert_eq!(label(MajorantKind::AdaptiveA, [4; 3]), "adaptive-a@4");
+    }
+}
