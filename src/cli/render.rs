@@ -249,16 +249,17 @@ pub fn run(args: RenderArgs) -> Result<()> {
     if let Some(choice) = scene.medium.auto_choice() {
         eprintln!("{choice}");
     }
-    if settings.integrator == IntegratorKind::VolPath {
-        // Shadow rays are ratio-tracked through their own, looser structure (see
-        // `volpath::shadow_medium`); the renderer builds the same one.
+    // Shadow rays are ratio-tracked through their own, looser structure (see
+    // `volpath::shadow_medium`); built once here, printed, and handed to the renderer.
+    let shadow = (settings.integrator == IntegratorKind::VolPath).then(|| {
         let shadow = crate::integrator::volpath::shadow_medium(&scene.medium);
         eprintln!(
             "shadow rays: majorant {} ({} bytes)",
             shadow.majorant().label(),
             shadow.majorant().bytes()
         );
-    }
+        shadow
+    });
     // The density's memory: a sparse grid's against the f32 data of its active voxels.
     match scene.medium.field().source() {
         DensitySource::Sparse { grid, .. } => eprintln!(
@@ -323,7 +324,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         }),
         _ => None,
     };
-    let control = RenderControl { resume, first_pass, interrupt: Some(&stop.requested), checkpoint };
+    let control = RenderControl { resume, first_pass, interrupt: Some(&stop.requested), checkpoint, shadow };
     let result = render_with(scene, &settings, control)?;
     let abs = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_owned());
     if write_images {

@@ -97,6 +97,9 @@ pub struct RenderControl<'a> {
     pub interrupt: Option<&'a AtomicBool>,
     /// Save checkpoints.
     pub checkpoint: Option<Checkpointing>,
+    /// The medium shadow rays are tracked through, if the caller already built it
+    /// ([`volpath::shadow_medium`] of the scene's, e.g. to print it); built here otherwise.
+    pub shadow: Option<Medium>,
 }
 
 /// Why a render could not run.
@@ -236,9 +239,14 @@ fn render_on_current_pool(
                     film.passes.start, film.passes.end
                 )));
             }
-            Renderer::resume(scene, settings, film)
+            Renderer::from_parts(scene, settings, film, control.shadow)
         }
-        None => Renderer::starting_at(scene, settings, control.first_pass),
+        None => Renderer::from_parts(
+            scene,
+            settings,
+            Film::starting_at(scene.camera.width, scene.camera.height, control.first_pass),
+            control.shadow,
+        ),
     };
     let resumed_passes = renderer.spp();
     let first = renderer.next_pass();
@@ -326,10 +334,15 @@ impl<'a> Renderer<'a> {
 
     /// Continues `film` (whose size must be the scene's) with its next pass.
     pub fn resume(scene: &'a Scene, settings: &RenderSettings, film: Film) -> Self {
-        let shadow = match settings.integrator {
+        Self::from_parts(scene, settings, film, None)
+    }
+
+    /// [`resume`](Self::resume) with the shadow rays' medium, if already built.
+    fn from_parts(scene: &'a Scene, settings: &RenderSettings, film: Film, shadow: Option<Medium>) -> Self {
+        let shadow = shadow.unwrap_or_else(|| match settings.integrator {
             IntegratorKind::VolPath => volpath::shadow_medium(&scene.medium),
             IntegratorKind::Analog => scene.medium.clone(),
-        };
+        });
         Self { scene, shadow, settings: *settings, film, stats: TrackStats::default() }
     }
 
