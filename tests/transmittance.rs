@@ -110,3 +110,57 @@ fn residual_tracking_saves_lookups_in_a_smooth_medium() {
     assert!(resid.lookups * 10 < plain.lookups * 9, "residual {} vs plain {}", resid.lookups, plain.lookups);
     assert_eq!(resid.majorant_violations, 0);
 }
+
+/// In a dense, smooth medium the control carries nearly all of the optical depth, so the
+/// roulette on the whole estimate (weight × the control's transmittance) is what ends a shadow
+/// ray early: the estimate must stay unbiased where that roulette fires on most rays, and the
+/// rays must stop well before the box's exit.
+#[test]
+fn residual_roulette_on_the_control_is_unbiased_in_a_dense_medium() {
+    let res = [12, 10, 14];
+    let data = (0..res[0] * res[1] * res[2])
+        .map(|i| {
+            6.0 + 0.4 * ((i % res[0]) as f32 * 0.7).sin() + 0.4 * ((i / (res[0] * res[1])) as f32 * 0.5).cos()
+        })
+        .collect();
+    let grid = kiri::density::VoxelGrid::new(res, data).unwrap();
+    let dense = DensityField::grid(test_box(), 1.0, grid, Lookup::Trilinear).unwrap();
+    let rays = test_rays();
+    let models = [kiri::free_path::FreePathModel::Exponential, kiri::free_path::FreePathModel::Gamma2];
+    let mut family = TestFamily::new(0.01, models.len() * rays.len());
+    for model in models {
+        let m = medium(&dense, model, FirstFlight::Reciprocal, MajorantKind::GridA)
+            .with_tracking(TrackingOptions { two_stage: false, residual: true });
+        for (r, ray) in rays.iter().enumerate() {
+            let (t0, t1) = dense.bounds().intersect(ray, 0.0, f32::INFINITY).unwrap();
+            let start = kiri::tracking::FlightStart::Scattered { s0: 0.0 };
+            let (law, s_offset) = m.flight_law(start, t0);
+            let expected = (-OpticalDepth::new(&dense, law, *ray, t0, t1, s_offset).total()).exp();
+            let mut stats = TrackStats::default();
+            let est: MeanVar = (0..N)
+                .map(|j| {
+                    m.transmittance(ray, f32::INFINITY, start, &mut Sampler::new(r as u64, j, 9), &mut stats)
+                        as f64
+                })
+                .collect();
+            assert_eq!(stats.majorant_violations, 0);
+            // Optical depths of 4–9: the roulette ends almost every estimate.
+            assert!(
+                expected < 0.02,
+                "{model} ray{r}: T = {expected} is not dense enough to test the roulette"
+            );
+            family.check(
+                &format!("{model} ray{r}: T̂={:.3e} T={expected:.3e}", est.mean()),
+                z_test(est.mean(), est.std_error(), expected),
+            );
+            // Ended by the roulette, an estimate crosses far fewer cells than the ray does.
+            let cells = kiri::majorant::Dda::new(&dense.bounds(), [5, 7, 6], ray, t0, t1).count() as f64;
+            let per_ray = stats.segments as f64 / N as f64;
+            assert!(
+                per_ray < 0.8 * cells,
+                "{model} ray{r}: {per_ray:.2} segments per estimate of {cells} cells"
+            );
+        }
+    }
+    family.finish();
+}

@@ -125,9 +125,10 @@ pub struct MediumArgs {
     /// bound before looking the density up (same results bit for bit, fewer lookups): true or false.
     #[arg(long, default_value_t = DEFAULT_TWO_STAGE, action = clap::ArgAction::Set)]
     pub two_stage: bool,
-    /// Residual ratio tracking of shadow rays (per-cell minorant as control): true or false.
-    #[arg(long, default_value_t = false, action = clap::ArgAction::Set)]
-    pub residual: bool,
+    /// Residual ratio tracking of shadow rays (per-cell minorant as control): true or false;
+    /// unset, the structure's default (on for `auto`).
+    #[arg(long)]
+    pub residual: Option<bool>,
 }
 
 impl MediumArgs {

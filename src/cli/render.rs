@@ -119,7 +119,7 @@ fn build(args: &RenderArgs) -> Result<LoadedScene> {
         file.medium.tracking.two_stage = two_stage;
     }
     if let Some(residual) = args.residual {
-        file.medium.tracking.residual = residual;
+        file.medium.tracking.residual = Some(residual);
     }
     if let Some(res) = args.majorant_res {
         file.medium.majorant.res = Resolution::Axes(res);
@@ -254,7 +254,8 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let shadow = (settings.integrator == IntegratorKind::VolPath).then(|| {
         let shadow = crate::integrator::volpath::shadow_medium(&scene.medium);
         eprintln!(
-            "shadow rays: majorant {} ({} bytes)",
+            "shadow rays: {} ratio tracking, majorant {} ({} bytes)",
+            if shadow.tracking().residual { "residual" } else { "plain" },
             shadow.majorant().label(),
             shadow.majorant().bytes()
         );

@@ -123,6 +123,9 @@ pub const TWO_STAGE_SUFFIX: &str = "+two-stage";
 /// The method suffix that turns on residual ratio tracking of shadow rays (after `+two-stage`
 /// when both are given).
 pub const RESIDUAL_SUFFIX: &str = "+residual";
+/// The method suffix that turns it off where it is the structure's default (`auto+ratio`:
+/// shadow rays plain ratio-tracked, through [`shadow_medium`](crate::integrator::volpath::shadow_medium)).
+pub const RATIO_SUFFIX: &str = "+ratio";
 
 /// One method: a label, the structure it builds and how it tracks.
 #[derive(Clone, Debug, PartialEq)]
@@ -137,12 +140,16 @@ pub struct MethodSpec {
 
 impl MethodSpec {
     /// Parses `structure`, `structure@N` or `structure@NX,NY,NZ`, each optionally followed by
-    /// `+two-stage` (two-stage thinning, [`TrackingOptions::two_stage`]) and/or `+residual`
-    /// (residual ratio tracking, [`TrackingOptions::residual`]).
+    /// `+two-stage` (two-stage thinning, [`TrackingOptions::two_stage`]) and/or `+residual` or
+    /// `+ratio` (residual or plain ratio tracking of shadow rays, [`TrackingOptions::residual`];
+    /// neither: the structure's default, [`TrackingOptions::default_for`]).
     pub fn parse(s: &str) -> Result<Self> {
-        let (base, residual) = match s.strip_suffix(RESIDUAL_SUFFIX) {
-            Some(base) => (base, true),
-            None => (s, false),
+        let (base, residual) = if let Some(base) = s.strip_suffix(RESIDUAL_SUFFIX) {
+            (base, Some(true))
+        } else if let Some(base) = s.strip_suffix(RATIO_SUFFIX) {
+            (base, Some(false))
+        } else {
+            (s, None)
         };
         let (base, two_stage) = match base.strip_suffix(TWO_STAGE_SUFFIX) {
             Some(base) => (base, true),
@@ -158,6 +165,7 @@ impl MethodSpec {
         if let Some(res) = res {
             spec.res = res;
         }
+        let residual = residual.unwrap_or(TrackingOptions::default_for(kind).residual);
         Ok(Self { label: s.to_string(), spec, tracking: TrackingOptions { two_stage, residual } })
     }
 }

@@ -249,7 +249,11 @@ impl MediumSection {
 
     /// The tracking options `[medium.tracking]` asks for.
     pub fn tracking_options(&self) -> TrackingOptions {
-        TrackingOptions { two_stage: self.tracking.two_stage, residual: self.tracking.residual }
+        let default = TrackingOptions::default_for(self.majorant.structure);
+        TrackingOptions {
+            two_stage: self.tracking.two_stage,
+            residual: self.tracking.residual.unwrap_or(default.residual),
+        }
     }
 
     /// The medium: field, model, first-flight convention, majorant structure, tracking.

@@ -344,14 +344,15 @@ pub struct TrackingSection {
     /// Two-stage thinning of free flights (see `TrackingOptions::two_stage`).
     #[serde(default = "two_stage")]
     pub two_stage: bool,
-    /// Residual ratio tracking of shadow rays (see `TrackingOptions::residual`).
+    /// Residual ratio tracking of shadow rays (see `TrackingOptions::residual`); unset, the
+    /// structure's own default (`TrackingOptions::default_for`: on for `auto`).
     #[serde(default)]
-    pub residual: bool,
+    pub residual: Option<bool>,
 }
 
 impl Default for TrackingSection {
     fn default() -> Self {
-        Self { two_stage: two_stage(), residual: false }
+        Self { two_stage: two_stage(), residual: None }
     }
 }
 

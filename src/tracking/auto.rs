@@ -2,8 +2,9 @@
 //! (partitions × bounds × resolutions) is built and tracks the same pilot paths, shaped like a
 //! render's: a camera-like first flight from outside the box; where it collides (found once,
 //! by plain delta tracking), a flight from that scattering point and a shadow ray's
-//! transmittance, each in a fixed random direction. Scattering happens where the medium is
-//! dense, so these flights start where a render's do. The counters of each candidate
+//! transmittance, each in a fixed random direction — estimated as an `auto` medium estimates
+//! it, by residual ratio tracking through the candidate ([`TrackingOptions::default_for`]).
+//! Scattering happens where the medium is dense, so these flights start where a render's do. The counters of each candidate
 //! (segments, tentative collisions, and whether its bounds are age-exact) are priced with the
 //! machine's measured [`TrackingCosts`], and the cheapest predicted structure wins. The choice depends on counters only, never on a clock, so it is the same on
 //! every run and a render stays reproducible bit for bit.
@@ -17,7 +18,7 @@ use crate::geometry::Ray;
 use crate::sampling::sample_uniform_sphere;
 
 use super::pilot::flight_workload;
-use super::{FlightEvent, FlightStart, Medium, MediumError, TrackStats};
+use super::{FlightEvent, FlightStart, Medium, MediumError, TrackStats, TrackingOptions};
 
 /// Pilot paths per candidate: enough that the predicted costs of close candidates are
 /// resolved to a few per cent, few enough that choosing costs well under a second.
@@ -155,7 +156,10 @@ pub fn choose(
     let mut best: Option<(f64, MajorantSpec)> = None;
     let (mut global_ns, mut priced) = (f64::NAN, 0);
     for spec in candidates(field) {
-        let medium = Medium::new(field.clone(), model, first_flight, spec)?;
+        // Tracked as `auto` tracks: shadow rays by residual ratio tracking through the candidate
+        // itself, whose per-cell minima count towards its memory.
+        let medium = Medium::new(field.clone(), model, first_flight, spec)?
+            .with_tracking(TrackingOptions::default_for(MajorantKind::Auto));
         if medium.majorant().bytes() as f64 > budget {
             continue;
         }

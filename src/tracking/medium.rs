@@ -56,6 +56,20 @@ impl Default for TrackingOptions {
     }
 }
 
+impl TrackingOptions {
+    /// The options a medium over a structure of `kind` is tracked with unless told otherwise.
+    ///
+    /// `auto` chooses the shadow-ray estimator too: residual ratio tracking through its own
+    /// structure. On the seed's medium it needs a third to a half of plain ratio tracking's
+    /// lookups per path, for a per-sample variance at or below Mitsuba 3's (whose shadow rays
+    /// ratio-track through one global majorant), and `auto` prices its candidates' shadow rays
+    /// that way. The structures named explicitly keep plain ratio tracking, so that their
+    /// recorded comparisons (the seed paper's methods) stay what they were.
+    pub fn default_for(kind: MajorantKind) -> Self {
+        Self { residual: kind == MajorantKind::Auto, ..Self::default() }
+    }
+}
+
 /// What makes a medium impossible to build.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum MediumError {
@@ -84,7 +98,7 @@ pub struct Medium {
 
 impl Medium {
     /// Builds the majorant structure `spec` for `field` and the laws that `model` and
-    /// `first_flight` use; tracking uses the default [`TrackingOptions`].
+    /// `first_flight` use; tracking uses [`TrackingOptions::default_for`] the structure.
     pub fn new(
         field: DensityField,
         model: FreePathModel,
@@ -100,15 +114,13 @@ impl Medium {
         };
         let laws = [model.scatter_law(), model.first_flight_law(first_flight)];
         let majorant = Majorant::build(spec, &field, &laws)?;
-        Ok(Self {
-            field,
-            model,
-            first_flight,
-            majorant,
-            tracking: TrackingOptions::default(),
-            auto,
-            frame: None,
-        })
+        let tracking = if auto.is_some() {
+            TrackingOptions::default_for(MajorantKind::Auto)
+        } else {
+            TrackingOptions::default()
+        };
+        let majorant = if tracking.residual { majorant.with_minorants(&field) } else { majorant };
+        Ok(Self { field, model, first_flight, majorant, tracking, auto, frame: None })
     }
 
     /// What `auto` chose, if the medium was built with it.

@@ -48,12 +48,8 @@ pub fn ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
             return Control::Stop;
         }
         weight *= 1.0 - probe.sigma(&c, stats) / c.sigma_maj;
-        if weight.abs() < RR_THRESHOLD {
-            if sampler.next_f32() < RR_KILL {
-                weight = 0.0;
-            } else {
-                weight /= 1.0 - RR_KILL;
-            }
+        if roulette(&mut weight, 1.0, sampler) {
+            weight = 0.0;
         }
         // A zero weight stays zero: stop early.
         if weight == 0.0 { Control::Stop } else { Control::Continue }
@@ -61,18 +57,31 @@ pub fn ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
     weight
 }
 
-/// Residual ratio tracking (Novák et al. 2014): per segment the control σ_c(s) = σ(τ_min, s) —
-/// every law is non-decreasing in τ, so σ_c ≤ σ wherever no lookup falls below the segment's
-/// τ_min — is integrated in closed form, and only the residual σ − σ_c is ratio-tracked, with
-/// the rate σ̄ − min σ_c over the segment (≥ σ − σ_c there):
+/// Residual ratio tracking (Novák et al. 2014): per segment a constant control rate
+/// σ_c = min over the segment's ages of σ(τ_min, s) — every law is non-decreasing in τ and
+/// monotone in s, so σ_c ≤ σ on the whole segment wherever no lookup falls below its τ_min —
+/// whose optical depth σ_c·Δt is known exactly, and only the residual σ − σ_c ≥ 0 is
+/// ratio-tracked, with the rate σ̄_r = σ̄ − σ_c ≥ σ − σ_c:
 ///
-/// T̂ = exp(−∫σ_c) · Π (1 − (σ(xᵢ, sᵢ) − σ_c(sᵢ)) / σ̄_r).
+/// T̂ = exp(−Σ σ_c Δt) · Π (1 − (σ(xᵢ, sᵢ) − σ_c) / σ̄_r).
 ///
 /// Unbiased for the same reason ratio tracking is (the control only moves a known part of the
-/// optical depth out of the estimate). Where the medium varies little inside a cell, σ̄_r is
-/// small: few tentative collisions, few lookups, and each factor close to 1, so less variance.
-/// Segments without minima (τ_min = 0) are tracked exactly as [`ratio_track`] tracks them;
-/// age-exact structures fall back to it entirely. Russian roulette as in [`ratio_track`].
+/// optical depth out of the estimate), and every factor lies in [0, 1]. Where the medium varies
+/// little inside a cell, σ̄_r is small: few tentative collisions, few lookups, and each factor
+/// close to 1, so less variance. The control is constant per segment rather than σ(τ_min, s)
+/// itself: its integral is then a product, not the law's optical depth (a logarithm in f64 per
+/// cell), and a cell is crossed for the price of a grid step — a shadow ray starts at age 0,
+/// so under `gamma2` the first cell's control is 0 and the residual carries it. Segments
+/// without minima (τ_min = 0) are tracked exactly as [`ratio_track`] tracks them; age-exact
+/// structures fall back to it entirely.
+///
+/// Russian roulette as in [`ratio_track`], but on the whole estimate so far — the weight times
+/// the control's transmittance up to the end of the current segment — not on the residual
+/// weight alone: in a dense, smooth medium the control carries nearly all of the optical depth
+/// and the residual weight stays near 1, so a roulette that ignored the control would walk
+/// every shadow ray through every cell to the box's exit long after its estimate had become
+/// negligible. The test |w|·exp(−D) < threshold is kept as D > ln(|w| / threshold), so a
+/// segment costs a comparison and the logarithm is taken only when a lookup changes w.
 #[inline]
 pub fn residual_ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
     law: L,
@@ -87,24 +96,33 @@ pub fn residual_ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>
     }
     stats.transmittance_calls += 1;
     let FlightSpan { ray, s_offset, .. } = *span;
-    let mut control = 0.0f64;
+    // The control's optical depth so far.
+    let mut control = 0.0f32;
     let mut weight = 1.0f32;
+    // The roulette fires once control > roulette_depth = ln(|weight| / RR_THRESHOLD).
+    let mut roulette_depth = (1.0 / RR_THRESHOLD).ln();
     let mut depth = sample_exp1(sampler);
     for seg in majorant.segments(&ray, span.t_min, span.t_max, law, s_offset) {
         stats.segments += 1;
         if seg.sigma_maj <= 0.0 {
             continue;
         }
-        // The control's optical depth over the segment, and its least rate there (laws are
-        // monotone in s, so at one end).
-        let c_min = if seg.tau_min > 0.0 {
+        let c = if seg.tau_min > 0.0 {
             let (s_near, s_far) = ((s_offset + seg.t_min).max(0.0), (s_offset + seg.t_max).max(0.0));
-            control += law.optical_depth_between(f64::from(seg.tau_min), f64::from(s_near), f64::from(s_far));
             law.sigma(seg.tau_min, s_near).min(law.sigma(seg.tau_min, s_far))
         } else {
             0.0
         };
-        let rate = seg.sigma_maj - c_min;
+        // Roulette on the estimate up to this segment's end (the control is known that far).
+        control += c * (seg.t_max - seg.t_min);
+        while control > roulette_depth {
+            if sampler.next_f32() < RR_KILL {
+                return 0.0;
+            }
+            weight /= 1.0 - RR_KILL;
+            roulette_depth += (1.0 / (1.0 - RR_KILL)).ln();
+        }
+        let rate = seg.sigma_maj - c;
         if rate <= 0.0 {
             // σ = σ_c on the whole segment: nothing residual to track.
             continue;
@@ -120,21 +138,39 @@ pub fn residual_ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>
             stats.tentative_collisions += 1;
             stats.shadow_points += 1;
             stats.lookups += 1;
-            let s = s_offset + t;
-            let sigma = law.sigma(field.tau(ray.at(t)), s);
+            let sigma = law.sigma(field.tau(ray.at(t)), s_offset + t);
             if sigma > seg.sigma_maj {
                 stats.majorant_violations += 1;
             }
-            let control_here = if seg.tau_min > 0.0 { law.sigma(seg.tau_min, s) } else { 0.0 };
-            weight *= 1.0 - (sigma - control_here) / rate;
-            if weight.abs() < RR_THRESHOLD {
+            weight *= 1.0 - (sigma - c) / rate;
+            if weight == 0.0 {
+                return 0.0;
+            }
+            roulette_depth = (weight.abs() / RR_THRESHOLD).ln();
+            while control > roulette_depth {
                 if sampler.next_f32() < RR_KILL {
                     return 0.0;
                 }
                 weight /= 1.0 - RR_KILL;
+                roulette_depth += (1.0 / (1.0 - RR_KILL)).ln();
             }
             depth = sample_exp1(sampler);
         }
     }
-    weight * (-control).exp() as f32
+    weight * (-control).exp()
+}
+
+/// Russian roulette on an estimate `weight × scale` (scale ≥ 0, a known factor of the estimate):
+/// below [`RR_THRESHOLD`] it ends the estimate with probability [`RR_KILL`] (returns true) and
+/// otherwise divides `weight` by the survival probability, which keeps the estimate unbiased.
+#[inline(always)]
+fn roulette(weight: &mut f32, scale: f32, sampler: &mut Sampler) -> bool {
+    if (*weight * scale).abs() >= RR_THRESHOLD {
+        return false;
+    }
+    if sampler.next_f32() < RR_KILL {
+        return true;
+    }
+    *weight /= 1.0 - RR_KILL;
+    false
 }
