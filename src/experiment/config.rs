@@ -310,6 +310,19 @@ min_slice_seconds = 0.0
     }
 
     #[test]
+    fn shadow_ray_suffixes_override_the_structures_default() {
+        let residual = |s: &str| MethodSpec::parse(s).unwrap().tracking.residual;
+        // `auto` tracks shadow rays by residual ratio tracking unless told otherwise; the named
+        // structures by plain ratio tracking.
+        assert!(residual("auto"));
+        assert!(!residual("auto+ratio"));
+        assert!(!residual("grid-a@16"));
+        assert!(residual("grid-a@16+residual"));
+        assert!(residual("auto+two-stage+residual"));
+        assert!(!residual("grid-b-direct@8+two-stage+ratio"));
+    }
+
+    #[test]
     fn bad_files_are_errors_that_say_what_is_wrong() {
         let cases = [
             ("min_slice_seconds = 0.5", "min_slice_seconds = -1.0", "min_slice_seconds"),

@@ -24,7 +24,7 @@ use crate::geometry::Ray;
 use crate::majorant::{Majorant, MajorantGrid, MajorantKind, MajorantSpec};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
-use crate::tracking::{FlightEvent, FlightStart, Medium, TrackStats};
+use crate::tracking::{FlightEvent, FlightStart, Medium, TrackStats, TrackingOptions};
 
 use super::{PathOptions, power_heuristic};
 
@@ -48,12 +48,18 @@ pub const SHADOW_COST_LIMIT: f32 = 2.0;
 /// cells nearly empty), even a halved grid would double the work and little is gained, since
 /// per-cell bounds are then loose within each cell anyway. Grids of method B are replaced by
 /// method A: their age bins would tighten the bound further. With residual ratio tracking the
-/// flights' own structure is kept.
+/// flights' own structure is kept if it carries per-cell minima (a uniform grid of method A or
+/// the direct method-B bound); otherwise the estimate is plain ratio tracking, chosen as above.
 pub fn shadow_medium(medium: &Medium) -> Medium {
-    // Residual ratio tracking wants the flights' tight cells: its rate is σ̄ − σ(τ_min, s), small
-    // where τ_max and τ_min are close, and its factors stay near 1 however tight σ̄ is.
+    // Residual ratio tracking wants the flights' tight cells: its rate is σ̄ − σ_c, small where
+    // τ_max and τ_min are close, and its factors stay near 1 however tight σ̄ is. A structure
+    // without minima has no control to offer: its shadow rays go as plain ratio tracking's.
     if medium.tracking().residual {
-        return medium.clone();
+        if medium.majorant().has_minorants() {
+            return medium.clone();
+        }
+        let plain = TrackingOptions { residual: false, ..medium.tracking() };
+        return shadow_medium(&medium.clone().with_tracking(plain));
     }
     // The flights' cells: the grid itself, or an adaptive partition's coarse cells.
     let coarse;
@@ -242,5 +248,22 @@ mod tests {
     fn the_global_majorant_stays_global() {
         let m = medium_over(sparse_field(), MajorantKind::Global);
         assert_eq!(shadow_medium(&m).majorant().kind(), MajorantKind::Global);
+    }
+
+    #[test]
+    fn residual_tracking_keeps_a_grid_with_minima_and_falls_back_without() {
+        let residual = TrackingOptions { residual: true, ..TrackingOptions::default() };
+        // A uniform grid keeps its minima: shadow rays use the flights' own cells.
+        let m = medium_over(sparse_field(), MajorantKind::GridBDirect).with_tracking(residual);
+        let s = shadow_medium(&m);
+        assert!(s.tracking().residual && s.majorant().has_minorants());
+        assert_eq!(s.majorant().label(), m.majorant().label());
+        // The age-exact grid has none: plain ratio tracking through the structure the plain rule
+        // picks (method A at the same cells here, one hot voxel must not be spread).
+        let m = medium_over(sparse_field(), MajorantKind::GridAge).with_tracking(residual);
+        let s = shadow_medium(&m);
+        assert!(!s.tracking().residual);
+        let plain = shadow_medium(&medium_over(sparse_field(), MajorantKind::GridAge));
+        assert_eq!(s.majorant().label(), plain.majorant().label());
     }
 }

@@ -182,6 +182,11 @@ impl MajorantGrid {
         self.local.as_ref().map(|l| &l.worst)
     }
 
+    /// Whether the grid keeps per-cell minima ([`with_minorants`](Self::with_minorants)).
+    pub fn has_minorants(&self) -> bool {
+        !self.tau_min.is_empty()
+    }
+
     /// The grid with per-cell minima of `field` too (for residual ratio tracking).
     pub fn with_minorants(mut self, field: &DensityField) -> Self {
         self.tau_min = per_cell(self.res, |lo, hi| field.tau_min_in(lo, hi));

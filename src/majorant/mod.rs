@@ -276,6 +276,16 @@ impl Majorant {
         }
     }
 
+    /// Whether the segments carry per-cell minima (τ_min > 0 where the density allows), which
+    /// residual ratio tracking uses as its control.
+    pub fn has_minorants(&self) -> bool {
+        match self {
+            Majorant::GridA(m) => m.grid().has_minorants(),
+            Majorant::GridBDirect(m) => m.grid().has_minorants(),
+            _ => false,
+        }
+    }
+
     /// The kind and, for the grids and partitions, the resolution: `grid-a@8` (what banners
     /// print).
     pub fn label(&self) -> String {

@@ -244,5 +244,14 @@ mod tests {
         let choice = m.auto_choice().expect("auto was asked for");
         assert_eq!(m.majorant().kind(), choice.spec.kind);
         assert!(choice.to_string().starts_with("auto: "));
+        // Its shadow rays are residual-ratio-tracked through the chosen structure, which keeps
+        // per-cell minima for that; a named structure's are not.
+        assert!(m.tracking().residual);
+        let grid = MajorantSpec::new(choice.spec.kind).with_res(choice.spec.res);
+        let named = Medium::new(m.field().clone(), FreePathModel::Gamma2, FirstFlight::Entry, grid).unwrap();
+        assert!(!named.tracking().residual);
+        if matches!(choice.spec.kind, MajorantKind::GridA | MajorantKind::GridBDirect) {
+            assert!(m.majorant().bytes() > named.majorant().bytes(), "the minima take memory");
+        }
     }
 }
