@@ -193,6 +193,11 @@ impl MajorantGrid {
         self
     }
 
+    /// The grid without per-cell minima (their memory freed).
+    pub fn without_minorants(self) -> Self {
+        Self { tau_min: Vec::new(), ..self }
+    }
+
     /// Cells per axis.
     pub fn res(&self) -> [usize; 3] {
         self.res
@@ -393,6 +398,11 @@ impl<R: CellBound> GridMajorant<R> {
     /// The structure with per-cell minima of `field` on its segments.
     pub fn with_minorants(self, field: &DensityField) -> Self {
         Self { grid: self.grid.with_minorants(field), ..self }
+    }
+
+    /// The structure without per-cell minima.
+    pub fn without_minorants(self) -> Self {
+        Self { grid: self.grid.without_minorants(), ..self }
     }
 
     /// The bound rule.

@@ -276,6 +276,15 @@ impl Majorant {
         }
     }
 
+    /// The structure without per-cell minima (plain ratio tracking has no use for them).
+    pub fn without_minorants(self) -> Self {
+        match self {
+            Majorant::GridA(m) => Majorant::GridA(m.without_minorants()),
+            Majorant::GridBDirect(m) => Majorant::GridBDirect(m.without_minorants()),
+            other => other,
+        }
+    }
+
     /// Whether the segments carry per-cell minima (τ_min > 0 where the density allows), which
     /// residual ratio tracking uses as its control.
     pub fn has_minorants(&self) -> bool {

@@ -252,6 +252,9 @@ mod tests {
         assert!(!named.tracking().residual);
         if matches!(choice.spec.kind, MajorantKind::GridA | MajorantKind::GridBDirect) {
             assert!(m.majorant().bytes() > named.majorant().bytes(), "the minima take memory");
+            // Told to track shadow rays plainly, it frees them.
+            let plain = m.clone().with_tracking(TrackingOptions::default());
+            assert_eq!(plain.majorant().bytes(), named.majorant().bytes());
         }
     }
 }

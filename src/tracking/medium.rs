@@ -129,12 +129,12 @@ impl Medium {
     }
 
     /// The same medium tracked with `tracking` (residual tracking makes the structure keep
-    /// per-cell minima).
+    /// per-cell minima; plain ratio tracking drops them).
     pub fn with_tracking(self, tracking: TrackingOptions) -> Self {
-        let majorant = if tracking.residual && !self.tracking.residual {
-            self.majorant.with_minorants(&self.field)
-        } else {
-            self.majorant
+        let majorant = match (self.tracking.residual, tracking.residual) {
+            (false, true) => self.majorant.with_minorants(&self.field),
+            (true, false) => self.majorant.without_minorants(),
+            _ => self.majorant,
         };
         Self { tracking, majorant, ..self }
     }
