@@ -115,12 +115,8 @@ pub fn residual_ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>
         };
         // Roulette on the estimate up to this segment's end (the control is known that far).
         control += c * (seg.t_max - seg.t_min);
-        while control > roulette_depth {
-            if sampler.next_f32() < RR_KILL {
-                return 0.0;
-            }
-            weight /= 1.0 - RR_KILL;
-            roulette_depth += (1.0 / (1.0 - RR_KILL)).ln();
+        if roulette_on_depth(&mut weight, &mut roulette_depth, control, sampler) {
+            return 0.0;
         }
         let rate = seg.sigma_maj - c;
         if rate <= 0.0 {
@@ -147,12 +143,8 @@ pub fn residual_ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>
                 return 0.0;
             }
             roulette_depth = (weight.abs() / RR_THRESHOLD).ln();
-            while control > roulette_depth {
-                if sampler.next_f32() < RR_KILL {
-                    return 0.0;
-                }
-                weight /= 1.0 - RR_KILL;
-                roulette_depth += (1.0 / (1.0 - RR_KILL)).ln();
+            if roulette_on_depth(&mut weight, &mut roulette_depth, control, sampler) {
+                return 0.0;
             }
             depth = sample_exp1(sampler);
         }
@@ -172,5 +164,26 @@ fn roulette(weight: &mut f32, scale: f32, sampler: &mut Sampler) -> bool {
         return true;
     }
     *weight /= 1.0 - RR_KILL;
+    false
+}
+
+/// [`roulette`] for an estimate `weight × exp(−control)` kept as `roulette_depth` =
+/// ln(|weight| / [`RR_THRESHOLD`]): while the control's optical depth exceeds it, the estimate
+/// is below the threshold and plays; each survival multiplies the weight by 1/(1 − [`RR_KILL`])
+/// and raises the depth it may reach by the logarithm of that. True when the estimate ends.
+#[inline(always)]
+fn roulette_on_depth(
+    weight: &mut f32,
+    roulette_depth: &mut f32,
+    control: f32,
+    sampler: &mut Sampler,
+) -> bool {
+    while control > *roulette_depth {
+        if sampler.next_f32() < RR_KILL {
+            return true;
+        }
+        *weight /= 1.0 - RR_KILL;
+        *roulette_depth += (1.0 / (1.0 - RR_KILL)).ln();
+    }
     false
 }
