@@ -4,16 +4,24 @@
 //! camera-like from outside), and the density lookups per flight are printed beside it. Each
 //! structure runs one-stage and with two-stage thinning (`+two-stage`).
 //!
+//! A second group times shadow rays — transmittance estimates from uniformly random points of
+//! the box towards random points of it, to the box's exit — on the seed's medium and on a
+//! smooth one (E = 1): plain ratio tracking through the structure the renderer gives shadow
+//! rays ([`shadow_medium`]) against residual ratio tracking through the flights' own grid, with
+//! lookups per estimate and the estimates' variance printed beside it.
+//!
 //! `cargo bench --bench free_flight` (flights/s = batch / time per iteration).
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use kiri::density::{Lookup, OctaveMedium};
 use kiri::free_path::{FirstFlight, FreePathModel};
 use kiri::geometry::{Aabb, Vec3};
+use kiri::integrator::volpath::shadow_medium;
 use kiri::majorant::{MajorantKind, MajorantSpec};
 use kiri::sampler::Sampler;
+use kiri::stats::MeanVar;
 use kiri::tracking::pilot::flight_workload;
-use kiri::tracking::{Medium, TrackStats, TrackingOptions};
+use kiri::tracking::{FlightStart, Medium, TrackStats, TrackingOptions};
 
 const BATCH: usize = 20_000;
 
@@ -55,5 +63,57 @@ fn free_flights(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, free_flights);
+fn shadow_rays(c: &mut Criterion) {
+    let bounds = Aabb::new(Vec3::splat(-6.0), Vec3::splat(6.0));
+    let work: Vec<_> = flight_workload(bounds, 2 * BATCH, 43)
+        .into_iter()
+        .filter(|f| matches!(f.start, FlightStart::Scattered { .. }))
+        .collect();
+    for e in [1.0, 10.0] {
+        let field =
+            OctaveMedium { e, ..OctaveMedium::default() }.build(bounds, Lookup::Trilinear).expect("medium");
+        let mut group = c.benchmark_group(format!("shadow_ray_E{e}_K10"));
+        group.throughput(Throughput::Elements(work.len() as u64));
+        for (spec, residual) in [
+            (MajorantSpec::new(MajorantKind::Global), false),
+            (MajorantSpec::new(MajorantKind::GridBDirect).with_res([32; 3]), false),
+            (MajorantSpec::new(MajorantKind::GridBDirect).with_res([32; 3]), true),
+            (MajorantSpec::new(MajorantKind::Auto), true),
+        ] {
+            let flights = Medium::new(field.clone(), FreePathModel::Gamma2, FirstFlight::Reciprocal, spec)
+                .expect("medium")
+                .with_tracking(TrackingOptions { residual, ..TrackingOptions::default() });
+            let shadow = shadow_medium(&flights);
+            let name = format!(
+                "{}{} via {}",
+                if spec.kind == MajorantKind::Auto { "auto".to_string() } else { flights.majorant().label() },
+                if residual { "+residual" } else { "" },
+                shadow.majorant().label()
+            );
+            let (mut stats, mut estimates) = (TrackStats::default(), MeanVar::default());
+            let mut round = 0u64;
+            group.bench_function(BenchmarkId::from_parameter(&name), |b| {
+                b.iter(|| {
+                    round += 1;
+                    for (i, f) in work.iter().enumerate() {
+                        let mut s = Sampler::new(round, i as u64, 0);
+                        let t = shadow.transmittance(&f.ray, f32::INFINITY, f.start, &mut s, &mut stats);
+                        estimates.push(f64::from(std::hint::black_box(t)));
+                    }
+                })
+            });
+            eprintln!(
+                "{name}: {:.3} lookups and {:.2} segments per estimate, mean {:.5}, variance {:.5}, {} violations",
+                stats.lookups as f64 / stats.transmittance_calls.max(1) as f64,
+                stats.segments as f64 / stats.transmittance_calls.max(1) as f64,
+                estimates.mean(),
+                estimates.variance(),
+                stats.majorant_violations
+            );
+        }
+        group.finish();
+    }
+}
+
+criterion_group!(benches, free_flights, shadow_rays);
 criterion_main!(benches);
