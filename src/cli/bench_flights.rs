@@ -9,7 +9,7 @@ use crate::experiment::measure::{RatioSpread, median, rotated, timed_slice};
 use crate::majorant::{MajorantKind, MajorantSpec, TrackingCosts};
 use crate::sampler::Sampler;
 use crate::tracking::pilot::flight_workload;
-use crate::tracking::{Medium, TrackStats};
+use crate::tracking::{Medium, TrackStats, TrackingOptions};
 
 use super::args::MediumArgs;
 
@@ -96,7 +96,16 @@ pub fn run(args: BenchFlightsArgs) -> Result<()> {
             .map(|kind| MajorantSpec { kind, res: args.medium.majorant_res })
             .collect()
     };
-    let media: Vec<Medium> = specs.iter().map(|&spec| base.with_majorant(spec)).collect::<Result<_, _>>()?;
+    // Each structure tracked as it is by default (or as --residual says): the memory column then
+    // counts per-cell minima only where shadow rays would use them.
+    let tracking = |spec: MajorantSpec| TrackingOptions {
+        residual: args.medium.residual.unwrap_or(TrackingOptions::default_for(spec.kind).residual),
+        ..base.tracking()
+    };
+    let media: Vec<Medium> = specs
+        .iter()
+        .map(|&spec| base.with_majorant(spec).map(|m| m.with_tracking(tracking(spec))))
+        .collect::<Result<_, _>>()?;
     let work = flight_workload(base.field().bounds(), args.flights, 42);
     let mut rates = vec![Vec::new(); media.len()];
     let mut stats = vec![TrackStats::default(); media.len()];
