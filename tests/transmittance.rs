@@ -82,14 +82,7 @@ fn check_transmittance(residual: bool) {
 /// depth: residual tracking needs far fewer lookups for the same estimate.
 #[test]
 fn residual_tracking_saves_lookups_in_a_smooth_medium() {
-    let res = [12, 10, 14];
-    let data = (0..res[0] * res[1] * res[2])
-        .map(|i| {
-            2.0 + 0.1 * ((i % res[0]) as f32 * 0.7).sin() + 0.1 * ((i / (res[0] * res[1])) as f32 * 0.5).cos()
-        })
-        .collect();
-    let grid = kiri::density::VoxelGrid::new(res, data).unwrap();
-    let smooth = DensityField::grid(test_box(), 1.0, grid, Lookup::Trilinear).unwrap();
+    let smooth = wavy_field(2.0, 0.1);
     let base = medium(
         &smooth,
         kiri::free_path::FreePathModel::Exponential,
@@ -117,14 +110,7 @@ fn residual_tracking_saves_lookups_in_a_smooth_medium() {
 /// rays must stop well before the box's exit.
 #[test]
 fn residual_roulette_on_the_control_is_unbiased_in_a_dense_medium() {
-    let res = [12, 10, 14];
-    let data = (0..res[0] * res[1] * res[2])
-        .map(|i| {
-            6.0 + 0.4 * ((i % res[0]) as f32 * 0.7).sin() + 0.4 * ((i / (res[0] * res[1])) as f32 * 0.5).cos()
-        })
-        .collect();
-    let grid = kiri::density::VoxelGrid::new(res, data).unwrap();
-    let dense = DensityField::grid(test_box(), 1.0, grid, Lookup::Trilinear).unwrap();
+    let dense = wavy_field(6.0, 0.4);
     let rays = test_rays();
     let models = [kiri::free_path::FreePathModel::Exponential, kiri::free_path::FreePathModel::Gamma2];
     let mut family = TestFamily::new(0.01, models.len() * rays.len());
@@ -163,4 +149,18 @@ fn residual_roulette_on_the_control_is_unbiased_in_a_dense_medium() {
         }
     }
     family.finish();
+}
+
+/// A 12 × 10 × 14 trilinear grid over the test box: `mean` plus two gentle waves of
+/// `amplitude` along x and z (a smooth medium whose cells vary little inside).
+fn wavy_field(mean: f32, amplitude: f32) -> DensityField {
+    let res = [12, 10, 14];
+    let data = (0..res[0] * res[1] * res[2])
+        .map(|i| {
+            let (x, z) = ((i % res[0]) as f32, (i / (res[0] * res[1])) as f32);
+            mean + amplitude * (x * 0.7).sin() + amplitude * (z * 0.5).cos()
+        })
+        .collect();
+    let grid = kiri::density::VoxelGrid::new(res, data).unwrap();
+    DensityField::grid(test_box(), 1.0, grid, Lookup::Trilinear).unwrap()
 }

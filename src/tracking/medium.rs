@@ -60,8 +60,8 @@ impl TrackingOptions {
     /// The options a medium over a structure of `kind` is tracked with unless told otherwise.
     ///
     /// `auto` chooses the shadow-ray estimator too: residual ratio tracking through its own
-    /// structure. On the seed's medium it needs a third to a half of plain ratio tracking's
-    /// lookups per path, for a per-sample variance at or below Mitsuba 3's (whose shadow rays
+    /// structure. On the seed's medium at E ≤ 2 it needs a third to a half of plain ratio
+    /// tracking's lookups per path, for a per-sample variance at or below Mitsuba 3's (whose shadow rays
     /// ratio-track through one global majorant), and `auto` prices its candidates' shadow rays
     /// that way. The structures named explicitly keep plain ratio tracking, so that their
     /// recorded comparisons (the seed paper's methods) stay what they were.
@@ -106,6 +106,7 @@ impl Medium {
         spec: MajorantSpec,
     ) -> Result<Self, MediumError> {
         model.validate(first_flight)?;
+        let tracking = TrackingOptions::default_for(spec.kind);
         let (spec, auto) = if spec.kind == MajorantKind::Auto {
             let choice = auto::choose(&field, model, first_flight, &TrackingCosts::default())?;
             (choice.spec, Some(choice))
@@ -114,11 +115,6 @@ impl Medium {
         };
         let laws = [model.scatter_law(), model.first_flight_law(first_flight)];
         let majorant = Majorant::build(spec, &field, &laws)?;
-        let tracking = if auto.is_some() {
-            TrackingOptions::default_for(MajorantKind::Auto)
-        } else {
-            TrackingOptions::default()
-        };
         let majorant = if tracking.residual { majorant.with_minorants(&field) } else { majorant };
         Ok(Self { field, model, first_flight, majorant, tracking, auto, frame: None })
     }
