@@ -20,7 +20,7 @@ use kiri::integrator::volpath::shadow_medium;
 use kiri::majorant::{MajorantKind, MajorantSpec};
 use kiri::sampler::Sampler;
 use kiri::stats::MeanVar;
-use kiri::tracking::pilot::flight_workload;
+use kiri::tracking::pilot::{WorkloadFlight, flight_workload};
 use kiri::tracking::{FlightStart, Medium, TrackStats, TrackingOptions};
 
 const BATCH: usize = 20_000;
@@ -42,15 +42,8 @@ fn free_flights(c: &mut Criterion) {
         .expect("medium")
         .with_tracking(TrackingOptions { two_stage, residual: false });
         let mut stats = TrackStats::default();
-        let mut round = 0u64;
-        group.bench_function(BenchmarkId::from_parameter(&name), |b| {
-            b.iter(|| {
-                round += 1;
-                for (i, f) in work.iter().enumerate() {
-                    let mut s = Sampler::new(round, i as u64, 0);
-                    std::hint::black_box(m.sample_flight(&f.ray, f32::INFINITY, f.start, &mut s, &mut stats));
-                }
-            })
+        time_batch(&mut group, &name, &work, |f, s| {
+            std::hint::black_box(m.sample_flight(&f.ray, f32::INFINITY, f.start, s, &mut stats));
         });
         eprintln!(
             "{name}: {:.3} lookups/flight, {:.3} nulls/flight, {:.2} segments/flight, {} violations",
@@ -91,16 +84,9 @@ fn shadow_rays(c: &mut Criterion) {
                 shadow.majorant().label()
             );
             let (mut stats, mut estimates) = (TrackStats::default(), MeanVar::default());
-            let mut round = 0u64;
-            group.bench_function(BenchmarkId::from_parameter(&name), |b| {
-                b.iter(|| {
-                    round += 1;
-                    for (i, f) in work.iter().enumerate() {
-                        let mut s = Sampler::new(round, i as u64, 0);
-                        let t = shadow.transmittance(&f.ray, f32::INFINITY, f.start, &mut s, &mut stats);
-                        estimates.push(f64::from(std::hint::black_box(t)));
-                    }
-                })
+            time_batch(&mut group, &name, &work, |f, s| {
+                let t = shadow.transmittance(&f.ray, f32::INFINITY, f.start, s, &mut stats);
+                estimates.push(f64::from(std::hint::black_box(t)));
             });
             eprintln!(
                 "{name}: {:.3} lookups and {:.2} segments per estimate, mean {:.5}, variance {:.5}, {} violations",
@@ -113,6 +99,25 @@ fn shadow_rays(c: &mut Criterion) {
         }
         group.finish();
     }
+}
+
+/// Times `run` over the whole batch `work`, each item with its own sampler, fresh per iteration
+/// (so repeated iterations draw new random numbers, not the same flights again).
+fn time_batch<M: criterion::measurement::Measurement>(
+    group: &mut criterion::BenchmarkGroup<'_, M>,
+    name: &str,
+    work: &[WorkloadFlight],
+    mut run: impl FnMut(&WorkloadFlight, &mut Sampler),
+) {
+    let mut round = 0u64;
+    group.bench_function(BenchmarkId::from_parameter(name), |b| {
+        b.iter(|| {
+            round += 1;
+            for (i, f) in work.iter().enumerate() {
+                run(f, &mut Sampler::new(round, i as u64, 0));
+            }
+        })
+    });
 }
 
 criterion_group!(benches, free_flights, shadow_rays);
