@@ -214,6 +214,50 @@ fn two_stage_flights_are_identical_with_fewer_lookups() {
     assert!(saved > 0, "two-stage thinning never skipped a lookup");
 }
 
+/// A point bound finer than the traversed grid ([`kiri::majorant::PointBound`]) only tightens
+/// the bound two-stage thinning settles collisions against: the same events bit for bit again,
+/// with fewer lookups than two-stage thinning against the segments' own τ_max — for every
+/// uniform grid, law, convention, start and lookup mode. Its cells are deliberately not aligned
+/// with the traversed grid's or the voxels.
+#[test]
+fn point_bound_flights_are_identical_with_fewer_lookups() {
+    let fields = [common::noise_field(Lookup::Nearest), common::noise_field(Lookup::Trilinear)];
+    let grids = [MajorantKind::GridA, MajorantKind::GridB, MajorantKind::GridBDirect, MajorantKind::GridAge];
+    let (mut without, mut with) = (0u64, 0u64);
+    for field in &fields {
+        for model in MODELS {
+            for ff in FirstFlight::ALL {
+                for kind in grids {
+                    let one = common::staged_medium(field, model, ff, kind, false);
+                    let two = common::staged_medium(field, model, ff, kind, true);
+                    let point = two.clone().with_point_bound_at([11, 9, 13]);
+                    let mut st = [TrackStats::default(), TrackStats::default(), TrackStats::default()];
+                    for (r, ray) in test_rays().iter().enumerate() {
+                        for start in starts() {
+                            for j in 0..1000 {
+                                let mut e = [FlightEvent::Escaped; 3];
+                                for (k, m) in [&one, &two, &point].into_iter().enumerate() {
+                                    let mut s = Sampler::new(r as u64, j, 13);
+                                    e[k] = m.sample_flight(ray, f32::INFINITY, start, &mut s, &mut st[k]);
+                                }
+                                assert_eq!(e[0], e[2], "{} {} {kind} ray{r} {start:?} path {j}", model, ff);
+                                assert_eq!(e[1], e[2], "{} {} {kind} ray{r} {start:?} path {j}", model, ff);
+                            }
+                        }
+                    }
+                    assert!(st.iter().all(|s| s.majorant_violations == 0));
+                    assert_eq!(st[0].tentative_collisions, st[2].tentative_collisions);
+                    assert!(st[2].lookups <= st[1].lookups, "{kind}: {} > {}", st[2].lookups, st[1].lookups);
+                    without += st[1].lookups;
+                    with += st[2].lookups;
+                }
+            }
+        }
+    }
+    eprintln!("lookups: two-stage {without}, with the point bound {with}");
+    assert!(with * 10 < without * 9, "the point bound saved under 10 % of lookups: {with} of {without}");
+}
+
 // ---------------------------------------------------------------------------------------------
 // Age-exact majorants (`global-age`, `grid-age`).
 

@@ -180,21 +180,32 @@ fn every_structure_agrees_with_global_per_pixel() {
 fn residual_tracking_agrees_with_global_per_pixel() {
     let pixels = 6 * 5 * 3;
     let kinds = [MajorantKind::GridA, MajorantKind::GridBDirect];
-    let mut family = TestFamily::new(0.01, MODELS.len() * kinds.len() * pixels);
+    let points = [None, Some([11, 9, 13])];
+    let mut family = TestFamily::new(0.01, MODELS.len() * kinds.len() * points.len() * pixels);
     for model in MODELS {
         let base = lit_scene(model, MajorantKind::Global);
         let mut s = settings(IntegratorKind::VolPath, 1024, true);
         s.seed += 100;
-        let global = render(&base, &s).unwrap();
         for kind in kinds {
-            let scene = base
-                .with_majorant(MajorantSpec::new(kind).with_res([5, 7, 6]))
-                .unwrap()
-                .with_tracking(TrackingOptions { two_stage: false, residual: true });
-            s.seed += 1;
-            let r = render(&scene, &s).unwrap();
-            assert_eq!(r.stats.majorant_violations, 0);
-            compare_films(&mut family, &format!("{kind}+residual vs global {model}"), &r.film, &global.film);
+            for point in points {
+                // Each comparison against its own reference render, so that the tests of the
+                // family are independent (one unlucky reference pixel would fail them all).
+                s.seed += 1;
+                let global = render(&base, &s).unwrap();
+                let scene = base
+                    .with_majorant(MajorantSpec::new(kind).with_res([5, 7, 6]))
+                    .unwrap()
+                    .with_tracking(TrackingOptions { two_stage: point.is_some(), residual: true });
+                let scene = match point {
+                    Some(res) => scene.with_point_bound_at(res),
+                    None => scene,
+                };
+                s.seed += 1;
+                let r = render(&scene, &s).unwrap();
+                assert_eq!(r.stats.majorant_violations, 0);
+                let what = format!("{kind}+residual point={point:?} vs global {model}");
+                compare_films(&mut family, &what, &r.film, &global.film);
+            }
         }
     }
     family.finish();

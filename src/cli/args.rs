@@ -13,7 +13,7 @@ use crate::majorant::MajorantKind;
 use crate::scene_file::{
     DensitySection, MajorantSection, MediumSection, Resolution, ScalarOrRgb, TrackingSection,
 };
-use crate::tracking::{DEFAULT_TWO_STAGE, Medium};
+use crate::tracking::Medium;
 
 /// Parses `x,y,z`.
 pub fn parse_vec3(s: &str) -> Result<Vec3, String> {
@@ -121,10 +121,11 @@ pub struct MediumArgs {
     /// Majorant grid resolution, N or NX,NY,NZ.
     #[arg(long, default_value = "16", value_parser = Resolution::parse)]
     pub majorant_res: [usize; 3],
-    /// Two-stage thinning of free flights: settle tentative collisions against the pointwise age
-    /// bound before looking the density up (same results bit for bit, fewer lookups): true or false.
-    #[arg(long, default_value_t = DEFAULT_TWO_STAGE, action = clap::ArgAction::Set)]
-    pub two_stage: bool,
+    /// Two-stage thinning of free flights: settle tentative collisions against the pointwise
+    /// bound before looking the density up (same results bit for bit, fewer lookups): true or
+    /// false; unset, the structure's default (on for `auto`).
+    #[arg(long)]
+    pub two_stage: Option<bool>,
     /// Residual ratio tracking of shadow rays (per-cell minorant as control): true or false;
     /// unset, the structure's default (on for `auto`).
     #[arg(long)]

@@ -108,6 +108,22 @@ pub fn parse_image_size(s: &str) -> Result<(u32, u32), String> {
     Ok((p(w)?, p(h)?))
 }
 
+/// How the medium tracks, for the banner: ` two-stage (point bound 32x32x32) residual`.
+fn tracking_words(medium: &crate::tracking::Medium) -> String {
+    let tracking = medium.tracking();
+    let mut words = String::new();
+    if tracking.two_stage {
+        words.push_str(" two-stage");
+        if let Some([x, y, z]) = medium.majorant().point_bound_res() {
+            words.push_str(&format!(" (point bound {x}x{y}x{z})"));
+        }
+    }
+    if tracking.residual {
+        words.push_str(" residual");
+    }
+    words
+}
+
 /// Reads the scene (the one scene reader), applies the flags that override it, then builds it.
 fn build(args: &RenderArgs) -> Result<LoadedScene> {
     let mut doc = scene_file::read(args.scene.as_deref())?;
@@ -116,7 +132,7 @@ fn build(args: &RenderArgs) -> Result<LoadedScene> {
         file.medium.majorant.structure = kind;
     }
     if let Some(two_stage) = args.two_stage {
-        file.medium.tracking.two_stage = two_stage;
+        file.medium.tracking.two_stage = Some(two_stage);
     }
     if let Some(residual) = args.residual {
         file.medium.tracking.residual = Some(residual);
@@ -232,12 +248,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         scene.medium.model(),
         scene.medium.first_flight(),
         scene.medium.majorant().kind(),
-        match (scene.medium.tracking().two_stage, scene.medium.tracking().residual) {
-            (false, false) => "",
-            (true, false) => " two-stage",
-            (false, true) => " residual",
-            (true, true) => " two-stage residual",
-        },
+        tracking_words(&scene.medium),
         scene.medium.majorant().bytes(),
         settings.integrator,
         match (settings.stop, &args.passes) {

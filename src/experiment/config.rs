@@ -120,6 +120,9 @@ pub struct QuickOverrides {
 
 /// The method suffix that turns on two-stage thinning.
 pub const TWO_STAGE_SUFFIX: &str = "+two-stage";
+/// The method suffix that turns it off where it is the structure's default (`auto+one-stage`:
+/// every tentative collision looked up, and no point bound built).
+pub const ONE_STAGE_SUFFIX: &str = "+one-stage";
 /// The method suffix that turns on residual ratio tracking of shadow rays (after `+two-stage`
 /// when both are given).
 pub const RESIDUAL_SUFFIX: &str = "+residual";
@@ -140,7 +143,8 @@ pub struct MethodSpec {
 
 impl MethodSpec {
     /// Parses `structure`, `structure@N` or `structure@NX,NY,NZ`, each optionally followed by
-    /// `+two-stage` (two-stage thinning, [`TrackingOptions::two_stage`]) and/or `+residual` or
+    /// `+two-stage` or `+one-stage` (two-stage thinning on or off, [`TrackingOptions::two_stage`])
+    /// and/or `+residual` or
     /// `+ratio` (residual or plain ratio tracking of shadow rays, [`TrackingOptions::residual`];
     /// neither: the structure's default, [`TrackingOptions::default_for`]).
     pub fn parse(s: &str) -> Result<Self> {
@@ -151,9 +155,12 @@ impl MethodSpec {
         } else {
             (s, None)
         };
-        let (base, two_stage) = match base.strip_suffix(TWO_STAGE_SUFFIX) {
-            Some(base) => (base, true),
-            None => (base, false),
+        let (base, two_stage) = if let Some(base) = base.strip_suffix(TWO_STAGE_SUFFIX) {
+            (base, Some(true))
+        } else if let Some(base) = base.strip_suffix(ONE_STAGE_SUFFIX) {
+            (base, Some(false))
+        } else {
+            (base, None)
         };
         let (kind, res) = match base.split_once('@') {
             Some((k, r)) => (k, Some(Resolution::parse(r).map_err(|e| anyhow!("method '{s}': {e}"))?)),
@@ -165,8 +172,12 @@ impl MethodSpec {
         if let Some(res) = res {
             spec.res = res;
         }
-        let residual = residual.unwrap_or(TrackingOptions::default_for(kind).residual);
-        Ok(Self { label: s.to_string(), spec, tracking: TrackingOptions { two_stage, residual } })
+        let default = TrackingOptions::default_for(kind);
+        let tracking = TrackingOptions {
+            two_stage: two_stage.unwrap_or(default.two_stage),
+            residual: residual.unwrap_or(default.residual),
+        };
+        Ok(Self { label: s.to_string(), spec, tracking })
     }
 }
 

@@ -36,6 +36,18 @@ impl GridFrame {
         let res = res.map(|r| r as i32);
         Self { min, to_grid, res, stride: [1, res[0], res[0] * res[1]] }
     }
+
+    /// Index of the cell holding the world point `p`, points outside (or rounded outside)
+    /// clamped into the boundary cells, as [`Dda::start`] clamps its entry cell.
+    #[inline(always)]
+    pub fn cell_of(&self, p: Vec3) -> usize {
+        let g = ((p - self.min) * self.to_grid).to_array();
+        let mut index = 0;
+        for ((g, res), stride) in g.into_iter().zip(self.res).zip(self.stride) {
+            index += (g.max(0.0) as i32).min(res - 1) * stride;
+        }
+        index as usize
+    }
 }
 
 /// The traversal state: yields `(t0, t1, cell_index)` for each cell the ray interval crosses,

@@ -29,7 +29,7 @@ use crate::free_path::law::ROUNDING_GUARD;
 use crate::free_path::{ExtinctionLaw, Law, Monotonicity};
 use crate::geometry::{Aabb, Ray, Vec3};
 
-use super::{Dda, GridFrame, MajorantSegment, MajorantStructure, SegmentBound};
+use super::{Dda, GridFrame, MajorantSegment, MajorantStructure, PointBound, SegmentBound};
 
 /// Per-cell maxima of τ on a uniform grid over the medium's box, independent of the density
 /// grid's resolution. Each cell's value bounds every lookup inside the cell (trilinear corner
@@ -46,6 +46,9 @@ pub struct MajorantGrid {
     uniform: bool,
     /// Cells refined along the ray around extreme voxels (None: there are none).
     local: Option<Box<LocalCells>>,
+    /// A finer grid of maxima read at tentative collisions (None unless built
+    /// [`with_point_bound`](Self::with_point_bound)).
+    point: Option<PointBound>,
 }
 
 /// A cell whose bound times its diagonal exceeds this (tentative collisions per crossing)…
@@ -101,7 +104,7 @@ impl LocalCells {
 
 /// `f(lo, hi)` of every cell of a `res` grid over the unit box (box-local corners), x fastest,
 /// computed in parallel over z-slabs.
-fn per_cell(res: [usize; 3], f: impl Fn(Vec3, Vec3) -> f32 + Sync) -> Vec<f32> {
+pub(super) fn per_cell(res: [usize; 3], f: impl Fn(Vec3, Vec3) -> f32 + Sync) -> Vec<f32> {
     let inv = Vec3::new(1.0 / res[0] as f32, 1.0 / res[1] as f32, 1.0 / res[2] as f32);
     let slab = res[0] * res[1];
     let mut out = vec![0.0f32; slab * res[2]];
@@ -126,6 +129,7 @@ impl MajorantGrid {
             tau_min: Vec::new(),
             uniform: matches!(field.source(), DensitySource::Constant(_)),
             local: None,
+            point: None,
         };
         grid.local = grid.find_extreme_cells(field).map(Box::new);
         grid
@@ -198,6 +202,23 @@ impl MajorantGrid {
         Self { tau_min: Vec::new(), ..self }
     }
 
+    /// The grid with a [`PointBound`] of `field` at `res` cells, or at [`PointBound::res_for`]
+    /// its own resolution if `res` is None (then unchanged where that gives none).
+    pub fn with_point_bound(self, field: &DensityField, res: Option<[usize; 3]>) -> Self {
+        let res = res.or_else(|| PointBound::res_for(field, self.res));
+        Self { point: res.map(|res| PointBound::new(field, res)), ..self }
+    }
+
+    /// The grid without its point bound.
+    pub fn without_point_bound(self) -> Self {
+        Self { point: None, ..self }
+    }
+
+    /// The point bound, if the grid keeps one.
+    pub fn point_bound(&self) -> Option<&PointBound> {
+        self.point.as_ref()
+    }
+
     /// Cells per axis.
     pub fn res(&self) -> [usize; 3] {
         self.res
@@ -222,6 +243,7 @@ impl MajorantGrid {
     fn bytes(&self) -> usize {
         (self.tau_max.len() + self.tau_min.len() + self.local.as_ref().map_or(0, |l| l.cells.len()))
             * std::mem::size_of::<f32>()
+            + self.point.as_ref().map_or(0, PointBound::bytes)
     }
 }
 
@@ -405,6 +427,16 @@ impl<R: CellBound> GridMajorant<R> {
         Self { grid: self.grid.without_minorants(), ..self }
     }
 
+    /// The structure with a point bound ([`MajorantGrid::with_point_bound`]).
+    pub fn with_point_bound(self, field: &DensityField, res: Option<[usize; 3]>) -> Self {
+        Self { grid: self.grid.with_point_bound(field, res), ..self }
+    }
+
+    /// The structure without its point bound.
+    pub fn without_point_bound(self) -> Self {
+        Self { grid: self.grid.without_point_bound(), ..self }
+    }
+
     /// The bound rule.
     pub fn rule(&self) -> &R {
         &self.rule
@@ -443,6 +475,18 @@ impl<R: CellBound> MajorantStructure for GridMajorant<R> {
                 (true, true) => SegmentBound::AgeLawExact,
             },
         }
+    }
+
+    #[inline(always)]
+    fn point_tau_max(&self, p: Vec3, segment_tau_max: f32) -> f32 {
+        match &self.grid.point {
+            Some(point) => point.tau_max_at(p).min(segment_tau_max),
+            None => segment_tau_max,
+        }
+    }
+
+    fn has_point_bound(&self) -> bool {
+        self.grid.point.is_some()
     }
 
     fn bytes(&self) -> usize {

@@ -29,13 +29,14 @@ pub mod costs;
 pub mod dda;
 pub mod global;
 pub mod grid;
+pub mod point_bound;
 
 use thiserror::Error;
 
 use crate::density::DensityField;
 use crate::free_path::law::ROUNDING_GUARD;
 use crate::free_path::{ExtinctionLaw, Law};
-use crate::geometry::Ray;
+use crate::geometry::{Ray, Vec3};
 
 pub use adaptive::AdaptiveGrid;
 pub use costs::TrackingCosts;
@@ -45,6 +46,7 @@ pub use grid::{
     CellBound, ExtremeCell, GridA, GridAge, GridB, GridBDirect, GridMajorant, MajorantGrid, MethodA,
     MethodAge, MethodB, MethodBDirect,
 };
+pub use point_bound::PointBound;
 
 /// `adaptive-a`: a coarse grid refined per cell by the cost model, method A's bound per cell.
 pub type AdaptiveA = AdaptiveGrid<MethodA>;
@@ -122,6 +124,20 @@ pub trait MajorantStructure: Sync {
         law: L,
         s_offset: f32,
     ) -> Self::Segments<'a, L>;
+
+    /// An upper bound on τ at the point `p` of a segment whose τ bound is `segment_tau_max`:
+    /// that bound itself, unless the structure keeps a finer one to read at a point
+    /// ([`PointBound`]). It costs no traversal, so a tracker can settle a tentative collision
+    /// against it before it looks the density up.
+    #[inline(always)]
+    fn point_tau_max(&self, _p: Vec3, segment_tau_max: f32) -> f32 {
+        segment_tau_max
+    }
+
+    /// Whether [`point_tau_max`](Self::point_tau_max) can be tighter than the segment's τ_max.
+    fn has_point_bound(&self) -> bool {
+        false
+    }
 
     /// Bytes of storage the structure holds (the density grid excluded).
     fn bytes(&self) -> usize;
@@ -283,6 +299,42 @@ impl Majorant {
             Majorant::GridBDirect(m) => Majorant::GridBDirect(m.without_minorants()),
             other => other,
         }
+    }
+
+    /// The structure with a finer bound read at points ([`PointBound`]) where it is a uniform
+    /// grid: at `res` cells, or where `res` is None at the resolution [`PointBound::res_for`]
+    /// gives (none if it gives none); other structures unchanged.
+    pub fn with_point_bound(self, field: &DensityField, res: Option<[usize; 3]>) -> Self {
+        match self {
+            Majorant::GridA(m) => Majorant::GridA(m.with_point_bound(field, res)),
+            Majorant::GridB(m) => Majorant::GridB(m.with_point_bound(field, res)),
+            Majorant::GridBDirect(m) => Majorant::GridBDirect(m.with_point_bound(field, res)),
+            Majorant::GridAge(m) => Majorant::GridAge(m.with_point_bound(field, res)),
+            other => other,
+        }
+    }
+
+    /// The structure without a point bound.
+    pub fn without_point_bound(self) -> Self {
+        match self {
+            Majorant::GridA(m) => Majorant::GridA(m.without_point_bound()),
+            Majorant::GridB(m) => Majorant::GridB(m.without_point_bound()),
+            Majorant::GridBDirect(m) => Majorant::GridBDirect(m.without_point_bound()),
+            Majorant::GridAge(m) => Majorant::GridAge(m.without_point_bound()),
+            other => other,
+        }
+    }
+
+    /// The point bound's resolution, if the structure keeps one.
+    pub fn point_bound_res(&self) -> Option<[usize; 3]> {
+        let grid = match self {
+            Majorant::GridA(m) => m.grid(),
+            Majorant::GridB(m) => m.grid(),
+            Majorant::GridBDirect(m) => m.grid(),
+            Majorant::GridAge(m) => m.grid(),
+            _ => return None,
+        };
+        grid.point_bound().map(PointBound::res)
     }
 
     /// Whether the segments carry per-cell minima (τ_min > 0 where the density allows), which

@@ -35,4 +35,10 @@ impl Scene {
     pub fn with_tracking(&self, tracking: TrackingOptions) -> Scene {
         Scene { medium: self.medium.clone().with_tracking(tracking), ..self.clone() }
     }
+
+    /// The same scene with its medium's point bound at `res` cells
+    /// ([`Medium::with_point_bound_at`](crate::tracking::Medium::with_point_bound_at)).
+    pub fn with_point_bound_at(&self, res: [usize; 3]) -> Scene {
+        Scene { medium: self.medium.clone().with_point_bound_at(res), ..self.clone() }
+    }
 }

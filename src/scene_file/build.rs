@@ -251,7 +251,7 @@ impl MediumSection {
     pub fn tracking_options(&self) -> TrackingOptions {
         let default = TrackingOptions::default_for(self.majorant.structure);
         TrackingOptions {
-            two_stage: self.tracking.two_stage,
+            two_stage: self.tracking.two_stage.unwrap_or(default.two_stage),
             residual: self.tracking.residual.unwrap_or(default.residual),
         }
     }

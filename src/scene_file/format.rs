@@ -15,7 +15,6 @@ use crate::integrator::IntegratorKind;
 use crate::light::EnvMapping;
 use crate::majorant::{DEFAULT_GRID_RES, MajorantKind};
 use crate::phase::PhaseFunction;
-use crate::tracking::DEFAULT_TWO_STAGE;
 
 /// A whole scene file.
 #[derive(Clone, Debug, Deserialize)]
@@ -338,26 +337,17 @@ fn majorant_res() -> Resolution {
 }
 
 /// `[medium.tracking]`.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrackingSection {
-    /// Two-stage thinning of free flights (see `TrackingOptions::two_stage`).
-    #[serde(default = "two_stage")]
-    pub two_stage: bool,
+    /// Two-stage thinning of free flights (see `TrackingOptions::two_stage`); unset, the
+    /// structure's own default (`TrackingOptions::default_for`: on for `auto`).
+    #[serde(default)]
+    pub two_stage: Option<bool>,
     /// Residual ratio tracking of shadow rays (see `TrackingOptions::residual`); unset, the
     /// structure's own default (`TrackingOptions::default_for`: on for `auto`).
     #[serde(default)]
     pub residual: Option<bool>,
-}
-
-impl Default for TrackingSection {
-    fn default() -> Self {
-        Self { two_stage: two_stage(), residual: None }
-    }
-}
-
-fn two_stage() -> bool {
-    DEFAULT_TWO_STAGE
 }
 
 /// `[light]`, chosen by `type`.

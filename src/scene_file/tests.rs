@@ -109,7 +109,8 @@ fn defaults_and_keys_land_where_they_should() {
     // `auto` by default: a constant medium needs no partition.
     let choice = m.auto_choice().expect("auto is the default structure");
     assert_eq!(m.majorant().kind(), choice.spec.kind);
-    assert!(!m.tracking().two_stage);
+    // `auto` thins in two stages and ratio-tracks shadow rays residually unless told otherwise.
+    assert!(m.tracking().two_stage && m.tracking().residual);
     assert_eq!(loaded.scene.phase, PhaseFunction::Isotropic);
     assert_eq!(loaded.settings.stop, StopCondition::Spp(3));
     assert_eq!(loaded.settings.integrator, IntegratorKind::VolPath);

@@ -36,9 +36,12 @@ pub enum FlightStart {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct TrackingOptions {
     /// Two-stage thinning of free flights: delta tracking settles a tentative collision against
-    /// the pointwise bound σ(τ_max, s) before looking τ up (see [`delta_track`]). Same random
-    /// numbers, same decisions, so the same image bit for bit; fewer lookups where σ depends on
-    /// the age. Shadow rays are unaffected (see [`ratio_track`] for why).
+    /// the pointwise bound σ(τ̂, s) before looking τ up (see [`delta_track`]), τ̂ the segment's
+    /// τ_max or, on a uniform grid, the cell of a finer grid of maxima built for it
+    /// ([`PointBound`](crate::majorant::PointBound)). Same random numbers, same decisions, so
+    /// the same flights bit for bit; fewer lookups where σ depends on the age or the point
+    /// bound is tighter. Residual ratio tracking thins its shadow rays' points to the point
+    /// bound too (see [`residual_ratio_track`](super::ratio::residual_ratio_track)).
     pub two_stage: bool,
     /// Residual ratio tracking of shadow rays (Novák et al. 2014): per cell, the control
     /// σ(τ_min, s) is integrated in closed form and only the residual σ − σ(τ_min, s) ≥ 0 is
@@ -46,8 +49,10 @@ pub struct TrackingOptions {
     pub residual: bool,
 }
 
-/// Two-stage thinning is off unless asked for: with voxel grids the lookups it skips are cache
-/// hits, so it saves little time.
+/// Two-stage thinning is off for the named structures unless asked for: against their own
+/// segments' τ_max the lookups it skips are mostly cache hits, so it saves little time, and
+/// their recorded comparisons stay what they were. `auto` turns it on with a point bound
+/// ([`TrackingOptions::default_for`]).
 pub const DEFAULT_TWO_STAGE: bool = false;
 
 impl Default for TrackingOptions {
@@ -65,8 +70,13 @@ impl TrackingOptions {
     /// ratio-track through one global majorant), and `auto` prices its candidates' shadow rays
     /// that way. The structures named explicitly keep plain ratio tracking, so that their
     /// recorded comparisons (the seed paper's methods) stay what they were.
+    ///
+    /// `auto` also thins its flights in two stages, against a finer grid of maxima read at the
+    /// point ([`PointBound`](crate::majorant::PointBound)), which it builds for that: where the
+    /// density grid is larger than the cache, each lookup saved is a memory miss saved.
     pub fn default_for(kind: MajorantKind) -> Self {
-        Self { residual: kind == MajorantKind::Auto, ..Self::default() }
+        let auto = kind == MajorantKind::Auto;
+        Self { two_stage: auto || DEFAULT_TWO_STAGE, residual: auto }
     }
 }
 
@@ -116,6 +126,7 @@ impl Medium {
         let laws = [model.scatter_law(), model.first_flight_law(first_flight)];
         let majorant = Majorant::build(spec, &field, &laws)?;
         let majorant = if tracking.residual { majorant.with_minorants(&field) } else { majorant };
+        let majorant = if tracking.two_stage { majorant.with_point_bound(&field, None) } else { majorant };
         Ok(Self { field, model, first_flight, majorant, tracking, auto, frame: None })
     }
 
@@ -132,7 +143,20 @@ impl Medium {
             (true, false) => self.majorant.without_minorants(),
             _ => self.majorant,
         };
+        let majorant = match (self.tracking.two_stage, tracking.two_stage) {
+            (false, true) => majorant.with_point_bound(&self.field, None),
+            (true, false) => majorant.without_point_bound(),
+            _ => majorant,
+        };
         Self { tracking, majorant, ..self }
+    }
+
+    /// The same medium with its uniform grid's point bound at `res` cells, whatever the rule of
+    /// [`PointBound::res_for`](crate::majorant::PointBound::res_for) would give (for tests and
+    /// measurements; two-stage flights and residual shadow rays use it).
+    pub fn with_point_bound_at(self, res: [usize; 3]) -> Self {
+        let majorant = self.majorant.with_point_bound(&self.field, Some(res));
+        Self { majorant, ..self }
     }
 
     /// The same density, model and convention over a newly built structure `spec` (for

@@ -52,13 +52,14 @@ pub struct TentativeCollision {
 }
 
 /// Evaluates σ at tentative collisions of one flight, on demand.
-pub struct Probe<'a, L, F> {
+pub struct Probe<'a, L, F, M> {
     law: L,
     field: &'a F,
+    majorant: &'a M,
     ray: Ray,
 }
 
-impl<L: ExtinctionLaw, F: TauField> Probe<'_, L, F> {
+impl<L: ExtinctionLaw, F: TauField, M: MajorantStructure> Probe<'_, L, F, M> {
     /// σ(τ(x(t)), s) at `c`: one density lookup; σ above the segment's σ̄ is counted as a
     /// violation.
     #[inline(always)]
@@ -71,13 +72,17 @@ impl<L: ExtinctionLaw, F: TauField> Probe<'_, L, F> {
         sigma
     }
 
-    /// σ(τ_max, s) at `c` (rounding guard included), never above the segment's σ̄: a bound on
-    /// σ at this very point that needs no lookup, since every law is non-decreasing in τ. It is
-    /// much tighter than σ̄ where the age dependence is strong (σ ≈ τ² s just after a
-    /// scattering under `gamma2`), which is where age-free majorants waste their lookups.
+    /// σ(τ̂, s) at `c` (rounding guard included), never above the segment's σ̄, where τ̂ is
+    /// the structure's bound on τ at this very point ([`MajorantStructure::point_tau_max`]: the
+    /// segment's τ_max, or a finer grid's cell): a bound on σ here that needs no lookup, since
+    /// every law is non-decreasing in τ. It is much tighter than σ̄ where the age dependence is
+    /// strong (σ ≈ τ² s just after a scattering under `gamma2`), which is where age-free
+    /// majorants waste their lookups, and where the structure's point bound is finer than the
+    /// segment it traverses.
     #[inline(always)]
     pub fn age_bound(&self, c: &TentativeCollision) -> f32 {
-        self.law.bound(c.tau_max, c.s, c.s).min(c.sigma_maj)
+        let tau = self.majorant.point_tau_max(self.ray.at(c.t), c.tau_max);
+        self.law.bound(tau, c.s, c.s).min(c.sigma_maj)
     }
 }
 
@@ -111,13 +116,13 @@ where
     L: ExtinctionLaw,
     F: TauField,
     M: MajorantStructure,
-    C: FnMut(TentativeCollision, &Probe<'_, L, F>, &mut Sampler, &mut TrackStats) -> Control,
+    C: FnMut(TentativeCollision, &Probe<'_, L, F, M>, &mut Sampler, &mut TrackStats) -> Control,
 {
     if M::AGE_EXACT {
         return for_each_age_exact_collision(law, field, majorant, span, sampler, stats, on_collision);
     }
     let FlightSpan { ray, s_offset, .. } = *span;
-    let probe = Probe { law, field, ray };
+    let probe = Probe { law, field, majorant, ray };
     let mut depth = sample_exp1(sampler);
     for seg in majorant.segments(&ray, span.t_min, span.t_max, law, s_offset) {
         stats.segments += 1;
@@ -179,10 +184,10 @@ where
     L: ExtinctionLaw,
     F: TauField,
     M: MajorantStructure,
-    C: FnMut(TentativeCollision, &Probe<'_, L, F>, &mut Sampler, &mut TrackStats) -> Control,
+    C: FnMut(TentativeCollision, &Probe<'_, L, F, M>, &mut Sampler, &mut TrackStats) -> Control,
 {
     let FlightSpan { ray, s_offset, .. } = *span;
-    let probe = Probe { law, field, ray };
+    let probe = Probe { law, field, majorant, ray };
     let offset = s_offset as f64;
     let mut depth = sample_exp1(sampler) as f64;
     for seg in majorant.segments(&ray, span.t_min, span.t_max, law, s_offset) {
