@@ -21,10 +21,14 @@ use crate::geometry::Vec3;
 use super::GridFrame;
 use super::grid::per_cell;
 
-/// How many times finer than the traversed grid the point bound is, per axis.
-pub const REFINEMENT: usize = 2;
+/// The most bytes a point bound takes: small enough to stay in a core's L2 cache (a point
+/// bound that misses the cache saves a lookup's miss only to pay its own — measured: on the
+/// seed's medium a 64³ point bound, 512 KiB, made `auto` 8–13 % slower where 32³ made it
+/// 4–9 % faster).
+pub const MAX_BYTES: usize = 64 * 1024;
 
-/// The largest share of the density's bytes a point bound may take.
+/// The largest share of the density's bytes a point bound may take: a density that small stays
+/// in cache itself, and its lookups are cheap already.
 pub const MAX_SHARE: f64 = 0.0625;
 
 /// Per-cell τ maxima of a fine uniform grid over the medium's box, looked up at points.
@@ -44,15 +48,19 @@ impl PointBound {
         Self { frame: GridFrame::new(&field.bounds(), res), res, tau_max }
     }
 
-    /// The point bound a grid of `grid_res` cells over `field` gets: [`REFINEMENT`] times finer,
-    /// no finer than the voxels (a cell smaller than a voxel reads the same voxels), within
-    /// [`MAX_SHARE`] of the density's bytes; `None` where that is not finer than the grid
-    /// itself (or the field is a constant, which every cell bounds exactly).
+    /// The point bound a grid of `grid_res` cells over `field` gets: the grid refined by the
+    /// largest integer factor that keeps it within [`MAX_BYTES`], no finer than the voxels (a
+    /// cell smaller than a voxel reads the same voxels), within [`MAX_SHARE`] of the density's
+    /// bytes; `None` where that is not finer than the grid itself (or the field is a constant,
+    /// which every cell bounds exactly).
     pub fn res_for(field: &DensityField, grid_res: [usize; 3]) -> Option<[usize; 3]> {
         let voxels = field.voxel_res();
+        let max_cells = MAX_BYTES / std::mem::size_of::<u16>();
+        let cells = grid_res.iter().product::<usize>().max(1);
+        let factor = (1..).take_while(|f: &usize| f.pow(3) * cells <= max_cells).last().unwrap_or(1);
         let mut res = [0; 3];
         for a in 0..3 {
-            res[a] = (grid_res[a] * REFINEMENT).min(voxels[a]).max(grid_res[a]);
+            res[a] = (grid_res[a] * factor).min(voxels[a]).max(grid_res[a]);
         }
         let bytes = res.iter().product::<usize>() * std::mem::size_of::<u16>();
         let finer = (0..3).any(|a| res[a] > grid_res[a]);
@@ -154,17 +162,19 @@ mod tests {
             let grid = VoxelGrid::new([n; 3], vec![1.0; n * n * n]).unwrap();
             DensityField::grid(bounds, 1.0, grid, Lookup::Trilinear).unwrap()
         };
-        assert_eq!(PointBound::res_for(&dense(128), [16; 3]), Some([16 * REFINEMENT; 3]));
-        assert_eq!(PointBound::res_for(&dense(128), [8; 3]), Some([8 * REFINEMENT; 3]));
-        // 128³ cells of 2 bytes are a quarter of the voxels' bytes: too much.
-        assert_eq!(PointBound::res_for(&dense(128), [128 / REFINEMENT; 3]), None);
+        // 32³ cells of 2 bytes: the most that fits MAX_BYTES.
+        assert_eq!(PointBound::res_for(&dense(128), [16; 3]), Some([32; 3]));
+        assert_eq!(PointBound::res_for(&dense(128), [8; 3]), Some([32; 3]));
+        assert_eq!(PointBound::res_for(&dense(128), [5; 3]), Some([30; 3]));
+        // No finer grid fits.
+        assert_eq!(PointBound::res_for(&dense(128), [32; 3]), None);
         // A small grid is its own best bound (it stays in cache): over the memory share.
         assert_eq!(PointBound::res_for(&dense(48), [16; 3]), None);
         assert_eq!(PointBound::res_for(&DensityField::constant(bounds, 2.0).unwrap(), [16; 3]), None);
         // Capped by the voxels along a thin axis.
         let grid = VoxelGrid::new([128, 128, 20], vec![1.0; 128 * 128 * 20]).unwrap();
         let slab = DensityField::grid(bounds, 1.0, grid, Lookup::Trilinear).unwrap();
-        assert_eq!(PointBound::res_for(&slab, [16; 3]), Some([16 * REFINEMENT, 16 * REFINEMENT, 20]));
+        assert_eq!(PointBound::res_for(&slab, [10, 10, 8]), Some([30, 30, 20]));
         // Nothing where it would be no finer than the grid.
         assert_eq!(PointBound::res_for(&slab, [128, 128, 20]), None);
     }
