@@ -180,39 +180,29 @@ fn every_structure_agrees_with_global_per_pixel() {
 fn residual_tracking_agrees_with_global_per_pixel() {
     let pixels = 6 * 5 * 3;
     let kinds = [MajorantKind::GridA, MajorantKind::GridBDirect];
-    let points = [None, Some([11, 9, 13])];
-    let mut family = TestFamily::new(0.01, MODELS.len() * kinds.len() * points.len() * pixels);
+    let mut family = TestFamily::new(0.01, MODELS.len() * kinds.len() * pixels);
     for model in MODELS {
         let base = lit_scene(model, MajorantKind::Global);
         let mut s = settings(IntegratorKind::VolPath, 1024, true);
         s.seed += 100;
+        let global = render(&base, &s).unwrap();
         for kind in kinds {
-            for point in points {
-                // Each comparison against its own reference render, so that the tests of the
-                // family are independent (one unlucky reference pixel would fail them all).
-                s.seed += 1;
-                let global = render(&base, &s).unwrap();
-                let scene = base
-                    .with_majorant(MajorantSpec::new(kind).with_res([5, 7, 6]))
-                    .unwrap()
-                    .with_tracking(TrackingOptions { two_stage: point.is_some(), residual: true });
-                let scene = match point {
-                    Some(res) => scene.with_point_bound_at(res),
-                    None => scene,
-                };
-                s.seed += 1;
-                let r = render(&scene, &s).unwrap();
-                assert_eq!(r.stats.majorant_violations, 0);
-                let what = format!("{kind}+residual point={point:?} vs global {model}");
-                compare_films(&mut family, &what, &r.film, &global.film);
-            }
+            let scene = base
+                .with_majorant(MajorantSpec::new(kind).with_res([5, 7, 6]))
+                .unwrap()
+                .with_tracking(TrackingOptions { two_stage: false, residual: true });
+            s.seed += 1;
+            let r = render(&scene, &s).unwrap();
+            assert_eq!(r.stats.majorant_violations, 0);
+            compare_films(&mut family, &format!("{kind}+residual vs global {model}"), &r.film, &global.film);
         }
     }
     family.finish();
 }
 
 /// Two-stage thinning only skips lookups whose outcome the bound already decides, from the same
-/// random numbers: whole images must come out bit-identical, with fewer lookups.
+/// random numbers: whole images must come out bit-identical, with fewer lookups — against the
+/// segments' own τ_max and against a finer point bound.
 #[test]
 fn two_stage_renders_the_same_image_bit_for_bit() {
     for model in MODELS {
@@ -226,6 +216,15 @@ fn two_stage_renders_the_same_image_bit_for_bit() {
             let s = settings(IntegratorKind::VolPath, 256, true);
             let (r1, r2) = (render(&one, &s).unwrap(), render(&two, &s).unwrap());
             assert_eq!(r1.film.pixels, r2.film.pixels, "{kind} {}", model);
+            // Against a point bound finer than the grid (cells aligned with neither the grid nor
+            // the voxels), with residual shadow rays too: still the same image.
+            let residual = TrackingOptions { two_stage: true, residual: true };
+            let pointed = two.with_tracking(residual).with_point_bound_at([11, 9, 13]);
+            let r3 = render(&pointed, &s).unwrap();
+            let plain =
+                render(&one.with_tracking(TrackingOptions { two_stage: false, residual: true }), &s).unwrap();
+            assert_eq!(r3.film.pixels, plain.film.pixels, "{kind} {} with a point bound", model);
+            assert!(r3.stats.lookups <= plain.stats.lookups);
             assert_eq!(r1.stats.tentative_collisions, r2.stats.tentative_collisions);
             assert!(r2.stats.lookups <= r1.stats.lookups);
             if kind.is_age_exact() {

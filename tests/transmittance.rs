@@ -14,46 +14,30 @@ const N: u64 = 20_000;
 
 #[test]
 fn ratio_tracking_matches_closed_forms_and_quadrature() {
-    check_transmittance(false, None);
+    check_transmittance(false);
 }
 
 /// Residual ratio tracking (per-cell minorant controls) against the same references.
 #[test]
 fn residual_ratio_tracking_matches_closed_forms_and_quadrature() {
-    check_transmittance(true, None);
+    check_transmittance(true);
 }
 
-/// Residual ratio tracking whose points are first thinned to a finer point bound
-/// ([`kiri::majorant::PointBound`], cells aligned with neither the grid nor the voxels).
-#[test]
-fn residual_ratio_tracking_thinned_to_a_point_bound_matches_the_references() {
-    check_transmittance(true, Some([11, 9, 13]));
-}
-
-fn check_transmittance(residual: bool, point: Option<[usize; 3]>) {
+fn check_transmittance(residual: bool) {
     let fields = [
         ("constant", DensityField::constant(test_box(), 2.0).unwrap()),
         ("nearest", common::noise_field(Lookup::Nearest)),
         ("trilinear", common::noise_field(Lookup::Trilinear)),
     ];
     let rays = test_rays();
-    // A point bound only exists on the uniform grids.
-    let kinds: Vec<MajorantKind> = match point {
-        None => MajorantKind::ALL.to_vec(),
-        Some(_) => vec![MajorantKind::GridA, MajorantKind::GridBDirect],
-    };
-    let cases = fields.len() * MODELS.len() * kinds.len() * rays.len() * starts().len();
+    let cases = fields.len() * MODELS.len() * MajorantKind::ALL.len() * rays.len() * starts().len();
     let mut family = TestFamily::new(0.01, cases);
     let mut i = 0;
     for (name, field) in &fields {
         for model in MODELS {
-            for &kind in &kinds {
+            for kind in MajorantKind::ALL {
                 let m = medium(field, model, FirstFlight::Reciprocal, kind)
                     .with_tracking(TrackingOptions { two_stage: false, residual });
-                let m = match point {
-                    Some(res) => m.with_point_bound_at(res),
-                    None => m,
-                };
                 for (r, ray) in rays.iter().enumerate() {
                     for start in starts() {
                         i += 1;
@@ -80,7 +64,7 @@ fn check_transmittance(residual: bool, point: Option<[usize; 3]>) {
                         };
                         family.check(
                             &format!(
-                                "{name} {} {kind} residual={residual} point={point:?} ray{r} {start:?}: T̂={:.5} T={expected:.5}",
+                                "{name} {} {kind} residual={residual} ray{r} {start:?}: T̂={:.5} T={expected:.5}",
                                 model,
                                 est.mean()
                             ),

@@ -485,10 +485,6 @@ impl<R: CellBound> MajorantStructure for GridMajorant<R> {
         }
     }
 
-    fn has_point_bound(&self) -> bool {
-        self.grid.point.is_some()
-    }
-
     fn bytes(&self) -> usize {
         self.grid.bytes() + self.rule.bytes()
     }

@@ -134,11 +134,6 @@ pub trait MajorantStructure: Sync {
         segment_tau_max
     }
 
-    /// Whether [`point_tau_max`](Self::point_tau_max) can be tighter than the segment's τ_max.
-    fn has_point_bound(&self) -> bool {
-        false
-    }
-
     /// Bytes of storage the structure holds (the density grid excluded).
     fn bytes(&self) -> usize;
 }

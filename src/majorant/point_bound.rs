@@ -6,9 +6,10 @@
 //! flights traverse the coarse cells, and at each tentative collision the tracker reads the
 //! fine cell holding the point — one cache-resident load, no traversal — and evaluates the
 //! law at it, σ(τ_fine, s). Where u·σ̄ is already above that bound the collision is null
-//! without a density lookup (two-stage thinning, the same decision a lookup would give), and
-//! a shadow ray thins its points down to it before it looks anything up. The density grid is
-//! usually far larger than the cache, so a lookup saved is a memory miss saved.
+//! without a density lookup (two-stage thinning, the same decision a lookup would give, so the
+//! same flights bit for bit). The density grid is usually far larger than the cache, so a
+//! lookup saved is a memory miss saved. (Shadow rays do not use it: see
+//! [`residual_ratio_track`](crate::tracking::ratio::residual_ratio_track).)
 //!
 //! The maxima are stored as bfloat16 rounded *up* (the top 16 bits of the f32, plus one ulp if
 //! any lower bit was set): decoding is a shift, every stored value is ≥ the exact maximum (at

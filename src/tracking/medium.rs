@@ -40,8 +40,8 @@ pub struct TrackingOptions {
     /// τ_max or, on a uniform grid, the cell of a finer grid of maxima built for it
     /// ([`PointBound`](crate::majorant::PointBound)). Same random numbers, same decisions, so
     /// the same flights bit for bit; fewer lookups where σ depends on the age or the point
-    /// bound is tighter. Residual ratio tracking thins its shadow rays' points to the point
-    /// bound too (see [`residual_ratio_track`](super::ratio::residual_ratio_track)).
+    /// bound is tighter. Shadow rays are unaffected (see [`ratio_track`] and
+    /// [`residual_ratio_track`] for why).
     pub two_stage: bool,
     /// Residual ratio tracking of shadow rays (Novák et al. 2014): per cell, the control
     /// σ(τ_min, s) is integrated in closed form and only the residual σ − σ(τ_min, s) ≥ 0 is

@@ -75,10 +75,11 @@ pub fn ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
 /// without minima (τ_min = 0) are tracked exactly as [`ratio_track`] tracks them; age-exact
 /// structures fall back to it entirely.
 ///
-/// Where the structure keeps a point bound ([`MajorantStructure::has_point_bound`]), each
-/// tentative point is first thinned to it, one uniform number deciding whether σ is looked up
-/// (the comment at the test says why the expectation is unchanged): with the density grid out
-/// of cache, a lookup is a memory miss, the point bound's cell usually not.
+/// A structure's point bound ([`MajorantStructure::point_tau_max`]) is not used here: thinning
+/// the points to it first (one uniform number deciding whether σ is looked up, the weight
+/// rescaled so the expected factor is unchanged) is unbiased and was tried, and it saved half
+/// the shadow rays' lookups at E = 10, but the tighter majorant raised the per-sample variance
+/// on the Mitsuba 3 cross-check scene from 0.957× Mitsuba's to 1.051× (E = 2, K = 10).
 ///
 /// Russian roulette as in [`ratio_track`], but on the whole estimate so far — the weight times
 /// the control's transmittance up to the end of the current segment — not on the residual
@@ -107,7 +108,6 @@ pub fn residual_ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>
     // The roulette fires once control > roulette_depth = ln(|weight| / RR_THRESHOLD).
     let mut roulette_depth = (1.0 / RR_THRESHOLD).ln();
     let mut depth = sample_exp1(sampler);
-    let thin = majorant.has_point_bound();
     for seg in majorant.segments(&ray, span.t_min, span.t_max, law, s_offset) {
         stats.segments += 1;
         if seg.sigma_maj <= 0.0 {
@@ -139,33 +139,12 @@ pub fn residual_ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>
             t += depth / rate;
             stats.tentative_collisions += 1;
             stats.shadow_points += 1;
-            let (x, s) = (ray.at(t), s_offset + t);
-            // Thinned to the point bound μ = σ(τ̂(x), s) ≤ σ̄: the residual here is at most
-            // μ − c. With probability (μ − c)/rate the point is looked up and weighted by
-            // 1 − (σ − c)/(μ − c) ∈ [0, 1]; otherwise its factor is 1. The expected factor is
-            // 1 − (σ − c)/rate, the unthinned one, so the estimate stays unbiased; the lookups
-            // skipped are those where the point bound already says σ is near the control.
-            let mu = if thin {
-                law.bound(majorant.point_tau_max(x, seg.tau_max), s, s).min(seg.sigma_maj)
-            } else {
-                seg.sigma_maj
-            };
-            let point_rate = mu - c;
-            let rate_here = if point_rate < rate {
-                if point_rate <= 0.0 || sampler.next_f32() * rate >= point_rate {
-                    depth = sample_exp1(sampler);
-                    continue;
-                }
-                point_rate
-            } else {
-                rate
-            };
             stats.lookups += 1;
-            let sigma = law.sigma(field.tau(x), s);
+            let sigma = law.sigma(field.tau(ray.at(t)), s_offset + t);
             if sigma > seg.sigma_maj {
                 stats.majorant_violations += 1;
             }
-            weight *= 1.0 - (sigma - c) / rate_here;
+            weight *= 1.0 - (sigma - c) / rate;
             if weight == 0.0 {
                 return 0.0;
             }
