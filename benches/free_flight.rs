@@ -2,7 +2,8 @@
 //! K = 10 octave noise, 128³, trilinear, gamma2, reciprocal first flights): criterion times a
 //! batch of flights from `tracking::pilot` (half from inside after a scattering, half
 //! camera-like from outside), and the density lookups per flight are printed beside it. Each
-//! structure runs one-stage and with two-stage thinning (`+two-stage`).
+//! structure runs one-stage and with two-stage thinning (`+two-stage`; on a uniform grid that
+//! includes its point bound, [`kiri::majorant::PointBound`]), and `auto` as it renders.
 //!
 //! A second group times shadow rays — transmittance estimates from uniformly random points of
 //! the box towards random points of it, to the box's exit — on the seed's medium and on a
@@ -31,16 +32,21 @@ fn free_flights(c: &mut Criterion) {
     let work = flight_workload(bounds, BATCH, 42);
     let mut group = c.benchmark_group("free_flight_seed_E10_K10");
     group.throughput(Throughput::Elements(BATCH as u64));
-    for (kind, two_stage) in MajorantKind::ALL.into_iter().flat_map(|k| [(k, false), (k, true)]) {
-        let name = format!("{}{}", kind, if two_stage { "+two-stage" } else { "" });
+    let staged = MajorantKind::ALL.into_iter().flat_map(|k| [(k, Some(false)), (k, Some(true))]);
+    for (kind, two_stage) in staged.chain([(MajorantKind::Auto, None)]) {
+        let name = format!("{}{}", kind, if two_stage == Some(true) { "+two-stage" } else { "" });
         let m = Medium::new(
             field.clone(),
             FreePathModel::Gamma2,
             FirstFlight::Reciprocal,
             MajorantSpec::new(kind),
         )
-        .expect("medium")
-        .with_tracking(TrackingOptions { two_stage, residual: false });
+        .expect("medium");
+        // `auto` keeps its own defaults (two-stage against its point bound, residual shadows).
+        let m = match two_stage {
+            Some(two_stage) => m.with_tracking(TrackingOptions { two_stage, residual: false }),
+            None => m,
+        };
         let mut stats = TrackStats::default();
         time_batch(&mut group, &name, &work, |f, s| {
             std::hint::black_box(m.sample_flight(&f.ray, f32::INFINITY, f.start, s, &mut stats));
