@@ -141,27 +141,26 @@ pub struct MethodSpec {
     pub tracking: TrackingOptions,
 }
 
+/// `s` without a trailing `on` or `off` suffix, and which one it had (None: neither).
+fn strip_switch<'a>(s: &'a str, on: &str, off: &str) -> (&'a str, Option<bool>) {
+    if let Some(base) = s.strip_suffix(on) {
+        (base, Some(true))
+    } else if let Some(base) = s.strip_suffix(off) {
+        (base, Some(false))
+    } else {
+        (s, None)
+    }
+}
+
 impl MethodSpec {
     /// Parses `structure`, `structure@N` or `structure@NX,NY,NZ`, each optionally followed by
     /// `+two-stage` or `+one-stage` (two-stage thinning on or off, [`TrackingOptions::two_stage`])
-    /// and/or `+residual` or
-    /// `+ratio` (residual or plain ratio tracking of shadow rays, [`TrackingOptions::residual`];
-    /// neither: the structure's default, [`TrackingOptions::default_for`]).
+    /// and/or `+residual` or `+ratio` (residual or plain ratio tracking of shadow rays,
+    /// [`TrackingOptions::residual`]); an option not given is the structure's default
+    /// ([`TrackingOptions::default_for`]).
     pub fn parse(s: &str) -> Result<Self> {
-        let (base, residual) = if let Some(base) = s.strip_suffix(RESIDUAL_SUFFIX) {
-            (base, Some(true))
-        } else if let Some(base) = s.strip_suffix(RATIO_SUFFIX) {
-            (base, Some(false))
-        } else {
-            (s, None)
-        };
-        let (base, two_stage) = if let Some(base) = base.strip_suffix(TWO_STAGE_SUFFIX) {
-            (base, Some(true))
-        } else if let Some(base) = base.strip_suffix(ONE_STAGE_SUFFIX) {
-            (base, Some(false))
-        } else {
-            (base, None)
-        };
+        let (base, residual) = strip_switch(s, RESIDUAL_SUFFIX, RATIO_SUFFIX);
+        let (base, two_stage) = strip_switch(base, TWO_STAGE_SUFFIX, ONE_STAGE_SUFFIX);
         let (kind, res) = match base.split_once('@') {
             Some((k, r)) => (k, Some(Resolution::parse(r).map_err(|e| anyhow!("method '{s}': {e}"))?)),
             None => (base, None),
@@ -315,6 +314,10 @@ min_slice_seconds = 0.0
         let g = MethodSpec::parse("global+two-stage").unwrap();
         assert_eq!((g.spec, g.tracking.two_stage), (MajorantSpec::new(MajorantKind::Global), true));
         assert!(!MethodSpec::parse("grid-a@16").unwrap().tracking.two_stage);
+        // `auto` thins in two stages unless told otherwise.
+        assert!(MethodSpec::parse("auto").unwrap().tracking.two_stage);
+        let one = MethodSpec::parse("auto+one-stage").unwrap().tracking;
+        assert!(!one.two_stage && one.residual);
         for bad in ["grid-a+two-stage@16", "grid-a@16+three-stage", "+two-stage"] {
             assert!(MethodSpec::parse(bad).is_err(), "{bad}");
         }
