@@ -12,11 +12,13 @@
 //! as wide and constant along that axis). Each texel carries its RGB and a sampling weight `f`
 //! (luminance × solid-angle factor for an environment map), interpolated alike.
 //!
-//! **Memory for speed.** Every cell record holds its four corners' RGB and weights beside its
-//! alias slot (76 bytes), so a draw — whose record the caller prefetches while the path is
-//! being tracked — and a lookup each read one record, never two rows of texels: about 3× the
-//! memory of a nearest-texel table (40 MB for a 1024 × 512 map) for one cache miss instead of
-//! two to four.
+//! **Memory.** Each texel is stored once, its RGB beside its weight (16 bytes, four to a cache
+//! line), and each cell keeps only its alias slot (12 bytes): 14 MB for a 1024 × 512 map. A
+//! lookup reads the cell's four corners from two rows of texels (two cache lines, read in
+//! parallel); a draw reads its cell's slot, then those corners, and the caller prefetches both
+//! while the path is being tracked. (Copying the four corners into every cell record, 76 bytes
+//! a cell, made each a single read but the table 40 MB: larger than the last-level cache, so
+//! that every read missed it and pushed the density grid out.)
 //!
 //! **Sampling.** A [`Distribution2D`] over the cells, weighted by the integral of `f` over each
 //! (its area × the mean of its corners), picks a cell; inside it the point is drawn from the
@@ -154,6 +156,14 @@ struct Corners {
     weight: [f32; 4],
 }
 
+/// One texel: its colour and its sampling weight, read together.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(16))]
+struct Texel {
+    rgb: [f32; 3],
+    weight: f32,
+}
+
 /// What the filtered image holds at a point.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Filtered {
@@ -178,8 +188,10 @@ pub struct FilteredSample {
 pub struct FilteredImage {
     s_axis: Axis,
     t_axis: Axis,
-    /// The cells, each carrying its four corners.
-    cells: Distribution2D<Corners>,
+    /// The cells' alias slots.
+    cells: Distribution2D,
+    /// The texels, row-major.
+    texels: Vec<Texel>,
     /// 1 / ∫f over the unit square.
     inv_integral: f32,
 }
@@ -196,7 +208,6 @@ impl FilteredImage {
         let s_axis = Axis { n: width, wrap: wrap_s };
         let t_axis = Axis { n: height, wrap: false };
         let (ncx, ncy) = (s_axis.cells(), t_axis.cells());
-        let mut corners = Vec::with_capacity(ncx * ncy);
         let mut integrals = Vec::with_capacity(ncx * ncy);
         let mut total = 0.0_f64;
         for cy in 0..ncy {
@@ -206,17 +217,25 @@ impl FilteredImage {
                 let (x0, x1) = s_axis.vertices(cx);
                 let (_, width_s) = s_axis.extent(cx);
                 let at = [y0 * width + x0, y0 * width + x1, y1 * width + x0, y1 * width + x1];
-                let c = Corners { rgb: at.map(|i| texels[i].to_array()), weight: at.map(|i| weights[i]) };
                 let integral =
-                    width_s * height_t * 0.25 * c.weight.iter().map(|&v| f64::from(v)).sum::<f64>();
+                    width_s * height_t * 0.25 * at.iter().map(|&i| f64::from(weights[i])).sum::<f64>();
                 total += integral;
-                corners.push(c);
                 integrals.push(integral as f32);
             }
         }
         assert!(total > 0.0, "FilteredImage::new: every weight is 0");
-        let cells = Distribution2D::with_payload(&integrals, ncx, ncy, corners);
-        Self { s_axis, t_axis, cells, inv_integral: (1.0 / total) as f32 }
+        let cells = Distribution2D::new(&integrals, ncx, ncy);
+        let texels =
+            texels.iter().zip(weights).map(|(t, &weight)| Texel { rgb: t.to_array(), weight }).collect();
+        Self { s_axis, t_axis, cells, texels, inv_integral: (1.0 / total) as f32 }
+    }
+
+    /// The corners of the cell between texel columns `x0`, `x1` and rows `y0`, `y1`.
+    #[inline(always)]
+    fn corners(&self, (x0, x1): (usize, usize), (y0, y1): (usize, usize)) -> Corners {
+        let w = self.s_axis.n;
+        let t = [y0 * w + x0, y0 * w + x1, y1 * w + x0, y1 * w + x1].map(|i| self.texels[i]);
+        Corners { rgb: t.map(|t| t.rgb), weight: t.map(|t| t.weight) }
     }
 
     /// The filtered colour and sampling density at `st ∈ [0, 1]²` (clamped into it).
@@ -224,7 +243,8 @@ impl FilteredImage {
     pub fn eval(&self, st: [f32; 2]) -> Filtered {
         let sx = self.s_axis.locate(st[0].clamp(0.0, 1.0));
         let sy = self.t_axis.locate(st[1].clamp(0.0, 1.0));
-        self.interpolate(self.cells.payload(sx.cell, sy.cell), [sx.frac, sy.frac])
+        let corners = self.corners((sx.lower, sx.upper), (sy.lower, sy.upper));
+        self.interpolate(&corners, [sx.frac, sy.frac])
     }
 
     /// The bilinear interpolant of a cell's corners at fraction `[fx, fy]` of it.
@@ -244,7 +264,8 @@ impl FilteredImage {
     /// Draws a point with density `eval(st).pdf` from `u ∈ [0, 1)²`.
     #[inline]
     pub fn sample(&self, u: [f32; 2]) -> FilteredSample {
-        let ([cx, cy], v, corners) = self.cells.sample_cell(u);
+        let ([cx, cy], v, ()) = self.cells.sample_cell(u);
+        let corners = self.corners(self.s_axis.vertices(cx), self.t_axis.vertices(cy));
         let frac = sample_bilinear(v, corners.weight);
         let st = [self.s_axis.place(cx, frac[0]), self.t_axis.place(cy, frac[1])];
         // The value at the drawn fraction of the drawn cell: what `eval(st)` computes, up to
@@ -255,13 +276,17 @@ impl FilteredImage {
     /// Starts loading what [`sample`](Self::sample)`(u)` reads first.
     #[inline]
     pub fn prefetch(&self, u: [f32; 2]) {
-        self.cells.prefetch(u);
+        let [cx, cy] = self.cells.prefetch(u);
+        // The corners of that cell (the draw's own unless its alias redirects it): two rows.
+        let w = self.s_axis.n;
+        let ((x0, _), (y0, y1)) = (self.s_axis.vertices(cx), self.t_axis.vertices(cy));
+        super::prefetch::prefetch(&self.texels[y0 * w + x0]);
+        super::prefetch::prefetch(&self.texels[y1 * w + x0]);
     }
 
     /// The unfiltered colour of texel `(x, y)`.
     pub fn texel(&self, x: usize, y: usize) -> Rgb {
-        // Texel (x, y) is the upper corner, along both axes, of cell (x, y).
-        Rgb::from_array(self.cells.payload(x, y).rgb[3])
+        Rgb::from_array(self.texels[y * self.s_axis.n + x].rgb)
     }
 }
 

@@ -231,12 +231,15 @@ impl<P: Copy> Distribution2D<P> {
     }
 
     /// Starts loading the record that [`sample`](Self::sample)`(u)` reads first, so that a
-    /// draw made later (after other work) finds it in cache. Reads only the small row table.
+    /// draw made later (after other work) finds it in cache, and returns that cell
+    /// `[column, row]` (the draw's own unless the column's alias redirects it). Reads only the
+    /// small row table.
     #[inline]
-    pub fn prefetch(&self, u: [f32; 2]) {
+    pub fn prefetch(&self, u: [f32; 2]) -> [usize; 2] {
         let (row, _) = draw_by(self.ny, u[1], |j| (self.rows[j].threshold, self.rows[j].alias));
         let col = ((f64::from(u[0]).clamp(0.0, 1.0) * self.nx as f64) as usize).min(self.nx - 1);
         super::prefetch::prefetch(&self.cells[row * self.nx + col]);
+        [col, row]
     }
 
     /// Density at `p` (0 outside `[0, 1]²`).

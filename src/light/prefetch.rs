@@ -1,10 +1,10 @@
 //! A software prefetch hint: the one place Kiri uses `unsafe`.
 //!
 //! Next-event estimation draws an environment direction at every scattering event, and the
-//! drawn texel's record is almost never in cache (a 1024 × 512 map's records are 12 MiB). The
-//! draw depends only on random numbers, not on where the path is, so the integrator draws
-//! them before tracking the free flight and prefetches the record: the miss is then served
-//! while the flight is tracked instead of stalling the draw.
+//! drawn cell's slot and texels are almost never in cache (a 1024 × 512 map's tables are
+//! 14 MB). The draw depends only on random numbers, not on where the path is, so the
+//! integrator draws them before tracking the free flight and prefetches what the draw will
+//! read: the misses are then served while the flight is tracked instead of stalling the draw.
 
 /// Hints the CPU to bring the cache line holding `value` into all cache levels. A no-op on
 /// other architectures.
