@@ -153,7 +153,7 @@ impl Medium {
 
     /// The same medium with its uniform grid's point bound at `res` cells, whatever the rule of
     /// [`PointBound::res_for`](crate::majorant::PointBound::res_for) would give (for tests and
-    /// measurements; two-stage flights and residual shadow rays use it).
+    /// measurements; only two-stage flights read it, shadow rays never do).
     pub fn with_point_bound_at(self, res: [usize; 3]) -> Self {
         let majorant = self.majorant.with_point_bound(&self.field, Some(res));
         Self { majorant, ..self }
