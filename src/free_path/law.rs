@@ -72,6 +72,19 @@ pub trait ExtinctionLaw: Copy + Send + Sync {
         };
         self.sigma(tau_max, s) * ROUNDING_GUARD
     }
+
+    /// inf of σ(`tau_min`, s) over s ∈ [`s_near`, `s_far`]: a lower bound on σ over a segment
+    /// whose τ is at least `tau_min` (every law is non-decreasing in τ), evaluated once, at the
+    /// end the law's monotonicity in s says. Unlike [`bound`](Self::bound) it carries no guard:
+    /// residual ratio tracking, its user, stays unbiased with any control.
+    #[inline(always)]
+    fn lower(&self, tau_min: f32, s_near: f32, s_far: f32) -> f32 {
+        let s = match Self::MONOTONICITY {
+            Monotonicity::Constant | Monotonicity::Increasing => s_near,
+            Monotonicity::Decreasing => s_far,
+        };
+        self.sigma(tau_min, s)
+    }
 }
 
 /// The closed set of laws, for storage and dispatch (see [`dispatch_law!`](crate::dispatch_law)).
@@ -521,6 +534,23 @@ mod tests {
                     prev = sigma;
                 }
             }
+        }
+    }
+
+    #[test]
+    fn lower_is_the_least_sigma_over_the_ages() {
+        for law in LAWS {
+            crate::dispatch_law!(law, l => {
+                for &tau in &[0.0f32, 0.5, 3.0, 30.0] {
+                    for (a, b) in [(0.0f32, 0.1f32), (0.1, 2.0), (1.5, 1.5), (0.0, 50.0)] {
+                        let lower = l.lower(tau, a, b);
+                        let least = (0..=100)
+                            .map(|i| l.sigma(tau, a + (b - a) * i as f32 / 100.0))
+                            .fold(f32::INFINITY, f32::min);
+                        assert_eq!(lower, least, "{} tau {tau} ages {a}..{b}", law.name());
+                    }
+                }
+            })
         }
     }
 

@@ -137,11 +137,12 @@ pub fn radiance(
     let mut phase_pdf: Option<f32> = None;
     let mut depth = 0u32;
     loop {
-        // The next event's light sample depends only on random numbers: draw them now and
-        // prefetch what the draw reads, so its cache miss overlaps the flight.
+        // The next event's light sample depends only on random numbers: draw them now and,
+        // if the ray enters the medium, prefetch what the draw reads, so its cache miss
+        // overlaps the flight (a ray that misses the box needs no light sample).
         let u_light = sampler.next_2d();
-        scene.light.prefetch(u_light);
-        let t = match medium.sample_flight(&ray, f32::INFINITY, start, sampler, stats) {
+        let prefetch = || scene.light.prefetch(u_light);
+        let t = match medium.sample_flight_entering(&ray, f32::INFINITY, start, sampler, stats, prefetch) {
             FlightEvent::Escaped => {
                 // Handle escape: the environment, MIS-weighted against NEE.
                 let (radiance, light_pdf) = scene.light.eval_pdf(ray.d);

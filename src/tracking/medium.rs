@@ -239,10 +239,26 @@ impl Medium {
         sampler: &mut Sampler,
         stats: &mut TrackStats,
     ) -> FlightEvent {
+        self.sample_flight_entering(ray, t_max, start, sampler, stats, || {})
+    }
+
+    /// [`sample_flight`](Self::sample_flight), calling `on_entry` first if the ray enters the
+    /// box, i.e. only when a collision is possible: a caller that prepares for one (the path
+    /// tracer prefetches its light sample) spends nothing on rays that miss the medium.
+    pub fn sample_flight_entering(
+        &self,
+        ray: &Ray,
+        t_max: f32,
+        start: FlightStart,
+        sampler: &mut Sampler,
+        stats: &mut TrackStats,
+        on_entry: impl FnOnce(),
+    ) -> FlightEvent {
         let Some((law, span)) = self.span(ray, t_max, start) else {
             stats.flights += 1;
             return FlightEvent::Escaped;
         };
+        on_entry();
         dispatch_law!(law, l => dispatch_field!(&self.field, f => dispatch_majorant!(&self.majorant, m =>
         if self.tracking.two_stage {
             delta_track::<true, _, _, _>(l, &f, m, &span, sampler, stats)

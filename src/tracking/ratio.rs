@@ -58,8 +58,9 @@ pub fn ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
 }
 
 /// Residual ratio tracking (Novák et al. 2014): per segment a constant control rate
-/// σ_c = min over the segment's ages of σ(τ_min, s) — every law is non-decreasing in τ and
-/// monotone in s, so σ_c ≤ σ on the whole segment wherever no lookup falls below its τ_min —
+/// σ_c = min over the segment's ages of σ(τ_min, s) ([`ExtinctionLaw::lower`]) — every law is
+/// non-decreasing in τ and monotone in s, so σ_c ≤ σ on the whole segment wherever no lookup
+/// falls below its τ_min —
 /// whose optical depth σ_c·Δt is known exactly, and only the residual σ − σ_c ≥ 0 is
 /// ratio-tracked, with the rate σ̄_r = σ̄ − σ_c ≥ σ − σ_c:
 ///
@@ -115,7 +116,7 @@ pub fn residual_ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>
         }
         let c = if seg.tau_min > 0.0 {
             let (s_near, s_far) = ((s_offset + seg.t_min).max(0.0), (s_offset + seg.t_max).max(0.0));
-            law.sigma(seg.tau_min, s_near).min(law.sigma(seg.tau_min, s_far))
+            law.lower(seg.tau_min, s_near, s_far)
         } else {
             0.0
         };
