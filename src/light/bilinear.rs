@@ -264,7 +264,7 @@ impl FilteredImage {
     /// Draws a point with density `eval(st).pdf` from `u ∈ [0, 1)²`.
     #[inline]
     pub fn sample(&self, u: [f32; 2]) -> FilteredSample {
-        let ([cx, cy], v, ()) = self.cells.sample_cell(u);
+        let ([cx, cy], v) = self.cells.sample_cell(u);
         let corners = self.corners(self.s_axis.vertices(cx), self.t_axis.vertices(cy));
         let frac = sample_bilinear(v, corners.weight);
         let st = [self.s_axis.place(cx, frac[0]), self.t_axis.place(cy, frac[1])];

@@ -14,7 +14,7 @@
 //! inverting them cost several cache misses per draw — about a third of a dense scene's render
 //! time. With alias tables a draw reads one record of the (small, cached) row table and one
 //! record of the row — two when the alias is taken — and that record also holds the cell's
-//! density and payload (the texel's radiance), so nothing else is read. The price is that the
+//! density, so nothing else of the table is read. The price is that the
 //! map from `u` to `p` is not monotone (no `invert`), which nothing in Kiri needs: samples are
 //! independent uniforms.
 //!
@@ -116,8 +116,8 @@ pub struct Sample2D {
     pub index: [usize; 2],
 }
 
-/// One cell of a [`Distribution2D`]: its alias slot, its joint density and its payload, in one
-/// record so that a draw (or a lookup of density and payload) reads one cache line.
+/// One cell of a [`Distribution2D`]: its alias slot and its joint density, in one 12-byte record
+/// so that a draw (or a density lookup) reads one cache line.
 ///
 /// The threshold is a 32-bit fixed-point fraction (`threshold / 2³²`): each cell's probability
 /// is off by at most 2⁻³³ of a slot, so an estimator sampling ∝ its integrand is biased by
@@ -125,8 +125,7 @@ pub struct Sample2D {
 /// f64's size.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C)]
-struct Cell<P> {
-    payload: P,
+struct Cell {
     pdf: f32,
     threshold: u32,
     alias: u32,
@@ -136,38 +135,25 @@ struct Cell<P> {
 const FIXED_ONE: f64 = 4_294_967_296.0;
 
 /// A piecewise-constant density on `[0, 1)²` over `nx × ny` cells (row-major, `y` rows of `x`):
-/// a marginal alias table over rows and one conditional table per row. Each cell also carries
-/// a payload `P` (the environment map keeps its texel radiance there), returned with draws and
-/// lookups at no extra memory access.
+/// a marginal alias table over rows and one conditional table per row.
 #[derive(Clone, Debug)]
-pub struct Distribution2D<P = ()> {
+pub struct Distribution2D {
     nx: usize,
     ny: usize,
     rows: Vec<Slot>,
-    cells: Vec<Cell<P>>,
+    cells: Vec<Cell>,
     integral: f64,
 }
 
-impl Distribution2D<()> {
+impl Distribution2D {
     /// The distribution proportional to `func` (`nx × ny` values, row-major; negative and
     /// non-finite values count as 0). An all-zero function gives the uniform distribution.
     ///
     /// # Panics
     /// If `nx` or `ny` is 0 or `func.len() != nx·ny`.
     pub fn new(func: &[f32], nx: usize, ny: usize) -> Self {
-        Self::with_payload(func, nx, ny, vec![(); func.len()])
-    }
-}
-
-impl<P: Copy> Distribution2D<P> {
-    /// As [`Distribution2D::new`], with `payload[y·nx + x]` attached to cell `(x, y)`.
-    ///
-    /// # Panics
-    /// As `new`, and if `payload` has another length than `func`.
-    pub fn with_payload(func: &[f32], nx: usize, ny: usize, payload: Vec<P>) -> Self {
         assert!(nx > 0 && ny > 0, "Distribution2D::new: need at least one cell, got {nx} × {ny}");
         assert_eq!(func.len(), nx * ny, "Distribution2D::new: func has the wrong length for {nx} × {ny}");
-        assert_eq!(payload.len(), func.len(), "Distribution2D::with_payload: one payload per cell");
         let weights: Vec<f64> = func.iter().map(|&f| weight(f)).collect();
         let total: f64 = weights.iter().sum();
         let integral = total / (nx * ny) as f64;
@@ -175,13 +161,13 @@ impl<P: Copy> Distribution2D<P> {
         let row_sums: Vec<f64> = weights.chunks_exact(nx).map(|r| r.iter().sum()).collect();
         let rows = alias_slots(&row_sums);
         let mut cells = Vec::with_capacity(func.len());
-        for (r, row_payload) in weights.chunks_exact(nx).zip(payload.chunks_exact(nx)) {
-            for (i, (slot, &payload)) in alias_slots(r).into_iter().zip(row_payload).enumerate() {
+        for r in weights.chunks_exact(nx) {
+            for (i, slot) in alias_slots(r).into_iter().enumerate() {
                 // A positive threshold never rounds to 0 (the cell stays possible); a full one
                 // is 1 − 2⁻³², and its alias is the cell itself.
                 let fixed = (slot.threshold * FIXED_ONE).round().min(u32::MAX as f64) as u32;
                 let threshold = if slot.threshold > 0.0 && r[i] > 0.0 { fixed.max(1) } else { fixed };
-                cells.push(Cell { payload, pdf: joint(r[i]), threshold, alias: slot.alias });
+                cells.push(Cell { pdf: joint(r[i]), threshold, alias: slot.alias });
             }
         }
         Self { nx, ny, rows, cells, integral }
@@ -197,15 +183,9 @@ impl<P: Copy> Distribution2D<P> {
         self.integral
     }
 
-    /// The payload of cell `(x, y)`.
-    pub fn payload(&self, x: usize, y: usize) -> &P {
-        &self.cells[y * self.nx + x].payload
-    }
-
-    /// Samples `p ∈ [0, 1)²` from `u ∈ [0, 1]²` (`u[1]` picks the row, `u[0]` the column),
-    /// with the payload of its cell.
+    /// Samples `p ∈ [0, 1)²` from `u ∈ [0, 1]²` (`u[1]` picks the row, `u[0]` the column).
     #[inline]
-    pub fn sample(&self, u: [f32; 2]) -> (Sample2D, P) {
+    pub fn sample(&self, u: [f32; 2]) -> Sample2D {
         let (row, v_row) = draw_by(self.ny, u[1], |j| (self.rows[j].threshold, self.rows[j].alias));
         let row_cells = &self.cells[row * self.nx..(row + 1) * self.nx];
         let (col, v_col) =
@@ -213,21 +193,21 @@ impl<P: Copy> Distribution2D<P> {
         let x = clamp_to_bin(((col as f64 + v_col) / self.nx as f64) as f32, col, self.nx);
         let y = clamp_to_bin(((row as f64 + v_row) / self.ny as f64) as f32, row, self.ny);
         let cell = &row_cells[col];
-        (Sample2D { p: [x, y], pdf: cell.pdf, index: [col, row] }, cell.payload)
+        Sample2D { p: [x, y], pdf: cell.pdf, index: [col, row] }
     }
 
     /// Draws a cell from `u ∈ [0, 1]²` as [`sample`](Self::sample) does, returning its index,
     /// a fresh uniform point `[0, 1)²` inside it at full precision (what is left of `u` after
-    /// the alias choices, before any rounding to the unit square), and its payload: for callers
-    /// that place their own density inside the cell.
+    /// the alias choices, before any rounding to the unit square): for callers that place
+    /// their own density inside the cell.
     #[inline]
-    pub fn sample_cell(&self, u: [f32; 2]) -> ([usize; 2], [f32; 2], P) {
+    pub fn sample_cell(&self, u: [f32; 2]) -> ([usize; 2], [f32; 2]) {
         let (row, v_row) = draw_by(self.ny, u[1], |j| (self.rows[j].threshold, self.rows[j].alias));
         let row_cells = &self.cells[row * self.nx..(row + 1) * self.nx];
         let (col, v_col) =
             draw_by(self.nx, u[0], |i| (f64::from(row_cells[i].threshold) / FIXED_ONE, row_cells[i].alias));
         let below_one = |v: f64| (v as f32).min(1.0_f32.next_down());
-        ([col, row], [below_one(v_col), below_one(v_row)], row_cells[col].payload)
+        ([col, row], [below_one(v_col), below_one(v_row)])
     }
 
     /// Starts loading the record that [`sample`](Self::sample)`(u)` reads first, so that a
@@ -245,19 +225,12 @@ impl<P: Copy> Distribution2D<P> {
     /// Density at `p` (0 outside `[0, 1]²`).
     #[inline]
     pub fn pdf(&self, p: [f32; 2]) -> f32 {
-        self.lookup(p).map_or(0.0, |(_, pdf)| pdf)
-    }
-
-    /// Payload and density of the cell of `p` (None outside `[0, 1]²`): one read.
-    #[inline]
-    pub fn lookup(&self, p: [f32; 2]) -> Option<(P, f32)> {
         if !((0.0..=1.0).contains(&p[0]) && (0.0..=1.0).contains(&p[1])) {
-            return None;
+            return 0.0;
         }
         let col = ((p[0] * self.nx as f32) as usize).min(self.nx - 1);
         let row = ((p[1] * self.ny as f32) as usize).min(self.ny - 1);
-        let cell = &self.cells[row * self.nx + col];
-        Some((cell.payload, cell.pdf))
+        self.cells[row * self.nx + col].pdf
     }
 }
 
@@ -282,7 +255,7 @@ mod tests {
         assert_eq!(d.integral(), 0.0);
         let mut s = Sampler::new(1, 0, 0);
         for _ in 0..1000 {
-            let (smp, ()) = d.sample(s.next_2d());
+            let smp = d.sample(s.next_2d());
             assert!((0.0..1.0).contains(&smp.p[0]));
             assert_eq!(smp.pdf, 1.0);
             assert_eq!(smp.index[0], d_bin(smp.p[0], 4));
@@ -290,7 +263,7 @@ mod tests {
         assert_eq!(d.pdf([0.3, 0.5]), 1.0);
 
         let d2 = Distribution2D::new(&[0.0; 6], 3, 2);
-        let (smp, ()) = d2.sample([0.5, 0.5]);
+        let smp = d2.sample([0.5, 0.5]);
         assert_eq!(smp.pdf, 1.0);
         assert_eq!(d2.pdf([0.9, 0.1]), 1.0);
         assert!(smp.p.iter().all(|x| x.is_finite()));
@@ -303,7 +276,7 @@ mod tests {
             assert_eq!(d.pdf([x, 0.5]), 0.0);
         }
         assert_eq!(d.pdf([0.8, 0.5]), 4.0);
-        assert_eq!(d.sample([0.0, 0.0]).0.index, [3, 0]);
+        assert_eq!(d.sample([0.0, 0.0]).index, [3, 0]);
     }
 
     #[test]
@@ -316,14 +289,14 @@ mod tests {
         assert!((d.pdf([0.9, 0.7]) - 4.5).abs() < 1e-6);
         let mut s = Sampler::new(2, 0, 0);
         for _ in 0..10_000 {
-            let (smp, ()) = d.sample(s.next_2d());
+            let smp = d.sample(s.next_2d());
             assert_eq!(smp.index[1], 1);
             assert_ne!(smp.index[0], 1);
             assert_eq!(smp.pdf, d.pdf(smp.p));
         }
         // The extreme uniforms land in valid cells too.
         for u in [[0.0, 0.0], [1.0_f32.next_down(), 1.0_f32.next_down()], [1.0, 1.0]] {
-            let (smp, ()) = d.sample(u);
+            let smp = d.sample(u);
             assert!(smp.pdf > 0.0, "{u:?} -> {smp:?}");
         }
     }
@@ -340,7 +313,7 @@ mod tests {
     #[test]
     fn one_bin() {
         let d = row(&[5.0]);
-        let (smp, ()) = d.sample([0.25, 0.5]);
+        let smp = d.sample([0.25, 0.5]);
         assert_eq!((smp.p, smp.pdf, smp.index), ([0.25, 0.5], 1.0, [0, 0]));
     }
 
@@ -384,7 +357,7 @@ mod tests {
         fn samples_are_consistent_1d(func in prop::collection::vec(prop_oneof![Just(0.0_f32), 0.0_f32..100.0], 1..40),
                          u in prop_oneof![Just(0.0_f32), Just(1.0_f32), Just(1.0_f32.next_down()), 0.0_f32..1.0]) {
             let d = row(&func);
-            let (smp, ()) = d.sample([u, 0.5]);
+            let smp = d.sample([u, 0.5]);
             prop_assert!((0.0..1.0).contains(&smp.p[0]));
             prop_assert_eq!(smp.index[0], d_bin(smp.p[0], func.len()));
             prop_assert_eq!(smp.pdf, d.pdf(smp.p));
@@ -395,7 +368,7 @@ mod tests {
         fn samples_are_consistent_2d(func in prop::collection::vec(prop_oneof![Just(0.0_f32), 0.0_f32..100.0], 12),
                          u0 in 0.0_f32..=1.0, u1 in 0.0_f32..=1.0) {
             let d = Distribution2D::new(&func, 4, 3);
-            let (smp, ()) = d.sample([u0, u1]);
+            let smp = d.sample([u0, u1]);
             prop_assert!(smp.p.iter().all(|x| (0.0..1.0).contains(x)));
             prop_assert_eq!(smp.pdf, d.pdf(smp.p));
             prop_assert!(smp.pdf > 0.0);
@@ -454,7 +427,7 @@ mod tests {
         let mut observed = vec![0.0; gx * gy];
         let mut s = Sampler::new(seed, 0, 0);
         for _ in 0..n {
-            let p = d.sample(s.next_2d()).0.p;
+            let p = d.sample(s.next_2d()).p;
             let i = ((f64::from(p[0]) * gx as f64) as usize).min(gx - 1);
             let j = ((f64::from(p[1]) * gy as f64) as usize).min(gy - 1);
             observed[j * gx + i] += 1.0;
