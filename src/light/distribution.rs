@@ -116,8 +116,9 @@ pub struct Sample2D {
     pub index: [usize; 2],
 }
 
-/// One cell of a [`Distribution2D`]: its alias slot and its joint density, in one 12-byte record
-/// so that a draw (or a density lookup) reads one cache line.
+/// One cell of a [`Distribution2D`]: its alias slot and its joint density, in one 12-byte record,
+/// so that a draw (or a density lookup) reads one record (one cache line, two for the one record
+/// in eight that straddles a line boundary).
 ///
 /// The threshold is a 32-bit fixed-point fraction (`threshold / 2³²`): each cell's probability
 /// is off by at most 2⁻³³ of a slot, so an estimator sampling ∝ its integrand is biased by
