@@ -183,7 +183,7 @@ pub struct Heatmap {
     pub rows: Vec<String>,
     /// Column labels, left to right.
     pub cols: Vec<String>,
-    /// values[row][col].
+    /// `values[row][col]`.
     pub values: Vec<Vec<f64>>,
 }
 

@@ -1,7 +1,7 @@
 //! The film: per-pixel sums of samples, and the images written from them — linear float
 //! OpenEXR (the result; optionally its per-pixel variance) and an exposed sRGB PNG for a quick
 //! look. The image file formats are [`crate::image_io`]'s; the film's own file, a checkpoint
-//! or a partial render, is [`file`]'s.
+//! or a partial render, is [`file`](mod@file)'s.
 //!
 //! # Exact, order-free accumulation
 //!

@@ -1,6 +1,6 @@
 //! Integrators: the unidirectional volumetric path tracer with next-event estimation and MIS
 //! ([`volpath`]), the analog random walk kept as a reference ([`analog`]), and the parallel,
-//! deterministic render loop that drives either ([`render`]).
+//! deterministic render loop that drives either ([`render`](mod@render)).
 
 pub mod analog;
 pub mod identity;

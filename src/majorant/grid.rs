@@ -14,7 +14,7 @@
 //! down to f32 resolution. A piece still unresolved there — shorter than the rounding of its
 //! lookup points, where the density climbs by more than f32 can locate — keeps its exact bound
 //! if it is optically moderate (crossing it is then cheap), and is stepped over if its optical
-//! depth (trapezoid rule) exceeds [`OPAQUE_DEPTH`]: as a ray tracer resolves a surface only to
+//! depth (trapezoid rule) exceeds `OPAQUE_DEPTH`: as a ray tracer resolves a surface only to
 //! f32 precision, the flight then collides just beyond it, in the first resolved piece. What
 //! this cannot reproduce is the optical depth *inside* such a layer — the 10⁻³⁸-thin skin of a
 //! 10³⁸ speck through which its scattered light leaves — so the speck's own shading is that of

@@ -15,7 +15,7 @@
 //!
 //! Bounds are conservative for the lookup mode (see
 //! [`DensityField::tau_max_in`](crate::density::DensityField::tau_max_in)) and carry only the
-//! rounding guard [`ROUNDING_GUARD`](crate::free_path::law::ROUNDING_GUARD).
+//! rounding guard [`crate::free_path::law::ROUNDING_GUARD`].
 //!
 //! The age-exact structures' segments are not constant: their bound follows the law itself at
 //! the segment's τ bound ([`SegmentBound::AgeLaw`]), and the traversal samples the tentative

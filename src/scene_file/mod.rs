@@ -1,4 +1,4 @@
-//! Scene files: the typed TOML format ([`format`], documented key by key in
+//! Scene files: the typed TOML format ([`format`](mod@format), documented key by key in
 //! `docs/scene-format.md`), its conversion into a [`Scene`](crate::scene::Scene) and
 //! [`RenderSettings`](crate::integrator::RenderSettings) ([`build`]), the built-in default scene
 //! ([`default_scene`]) and [`read`], the one function that reads a scene file — `kiri render`,

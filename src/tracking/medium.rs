@@ -45,7 +45,7 @@ pub struct TrackingOptions {
     pub two_stage: bool,
     /// Residual ratio tracking of shadow rays (Novák et al. 2014): per cell, the control
     /// σ(τ_min, s) is integrated in closed form and only the residual σ − σ(τ_min, s) ≥ 0 is
-    /// ratio-tracked (see [`residual_ratio_track`](super::ratio::residual_ratio_track)).
+    /// ratio-tracked (see [`residual_ratio_track`]).
     pub residual: bool,
 }
 

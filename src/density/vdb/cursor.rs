@@ -1,5 +1,5 @@
 //! A bounds-checked little-endian reader over the file's bytes. Every read names the field it
-//! is reading, so a short or corrupt file is reported as "truncated in <field>" at an offset,
+//! is reading, so a short or corrupt file is reported as "truncated in `<field>`" at an offset,
 //! and every length read from the file is checked against the bytes remaining before anything
 //! is allocated for it.
 

@@ -9,7 +9,7 @@
 //!
 //! - header: magic `0x56444220` (8 bytes), file format version, library major and minor
 //!   version, a byte saying whether grid offsets are stored, a 36-character UUID;
-//! - the file's metadata (a [`MetaMap`](read_metadata)), the grid count;
+//! - the file's metadata (a `MetaMap`, skipped by `read_metadata`), the grid count;
 //! - per grid: a descriptor (unique name, tree type — with `_HalfFloat` appended for half
 //!   storage — instance parent, and three `i64` offsets: grid start, buffers start, grid end),
 //!   then at the grid start: compression flags, the grid's metadata, its transform, the tree's
