@@ -3,6 +3,7 @@
 //! is the camera's right, cross(forward, up), and its +y runs downwards.
 
 use crate::geometry::{Ray, Vec3};
+use crate::majorant::Pinhole;
 
 /// Largest image side Kiri accepts: beyond it a request is a typo, not a render.
 pub const MAX_IMAGE_SIDE: u32 = 16_384;
@@ -138,6 +139,24 @@ impl Camera {
             half_w,
             half_h: half_w * aspect,
         })
+    }
+
+    /// The camera as a pinhole, for structures built along its frustum; None for an
+    /// orthographic camera, whose rays share no apex.
+    pub fn pinhole(&self) -> Option<Pinhole> {
+        match self.projection {
+            Projection::Perspective { .. } => Some(Pinhole {
+                apex: self.origin,
+                forward: self.forward,
+                right: self.right,
+                up: self.up,
+                half_w: self.half_w,
+                half_h: self.half_h,
+                width: self.width,
+                height: self.height,
+            }),
+            Projection::Orthographic { .. } => None,
+        }
     }
 
     /// The primary ray through image position (`x`, `y`) in pixels (continuous: pixel (i, j)

@@ -546,3 +546,56 @@ fn too_tight_age_exact_bound_is_caught() {
     let field = DensityField::constant(test_box(), 4.0).unwrap();
     assert_caught("age-exact bound at 0.9 τ_max", &field, &TooTightAge { tau_max: field.tau_max() }, 3);
 }
+
+/// Camera flights run down their tile's column of the frustum structure: free paths from the
+/// apex through a few image points (one on a tile corner, one on the image's edge) match the
+/// quadrature of the density along the ray, for every model, first-flight convention and lookup,
+/// one- and two-stage; and the camera structure did take them.
+#[test]
+fn camera_flights_through_the_frustum_against_quadrature() {
+    use kiri::camera::{Camera, Projection};
+    let b = test_box();
+    let centre = 0.5 * (b.min + b.max);
+    let camera = Camera::look_at(
+        centre + Vec3::new(0.4, 0.5, 2.5),
+        centre,
+        Vec3::Y,
+        Projection::Perspective { fov_deg: 35.0 },
+        9,
+        7,
+    )
+    .unwrap();
+    let points = [(4.5, 3.5), (3.0, 2.0), (0.3, 6.9), (7.2, 1.1)];
+    let lookups = [Lookup::Trilinear, Lookup::Nearest];
+    let mut family = TestFamily::new(
+        FAMILY_ALPHA,
+        lookups.len() * MODELS.len() * FirstFlight::ALL.len() * points.len() * 2,
+    );
+    for lookup in lookups {
+        let field = common::noise_field(lookup);
+        for model in MODELS {
+            for ff in FirstFlight::ALL {
+                for two_stage in [false, true] {
+                    let plain =
+                        common::staged_medium(&field, model, ff, MajorantKind::GridBDirect, two_stage);
+                    let m = plain.clone().with_camera(camera.pinhole());
+                    let frustum = m.camera_majorant().expect("a perspective camera facing the box");
+                    for (i, &(x, y)) in points.iter().enumerate() {
+                        let ray = camera.ray(x, y);
+                        assert!(frustum.column(ray.d).is_some(), "({x}, {y}) is inside the image");
+                        let start = FlightStart::Uncorrelated { s0: 0.0 };
+                        let (p, stats) = flight_ks_p(&m, &ray, start, N, 12_000 + i as u64);
+                        let (_, plain_stats) = flight_ks_p(&plain, &ray, start, N, 12_000 + i as u64);
+                        assert_eq!(stats.majorant_violations, 0);
+                        assert_ne!(stats.segments, plain_stats.segments, "the flights went through the grid");
+                        family.check(
+                            &format!("frustum {lookup} {model} {ff} two-stage {two_stage} ({x}, {y})"),
+                            p,
+                        );
+                    }
+                }
+            }
+        }
+    }
+    family.finish();
+}

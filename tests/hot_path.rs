@@ -60,3 +60,35 @@ fn flights_and_transmittance_allocate_nothing() {
         }
     }
 }
+
+/// Primary flights down the camera's frustum structure allocate nothing either.
+#[test]
+fn camera_flights_allocate_nothing() {
+    use kiri::camera::{Camera, Projection};
+    use kiri::tracking::FlightStart;
+    let field = noise_field(Lookup::Trilinear);
+    let b = field.bounds();
+    let centre = 0.5 * (b.min + b.max);
+    let camera = Camera::look_at(
+        centre + glam::Vec3::new(0.3, 0.4, 3.0),
+        centre,
+        glam::Vec3::Y,
+        Projection::Perspective { fov_deg: 30.0 },
+        16,
+        12,
+    )
+    .unwrap();
+    let m = medium(&field, FreePathModel::Gamma2, FirstFlight::Reciprocal, MajorantKind::GridBDirect)
+        .with_camera(camera.pinhole());
+    assert!(m.camera_majorant().is_some());
+    let mut stats = TrackStats::default();
+    let mut s = Sampler::new(2, 0, 0);
+    let before = allocations();
+    for i in 0..4000 {
+        let ray = camera.ray((i % 16) as f32 + 0.5, (i / 16 % 12) as f32 + 0.25);
+        let start = FlightStart::Uncorrelated { s0: 0.0 };
+        std::hint::black_box(m.sample_flight(&ray, f32::INFINITY, start, &mut s, &mut stats));
+    }
+    assert_eq!(allocations() - before, 0);
+    assert!(stats.real_collisions > 0);
+}

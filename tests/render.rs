@@ -200,6 +200,31 @@ fn residual_tracking_agrees_with_global_per_pixel() {
     family.finish();
 }
 
+/// Primary rays tracked down the camera's frustum structure render the image `global` renders,
+/// per pixel: on its own over a grid, and as `auto` builds it (two-stage, residual shadow rays).
+#[test]
+fn camera_frustum_agrees_with_global_per_pixel() {
+    let pixels = 6 * 5 * 3;
+    let mut family = TestFamily::new(0.01, MODELS.len() * 2 * pixels);
+    for model in MODELS {
+        let base = lit_scene(model, MajorantKind::Global);
+        let mut s = settings(IntegratorKind::VolPath, 1024, true);
+        s.seed += 200;
+        let global = render(&base, &s).unwrap();
+        let grid = base.with_majorant(MajorantSpec::new(MajorantKind::GridA).with_res([5, 7, 6])).unwrap();
+        let auto = base.with_majorant(MajorantSpec::new(MajorantKind::Auto)).unwrap();
+        assert!(auto.medium.camera_majorant().is_some(), "auto bounds the primary rays");
+        for (name, scene) in [("grid-a+frustum", grid.with_camera_majorant()), ("auto", auto)] {
+            assert!(scene.medium.camera_majorant().is_some());
+            s.seed += 1;
+            let r = render(&scene, &s).unwrap();
+            assert_eq!(r.stats.majorant_violations, 0);
+            compare_films(&mut family, &format!("{name} vs global {model}"), &r.film, &global.film);
+        }
+    }
+    family.finish();
+}
+
 /// Two-stage thinning only skips lookups whose outcome the bound already decides, from the same
 /// random numbers: whole images must come out bit-identical, with fewer lookups — against the
 /// segments' own τ_max and against a finer point bound.

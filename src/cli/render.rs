@@ -260,6 +260,9 @@ pub fn run(args: RenderArgs) -> Result<()> {
     if let Some(choice) = scene.medium.auto_choice() {
         eprintln!("{choice}");
     }
+    if let Some(camera) = scene.medium.camera_majorant() {
+        eprintln!("{}", camera.summary());
+    }
     // Shadow rays are ratio-tracked through their own, looser structure (see
     // `volpath::shadow_medium`); built once here, printed, and handed to the renderer.
     let shadow = (settings.integrator == IntegratorKind::VolPath).then(|| {

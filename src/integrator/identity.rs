@@ -38,6 +38,7 @@ pub fn identity(scene: &Scene, settings: &RenderSettings) -> Identity {
     id.push("first flight", medium.first_flight().to_string());
     id.push("majorant", format!("{}: {}", medium.majorant().kind(), describe(medium.majorant())));
     id.push("auto choice", describe(&medium.auto_choice()));
+    id.push("camera majorant", describe(&medium.camera_majorant().map(|c| c.summary())));
     id.push("tracking", describe(&medium.tracking()));
     id.push("albedo", describe(albedo));
     id.push("phase function", describe(phase));

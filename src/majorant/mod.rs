@@ -13,6 +13,10 @@
 //! | `global-age`    | one τ_max for the whole medium    | σ(τ_max, s) at every age s (age-exact) |
 //! | `grid-age`      | uniform grid of per-cell max τ    | σ(τ_cell, s) at every age s (age-exact) |
 //!
+//! Beside them, for one camera's primary rays only, [`FrustumMajorant`]: per image tile, a
+//! column of depth pieces along the tile's frustum, bound σ(τ_piece, s_far). `auto` adds it
+//! once the camera is known ([`Medium::with_camera`](crate::tracking::Medium::with_camera)).
+//!
 //! Bounds are conservative for the lookup mode (see
 //! [`DensityField::tau_max_in`](crate::density::DensityField::tau_max_in)) and carry only the
 //! rounding guard [`crate::free_path::law::ROUNDING_GUARD`].
@@ -27,6 +31,7 @@
 pub mod adaptive;
 pub mod costs;
 pub mod dda;
+pub mod frustum;
 pub mod global;
 pub mod grid;
 pub mod point_bound;
@@ -41,6 +46,7 @@ use crate::geometry::{Ray, Vec3};
 pub use adaptive::AdaptiveGrid;
 pub use costs::TrackingCosts;
 pub use dda::{Dda, GridFrame};
+pub use frustum::{FrustumMajorant, FrustumSummary, Pinhole};
 pub use global::{GlobalAgeMajorant, GlobalMajorant};
 pub use grid::{
     CellBound, ExtremeCell, GridA, GridAge, GridB, GridBDirect, GridMajorant, MajorantGrid, MethodA,

@@ -28,7 +28,16 @@ impl Scene {
     /// The same scene with its medium's majorant structure rebuilt as `spec` (for comparisons
     /// and sweeps that must differ only in the structure).
     pub fn with_majorant(&self, spec: MajorantSpec) -> Result<Scene, MediumError> {
-        Ok(Scene { medium: self.medium.with_majorant(spec)?, ..self.clone() })
+        let scene = Scene { medium: self.medium.with_majorant(spec)?, ..self.clone() };
+        Ok(if scene.medium.auto_choice().is_some() { scene.with_camera_majorant() } else { scene })
+    }
+
+    /// The same scene with bounds along its camera's frustum for the primary rays
+    /// ([`Medium::with_camera`](crate::tracking::Medium::with_camera)), which `auto` builds
+    /// once it knows the camera; unchanged for an orthographic camera.
+    pub fn with_camera_majorant(self) -> Scene {
+        let pinhole = self.camera.pinhole();
+        Scene { medium: self.medium.with_camera(pinhole), ..self }
     }
 
     /// The same scene tracked with `tracking`.

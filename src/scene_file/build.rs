@@ -60,8 +60,11 @@ impl SceneFile {
         phase.validate().at("[medium.phase]")?;
         let light = self.light.build(dir, &mut warnings)?;
         let settings = self.render.settings()?;
+        let scene = Scene { camera, medium, albedo, phase, light };
+        // `auto` also bounds the primary rays along the camera's frustum, now that it is known.
+        let scene = if scene.medium.auto_choice().is_some() { scene.with_camera_majorant() } else { scene };
         Ok(LoadedScene {
-            scene: Scene { camera, medium, albedo, phase, light },
+            scene,
             settings,
             output: self.render.output.clone(),
             variance: self.render.variance,

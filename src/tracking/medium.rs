@@ -4,7 +4,11 @@
 use crate::density::DensityField;
 use crate::free_path::{FirstFlight, FreePathModel, Law, ModelError};
 use crate::geometry::{LocalFrame, Ray};
-use crate::majorant::{Majorant, MajorantError, MajorantKind, MajorantSpec, TrackingCosts};
+use std::sync::Arc;
+
+use crate::majorant::{
+    FrustumMajorant, Majorant, MajorantError, MajorantKind, MajorantSpec, Pinhole, TrackingCosts,
+};
 use crate::sampler::Sampler;
 use crate::{dispatch_field, dispatch_law, dispatch_majorant};
 
@@ -104,6 +108,9 @@ pub struct Medium {
     tracking: TrackingOptions,
     auto: Option<AutoChoice>,
     frame: Option<LocalFrame>,
+    /// Per-tile bounds along one pinhole camera's frustum, for the flights from its apex
+    /// ([`with_camera`](Self::with_camera)).
+    camera: Option<Arc<FrustumMajorant>>,
 }
 
 impl Medium {
@@ -127,7 +134,7 @@ impl Medium {
         let majorant = Majorant::build(spec, &field, &laws)?;
         let majorant = if tracking.residual { majorant.with_minorants(&field) } else { majorant };
         let majorant = if tracking.two_stage { majorant.with_point_bound(&field, None) } else { majorant };
-        Ok(Self { field, model, first_flight, majorant, tracking, auto, frame: None })
+        Ok(Self { field, model, first_flight, majorant, tracking, auto, frame: None, camera: None })
     }
 
     /// What `auto` chose, if the medium was built with it.
@@ -168,9 +175,31 @@ impl Medium {
     }
 
     /// The same medium with its box in `frame` (None: the world's own). The field, the
-    /// structure and `auto`'s choice all live in that frame; only rays are mapped.
+    /// structure and `auto`'s choice all live in that frame; only rays are mapped. A camera
+    /// structure, built for the old placement, is dropped.
     pub fn placed(self, frame: Option<LocalFrame>) -> Self {
-        Self { frame, ..self }
+        Self { frame, camera: None, ..self }
+    }
+
+    /// The same medium with bounds along the frustum of `pinhole` for the flights that start at
+    /// its apex ([`FrustumMajorant`]); None, or a field with extreme voxels (whose specks only
+    /// the uniform grids resolve), removes them. The structure takes at most what is left of
+    /// `auto`'s memory share after the medium's own structure (64 KiB at least).
+    pub fn with_camera(self, pinhole: Option<Pinhole>) -> Self {
+        let budget = (auto::MAX_MEMORY_SHARE * self.field.bytes() as f64 - self.majorant.bytes() as f64)
+            .max(64.0 * 1024.0) as usize;
+        let camera = pinhole
+            .filter(|_| !auto::has_extreme_voxels(&self.field))
+            .and_then(|p| {
+                FrustumMajorant::build(&self.field, self.frame.as_ref(), p, &TrackingCosts::default(), budget)
+            })
+            .map(Arc::new);
+        Self { camera, ..self }
+    }
+
+    /// The camera structure, if the medium has one ([`with_camera`](Self::with_camera)).
+    pub fn camera_majorant(&self) -> Option<&FrustumMajorant> {
+        self.camera.as_deref()
     }
 
     /// The frame the medium's box is axis-aligned in (None: the world's).
@@ -259,6 +288,19 @@ impl Medium {
             return FlightEvent::Escaped;
         };
         on_entry();
+        // A flight from the camera's apex runs down its tile's column of the frustum structure:
+        // the bound holds on every ray from the apex through the tile, whatever its law or age.
+        if let Some(camera) = &self.camera
+            && ray.o == camera.pinhole().apex
+            && let Some(column) = camera.column(ray.d)
+        {
+            return dispatch_law!(law, l => dispatch_field!(&self.field, f =>
+            if self.tracking.two_stage {
+                delta_track::<true, _, _, _>(l, &f, &column, &span, sampler, stats)
+            } else {
+                delta_track::<false, _, _, _>(l, &f, &column, &span, sampler, stats)
+            }));
+        }
         dispatch_law!(law, l => dispatch_field!(&self.field, f => dispatch_majorant!(&self.majorant, m =>
         if self.tracking.two_stage {
             delta_track::<true, _, _, _>(l, &f, m, &span, sampler, stats)
