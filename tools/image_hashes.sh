@@ -21,7 +21,7 @@ render_all() {
     if [ "$scene" = builtin ]; then name=builtin; else name=$(basename "$scene" .toml); arg=("$scene"); fi
     # The cloud's .vdb is generated (tools/make_cloud.py), not shipped: skipped here.
     [ "$name" = cloud ] && continue
-    for variant in global grid-a grid-b grid-b-direct grid-a+two-stage grid-a@8+analog; do
+    for variant in global grid-a grid-b grid-b-direct grid-a+two-stage grid-a@8+analog auto; do
       local flags=(--res 24x16 --spp 3 --seed 7 --quiet)
       case "$variant" in
         grid-a+two-stage) flags+=(--majorant grid-a --two-stage true) ;;
