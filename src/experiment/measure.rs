@@ -44,7 +44,7 @@ pub struct MethodResult {
     pub stats: TrackStats,
     /// Paths over all repeats.
     pub paths: u64,
-    /// Bytes of the majorant structure.
+    /// Bytes of the majorant structures: the medium's, and its camera structure's if it has one.
     pub bytes: usize,
     /// Bytes of the density grid.
     pub density_bytes: usize,
@@ -108,7 +108,7 @@ pub fn measure_point(
             rates: Vec::new(),
             stats: TrackStats::default(),
             paths: 0,
-            bytes: s.medium.majorant().bytes(),
+            bytes: s.medium.majorant().bytes() + s.medium.camera_majorant().map_or(0, |c| c.bytes()),
             density_bytes: s.medium.field().bytes(),
             film: None,
         })
