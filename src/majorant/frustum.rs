@@ -151,8 +151,10 @@ impl FrustumMajorant {
         let slicing = Slicing::new(field, frame, &pinhole)?;
         let side = pinhole.width.max(pinhole.height);
         let mut tile = 1u32;
-        // Start where even one piece per column would not fit.
-        while tile < side && columns(&pinhole, tile) * std::mem::size_of::<Piece>() * 2 > budget {
+        // Start where the typical column (about four pieces, measured on the seed's media) fits,
+        // so that a large image is not built at a tiling that cannot fit first.
+        let typical = 4 * std::mem::size_of::<Piece>() + std::mem::size_of::<u32>();
+        while tile < side && columns(&pinhole, tile) * typical > budget {
             tile *= 2;
         }
         loop {
