@@ -11,6 +11,10 @@
 //! rays ([`shadow_medium`]) against residual ratio tracking through the flights' own grid, with
 //! lookups per estimate and the estimates' variance printed beside it.
 //!
+//! A third group times the default scene's primary rays (its camera, 512², one ray per random
+//! image point) through `auto`'s structure alone and down the camera's frustum columns
+//! ([`kiri::majorant::FrustumMajorant`]), as `auto` renders them.
+//!
 //! `cargo bench --bench free_flight` (flights/s = batch / time per iteration).
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
@@ -126,5 +130,52 @@ fn time_batch<M: criterion::measurement::Measurement>(
     });
 }
 
-criterion_group!(benches, free_flights, shadow_rays);
+fn camera_flights(c: &mut Criterion) {
+    use kiri::camera::{Camera, Projection};
+    let bounds = Aabb::new(Vec3::splat(-6.0), Vec3::splat(6.0));
+    let field = OctaveMedium::default().build(bounds, Lookup::Trilinear).expect("seed medium");
+    let camera = Camera::look_at(
+        Vec3::new(0.0, 4.0, 30.0),
+        Vec3::ZERO,
+        Vec3::Y,
+        Projection::Perspective { fov_deg: 40.0 },
+        512,
+        512,
+    )
+    .expect("the default scene's camera");
+    let mut s = Sampler::new(42, 0, 0);
+    let start = FlightStart::Uncorrelated { s0: 0.0 };
+    let work: Vec<WorkloadFlight> = (0..BATCH)
+        .map(|_| {
+            let [u, v] = s.next_2d();
+            WorkloadFlight { ray: camera.ray(u * 512.0, v * 512.0), start }
+        })
+        .collect();
+    let auto = Medium::new(
+        field,
+        FreePathModel::Gamma2,
+        FirstFlight::Reciprocal,
+        MajorantSpec::new(MajorantKind::Auto),
+    )
+    .expect("medium");
+    let columns = auto.clone().with_camera(camera.pinhole());
+    let mut group = c.benchmark_group("camera_flight_seed_E10_K10");
+    group.throughput(Throughput::Elements(BATCH as u64));
+    for (name, m) in [("auto-structure", &auto), ("auto+camera-columns", &columns)] {
+        let mut stats = TrackStats::default();
+        time_batch(&mut group, name, &work, |f, s| {
+            std::hint::black_box(m.sample_flight(&f.ray, f32::INFINITY, f.start, s, &mut stats));
+        });
+        eprintln!(
+            "{name}: {:.3} lookups/flight, {:.3} nulls/flight, {:.2} segments/flight, {} violations",
+            stats.lookups as f64 / stats.flights.max(1) as f64,
+            stats.nulls_per_flight(),
+            stats.segments as f64 / stats.flights.max(1) as f64,
+            stats.majorant_violations
+        );
+    }
+    group.finish();
+}
+
+criterion_group!(benches, free_flights, shadow_rays, camera_flights);
 criterion_main!(benches);
