@@ -55,13 +55,7 @@ fn free_flights(c: &mut Criterion) {
         time_batch(&mut group, &name, &work, |f, s| {
             std::hint::black_box(m.sample_flight(&f.ray, f32::INFINITY, f.start, s, &mut stats));
         });
-        eprintln!(
-            "{name}: {:.3} lookups/flight, {:.3} nulls/flight, {:.2} segments/flight, {} violations",
-            stats.lookups as f64 / stats.flights.max(1) as f64,
-            stats.nulls_per_flight(),
-            stats.segments as f64 / stats.flights.max(1) as f64,
-            stats.majorant_violations
-        );
+        print_flight_stats(&name, &stats);
     }
     group.finish();
 }
@@ -109,6 +103,17 @@ fn shadow_rays(c: &mut Criterion) {
         }
         group.finish();
     }
+}
+
+/// The counters of a timed batch of flights, beside criterion's time.
+fn print_flight_stats(name: &str, stats: &TrackStats) {
+    eprintln!(
+        "{name}: {:.3} lookups/flight, {:.3} nulls/flight, {:.2} segments/flight, {} violations",
+        stats.lookups as f64 / stats.flights.max(1) as f64,
+        stats.nulls_per_flight(),
+        stats.segments as f64 / stats.flights.max(1) as f64,
+        stats.majorant_violations
+    );
 }
 
 /// Times `run` over the whole batch `work`, each item with its own sampler, fresh per iteration
@@ -166,13 +171,7 @@ fn camera_flights(c: &mut Criterion) {
         time_batch(&mut group, name, &work, |f, s| {
             std::hint::black_box(m.sample_flight(&f.ray, f32::INFINITY, f.start, s, &mut stats));
         });
-        eprintln!(
-            "{name}: {:.3} lookups/flight, {:.3} nulls/flight, {:.2} segments/flight, {} violations",
-            stats.lookups as f64 / stats.flights.max(1) as f64,
-            stats.nulls_per_flight(),
-            stats.segments as f64 / stats.flights.max(1) as f64,
-            stats.majorant_violations
-        );
+        print_flight_stats(&name, &stats);
     }
     group.finish();
 }
