@@ -171,7 +171,7 @@ fn camera_flights(c: &mut Criterion) {
         time_batch(&mut group, name, &work, |f, s| {
             std::hint::black_box(m.sample_flight(&f.ray, f32::INFINITY, f.start, s, &mut stats));
         });
-        print_flight_stats(&name, &stats);
+        print_flight_stats(name, &stats);
     }
     group.finish();
 }
