@@ -144,9 +144,15 @@ pub fn radiance(
         let prefetch = || scene.light.prefetch(u_light);
         let t = match medium.sample_flight_entering(&ray, f32::INFINITY, start, sampler, stats, prefetch) {
             FlightEvent::Escaped => {
-                // Handle escape: the environment, MIS-weighted against NEE.
-                let (radiance, light_pdf) = scene.light.eval_pdf(ray.d);
-                let w = phase_pdf.map_or(1.0, |p| power_heuristic(p, light_pdf));
+                // Handle escape: the environment, MIS-weighted against NEE after a scattering;
+                // a camera ray has no light sample to weigh against, and needs no light pdf.
+                let (radiance, w) = match phase_pdf {
+                    None => (scene.light.eval(ray.d), 1.0),
+                    Some(p) => {
+                        let (radiance, light_pdf) = scene.light.eval_pdf(ray.d);
+                        (radiance, power_heuristic(p, light_pdf))
+                    }
+                };
                 l += beta * radiance * w;
                 break;
             }
