@@ -1,4 +1,5 @@
-//! Rays and axis-aligned boxes: the only geometry a medium-only renderer needs.
+//! Rays, axis-aligned boxes, media's local frames and orthonormal shading frames: the
+//! geometry every layer shares (surfaces themselves are [`crate::shape`]'s).
 
 pub use glam::Vec3;
 
@@ -25,6 +26,45 @@ impl Ray {
     #[inline(always)]
     pub fn at(&self, t: f32) -> Vec3 {
         self.o + self.d * t
+    }
+}
+
+/// An orthonormal frame whose z axis is a given unit vector (a surface normal): materials
+/// work in it, with cos θ = z. Built branch-free after Duff et al., "Building an Orthonormal
+/// Basis, Revisited" (JCGT 2017), which stays orthonormal to rounding for every input, n = −z
+/// included.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Frame {
+    /// First tangent.
+    pub x: Vec3,
+    /// Second tangent.
+    pub y: Vec3,
+    /// The normal.
+    pub z: Vec3,
+}
+
+impl Frame {
+    /// The frame about the unit vector `n`.
+    #[inline]
+    pub fn from_z(n: Vec3) -> Self {
+        let sign = 1.0f32.copysign(n.z);
+        let a = -1.0 / (sign + n.z);
+        let b = n.x * n.y * a;
+        let x = Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x);
+        let y = Vec3::new(b, sign + n.y * n.y * a, -n.y);
+        Self { x, y, z: n }
+    }
+
+    /// World vector → frame coordinates.
+    #[inline]
+    pub fn to_local(&self, v: Vec3) -> Vec3 {
+        Vec3::new(v.dot(self.x), v.dot(self.y), v.dot(self.z))
+    }
+
+    /// Frame coordinates → world vector.
+    #[inline]
+    pub fn to_world(&self, v: Vec3) -> Vec3 {
+        self.x * v.x + self.y * v.y + self.z * v.z
     }
 }
 
@@ -289,6 +329,23 @@ mod tests {
             place_box(DAffine3::from_scale(DVec3::new(1.0, 0.0, 1.0)), lo, hi),
             Err(PlacementError::Singular)
         );
+    }
+
+    #[test]
+    fn frames_are_orthonormal_and_round_trip() {
+        let mut s = crate::sampler::Sampler::new(9, 0, 0);
+        let mut normals = vec![Vec3::Z, -Vec3::Z, Vec3::X, -Vec3::Y];
+        normals.extend((0..200).map(|_| crate::sampling::sample_uniform_sphere(s.next_2d())));
+        for n in normals {
+            let f = Frame::from_z(n);
+            for (a, b) in [(f.x, f.y), (f.y, f.z), (f.z, f.x)] {
+                assert!(a.dot(b).abs() < 1e-5, "{n}: not orthogonal");
+            }
+            assert!((f.x.cross(f.y) - f.z).length() < 1e-5, "{n}: not right-handed");
+            let v = Vec3::new(0.3, -0.5, 0.8);
+            assert!((f.to_world(f.to_local(v)) - v).length() < 1e-5);
+            assert!((f.to_local(n) - Vec3::Z).length() < 1e-5);
+        }
     }
 
     #[test]

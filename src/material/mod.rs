@@ -1,0 +1,1 @@
+//! Materials: how light scatters at a surface (BSDFs), in a local shading frame.
