@@ -22,17 +22,18 @@
 //! receives the leftover mass of a whole row keeps its probability, where an f32 threshold near 1
 //! would lose its complement. Densities are returned in f32 for the render path.
 
-/// One alias-table slot: with probability `threshold` the slot's own bin, else `alias`.
+/// One alias-table slot: with probability `threshold` the slot's own bin, else `alias`. The
+/// slots, [`alias_slots`] and [`draw_by`] also make the 1-D table of [`super::LightSelector`].
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Slot {
-    threshold: f64,
-    alias: u32,
+pub(super) struct Slot {
+    pub(super) threshold: f64,
+    pub(super) alias: u32,
 }
 
 /// Walker/Vose alias slots for `weights` (non-negative, finite). Bins of weight 0 get
 /// threshold 0 and alias a bin of positive weight, so they are never drawn; an all-zero
 /// function is uniform.
-fn alias_slots(weights: &[f64]) -> Vec<Slot> {
+pub(super) fn alias_slots(weights: &[f64]) -> Vec<Slot> {
     let n = weights.len();
     let total: f64 = weights.iter().sum();
     let mut slots: Vec<Slot> = (0..n).map(|i| Slot { threshold: 1.0, alias: i as u32 }).collect();
@@ -71,7 +72,7 @@ fn alias_slots(weights: &[f64]) -> Vec<Slot> {
 /// threshold in [0, 1] and alias: returns the bin and a fresh uniform in `[0, 1)` (what is left
 /// of `u` after the choice), for the position in the bin.
 #[inline(always)]
-fn draw_by(n: usize, u: f32, slot: impl Fn(usize) -> (f64, u32)) -> (usize, f64) {
+pub(super) fn draw_by(n: usize, u: f32, slot: impl Fn(usize) -> (f64, u32)) -> (usize, f64) {
     let scaled = f64::from(u).clamp(0.0, 1.0) * n as f64;
     let i = (scaled as usize).min(n - 1);
     let frac = (scaled - i as f64).min(1.0);
@@ -88,7 +89,7 @@ fn draw_by(n: usize, u: f32, slot: impl Fn(usize) -> (f64, u32)) -> (usize, f64)
 
 /// The sanitised weight of a function value: negative and non-finite values count as 0.
 #[inline]
-fn weight(f: f32) -> f64 {
+pub(super) fn weight(f: f32) -> f64 {
     if f.is_finite() && f > 0.0 { f64::from(f) } else { 0.0 }
 }
 

@@ -1,6 +1,10 @@
-//! Environment lights: radiance arriving from infinitely far away, as a function of direction.
+//! Lights that are not shapes: the environment — radiance arriving from infinitely far away,
+//! as a function of direction — and the analytic lights ([`AnalyticLight`]: point, spot and
+//! directional, the sun disc among them), with the power-proportional choice among lights
+//! ([`LightSelector`]). Emitting shapes are bound to their geometry by the world
+//! ([`crate::scene`]).
 //!
-//! Kiri's scenes are lit only by the sky, so a light is either a constant colour or an
+//! The environment [`Light`] is either a constant colour or an
 //! environment map ([`Envmap`], whose sampling scheme is derived in [`envmap`]; how its image
 //! covers the sphere, with the Jacobians, is in [`mapping`], and the piecewise-constant
 //! distribution it samples from in [`distribution`]). Both offer the same triplet as every
@@ -16,17 +20,30 @@
 //! direction the light cannot produce, such as the exact pole of an equirectangular map or a
 //! point outside an angular map's disc); the caller must skip it, not divide by it.
 
+pub mod analytic;
 pub mod bilinear;
+pub mod directional;
 pub mod distribution;
 pub mod envmap;
 #[cfg(test)]
 mod envmap_sampling_tests;
+pub mod li;
 pub mod mapping;
+pub mod point;
 mod prefetch;
+pub mod selector;
+pub mod spot;
 
 pub use distribution::{Distribution2D, Sample2D};
 pub use envmap::{Envmap, EnvmapError, EnvmapProblem};
 pub use mapping::EnvMapping;
+
+pub use analytic::AnalyticLight;
+pub use directional::DirectionalLight;
+pub use li::{LightError, LightLi};
+pub use point::PointLight;
+pub use selector::LightSelector;
+pub use spot::SpotLight;
 
 use crate::color::Rgb;
 use crate::sampling::{UNIFORM_SPHERE_PDF, sample_uniform_sphere};
