@@ -46,19 +46,19 @@ fn args() -> Result<Args> {
 fn main() -> Result<()> {
     let a = args()?;
     let mut doc = kiri::scene_file::read(Some(&a.scene))?;
-    let DensitySection::Vdb { dense, .. } = &mut doc.file.medium.density else {
+    let DensitySection::Vdb { dense, .. } = &mut doc.file.medium[0].density else {
         bail!("{}: not a vdb scene", a.scene.display());
     };
     *dense = false;
     let (w, h) = doc.file.camera.size_mut();
     (*w, *h) = a.res;
     let sparse = doc.build()?.scene;
-    if let DensitySection::Vdb { dense, .. } = &mut doc.file.medium.density {
+    if let DensitySection::Vdb { dense, .. } = &mut doc.file.medium[0].density {
         *dense = true;
     }
     let dense = doc.build()?.scene;
 
-    let field = sparse.medium.field();
+    let field = sparse.media[0].tracked.flights.field();
     let kiri::density::field::DensitySource::Sparse { grid, .. } = field.source() else { unreachable!() };
     let active_bytes = grid.active_voxels() * 4;
     let (constants, leaves) = grid.slot_counts();
@@ -72,16 +72,16 @@ fn main() -> Result<()> {
         constants,
         field.bytes() as f64 / active_bytes as f64,
         active_bytes as f64 / 1e6,
-        dense.medium.field().bytes() as f64 / 1e6,
+        dense.media[0].tracked.flights.field().bytes() as f64 / 1e6,
     );
 
     let kinds = [MajorantKind::Global, MajorantKind::GridA, MajorantKind::AdaptiveA, MajorantKind::Auto];
-    let spec = |kind| MajorantSpec::new(kind).with_res(doc.file.medium.majorant_spec().res);
+    let spec = |kind| MajorantSpec::new(kind).with_res(doc.file.medium[0].majorant_spec().res);
     let mut runs: Vec<(String, Scene, Duration, u64)> = Vec::new();
     for kind in kinds {
         for (storage, scene) in [("sparse", &sparse), ("dense", &dense)] {
             let s = scene.with_majorant(spec(kind))?;
-            let label = match s.medium.auto_choice() {
+            let label = match s.media[0].tracked.flights.auto_choice() {
                 Some(c) => format!("{kind} ({}@{})", c.spec.kind, c.spec.res[0]),
                 None => kind.to_string(),
             };

@@ -6,14 +6,14 @@
 //! The layers, bottom up. A module may use its own layer and those below it, never one above;
 //! `tests/architecture.rs` reads this list and holds every `use crate::…` to it.
 //!
-//! 1. [`geometry`], [`shape`], [`color`], [`sampler`], [`sampling`], [`stats`], [`image_io`]: foundations
+//! 1. [`geometry`], [`shape`], [`camera`], [`color`], [`sampler`], [`sampling`], [`stats`], [`image_io`]: foundations
 //! 2. [`free_path`]: what σ(τ, s) is
 //! 3. [`density`]: where τ(x) comes from
 //! 4. [`majorant`]: piecewise bounds along rays (the seed's global, method A and method B)
 //! 5. [`tracking`]: delta and ratio tracking over any structure
-//! 6. [`phase`], [`material`], [`light`], [`camera`], [`film`]: what a path meets and where it lands
-//! 7. [`scene`]: the validated in-memory scene
-//! 8. [`integrator`]: the environment-lit volumetric path tracer, its analog reference, the render loop
+//! 6. [`phase`], [`material`], [`light`], [`film`]: what a path meets and where it lands
+//! 7. [`scene`]: the validated in-memory world: surfaces, media, lights, camera
+//! 8. [`integrator`]: the volumetric path tracer among surfaces, its analog reference, the render loop
 //! 9. [`scene_file`]: the TOML scene format and the one function that reads a scene file
 //! 10. [`experiment`]: the paper's figures as configuration files
 //! 11. [`cli`]: the kiri command line

@@ -18,6 +18,7 @@ use kiri::majorant::{MajorantGrid, MajorantKind, MajorantSpec};
 use kiri::phase::PhaseFunction;
 use kiri::scene::Scene;
 use kiri::stats::{TestFamily, z_test};
+use kiri::tracking::TrackedMedium;
 use kiri::tracking::{FlightStart, Medium};
 
 use crate::common::{MODELS, flight_ks_p};
@@ -125,13 +126,13 @@ fn scene(speck: f32, lookup: Lookup) -> Scene {
         MajorantSpec::new(MajorantKind::Auto),
     )
     .unwrap();
-    Scene {
-        camera: camera(),
-        medium,
-        albedo: Rgb::splat(0.8),
-        phase: PhaseFunction::HenyeyGreenstein { g: 0.0 },
-        light: Light::Constant(Rgb::ONE),
-    }
+    Scene::box_medium(
+        camera(),
+        TrackedMedium::around(medium),
+        Rgb::splat(0.8),
+        PhaseFunction::HenyeyGreenstein { g: 0.0 },
+        Light::Constant(Rgb::ONE),
+    )
 }
 
 /// The pixels where specks of 10³ and more look the same: all of them for nearest lookup (an

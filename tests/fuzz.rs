@@ -24,6 +24,10 @@ use kiri::image_io::write_exr;
 use kiri::integrator::{StopCondition, render};
 use kiri::light::{EnvMapping, Envmap};
 use kiri::scene_file::{self, CameraSection, DensitySection};
+use kiri::shape::TriangleMesh;
+use kiri::shape::mesh::{MeshError, MeshReport, write_ply_binary};
+use kiri::shape::obj::read_obj;
+use kiri::shape::ply::read_ply;
 
 use crate::common::fuzz::{Outcome, Scratch, Target, hex_head, run_campaign, run_one};
 use crate::common::mutate::{Field, Shape};
@@ -36,7 +40,7 @@ const CAMPAIGN_GRID_BYTES: u128 = 64 << 20;
 /// The most majorant cells a campaign input builds (128³).
 const CAMPAIGN_MAJORANT_CELLS: u128 = 1 << 21;
 
-/// The parsers under fuzz, with their seeds and input counts (about 115,000 inputs in all).
+/// The parsers under fuzz, with their seeds and input counts (about 185,000 inputs in all).
 fn targets(scratch: &Path, scale: f64) -> Vec<Target> {
     let n = |count: f64| (count * scale).ceil() as u64;
     let exr_seeds = exr_seeds(scratch);
@@ -53,6 +57,30 @@ fn targets(scratch: &Path, scale: f64) -> Vec<Target> {
         Target {
             fixup: Some(film_fixup),
             ..Target::new("film", film_seeds(), film_shape(), n(10_000.0), run_film)
+        },
+        Target::new(
+            "obj",
+            mesh_seeds(&["cube.obj", "dodecahedron.obj", "icosphere_trimesh.obj"]),
+            Shape::Text,
+            n(20_000.0),
+            run_obj,
+        ),
+        Target::new(
+            "ply",
+            mesh_seeds(&["cube_ascii.ply", "dodecahedron_ascii.ply", "icosphere_trimesh_ascii.ply"]),
+            Shape::Text,
+            n(20_000.0),
+            run_ply,
+        ),
+        Target {
+            fixup: Some(ply_header_counts),
+            ..Target::new(
+                "plybin",
+                ply_binary_seeds(scratch),
+                ply_binary_shape(scratch),
+                n(20_000.0),
+                run_ply,
+            )
         },
     ]
 }
@@ -100,7 +128,7 @@ fn run_scene(bytes: &[u8], scratch: &Scratch) -> Outcome {
         Ok(doc) => doc,
         Err(e) => return Outcome::Rejected(e.to_string()),
     };
-    if let DensitySection::Noise { res, .. } = &doc.file.medium.density {
+    if let DensitySection::Noise { res, .. } = &doc.file.medium[0].density {
         // A noise grid is what the file asks for, not what it holds: within Kiri's limit
         // (MAX_VOXELS, 8 GiB) it is valid however large, but not built here.
         let voxels = res.axes().iter().try_fold(1u128, |n, &r| n.checked_mul(r as u128));
@@ -110,7 +138,8 @@ fn run_scene(bytes: &[u8], scratch: &Scratch) -> Outcome {
     }
     // Likewise majorant grids (1–1024 cells per axis is valid; the adaptive partition keeps
     // 32 bytes per coarse cell, method B a row of age bins per cell).
-    let cells = doc.file.medium.majorant.res.axes().iter().try_fold(1u128, |n, &r| n.checked_mul(r as u128));
+    let cells =
+        doc.file.medium[0].majorant.res.axes().iter().try_fold(1u128, |n, &r| n.checked_mul(r as u128));
     if cells.is_some_and(|c| c <= 1 << 30 && c > CAMPAIGN_MAJORANT_CELLS) {
         return Outcome::Skipped;
     }
@@ -189,6 +218,182 @@ fn film_fixup(bytes: &mut Vec<u8>) {
     let body = bytes.len() - 32;
     let digest = Sha256::digest(&bytes[..body]);
     bytes[body..].copy_from_slice(&digest);
+}
+
+/// A mesh file read and validated; a valid mesh is checked to be what `TriangleMesh::new`
+/// promises.
+fn run_mesh(read: fn(&Path) -> Result<(TriangleMesh, MeshReport), MeshError>, path: &Path) -> Outcome {
+    match read(path) {
+        Ok((mesh, _)) => {
+            let n = mesh.positions.len();
+            assert!(!mesh.triangles.is_empty(), "a valid mesh has a triangle");
+            assert!(mesh.positions.iter().all(|p| p.is_finite()));
+            assert!(
+                mesh.normals.as_ref().is_none_or(|v| v.len() == n && v.iter().all(|x| x.is_normalized()))
+            );
+            assert!(mesh.uvs.as_ref().is_none_or(|v| v.len() == n && v.iter().all(|x| x.is_finite())));
+            assert!(mesh.triangles.iter().flatten().all(|&i| (i as usize) < n));
+            let _ = mesh.edge_counts();
+            Outcome::Valid
+        }
+        Err(e) => Outcome::Rejected(e.to_string()),
+    }
+}
+
+fn run_obj(bytes: &[u8], scratch: &Scratch) -> Outcome {
+    run_mesh(|p| read_obj(p), &scratch.write_input("obj", bytes))
+}
+
+fn run_ply(bytes: &[u8], scratch: &Scratch) -> Outcome {
+    run_mesh(|p| read_ply(p), &scratch.write_input("ply", bytes))
+}
+
+/// Mesh files the reference implementations wrote (tests/data/meshes, see
+/// tools/make_mesh_fixtures.py).
+fn mesh_seeds(names: &[&str]) -> Vec<Vec<u8>> {
+    names
+        .iter()
+        .map(|name| {
+            let path = data_file(&format!("meshes/{name}"));
+            std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        })
+        .collect()
+}
+
+/// Binary PLY files by plyfile (both byte orders, extra properties and elements), trimesh and
+/// Mitsuba 3, and one Kiri wrote (normals, uint indices).
+fn ply_binary_seeds(scratch: &Path) -> Vec<Vec<u8>> {
+    let mut seeds = mesh_seeds(&[
+        "cube_le.ply",
+        "cube_be.ply",
+        "cube_mitsuba.ply",
+        "dodecahedron_le.ply",
+        "dodecahedron_be.ply",
+        "icosphere_trimesh_le.ply",
+        "icosphere_mitsuba.ply",
+    ]);
+    let path = scratch.join("seed.ply");
+    write_ply_binary(&kiri::shape::icosphere::icosphere(1, None), &path).unwrap();
+    seeds.push(std::fs::read(&path).unwrap());
+    seeds
+}
+
+/// The first vertices' float properties become extreme floats, the first faces' corner counts
+/// and indices (where the layout makes them a byte and 4-byte words) extreme integers; the
+/// rest (and big-endian values) is reached by the byte mutations.
+fn ply_binary_shape(scratch: &Path) -> Shape {
+    let mut fields = Vec::new();
+    for seed in ply_binary_seeds(scratch) {
+        let Some(layout) = BinaryPly::of(&seed) else { continue };
+        let mut at = layout.vertices_at;
+        for _ in 0..layout.vertices.min(16) {
+            for &(bytes, float) in &layout.vertex_properties {
+                if float && bytes == 4 {
+                    fields.push(Field::F32(at));
+                }
+                at += bytes;
+            }
+        }
+        let mut at = layout.faces_at;
+        let (count_bytes, index_bytes) = layout.face_list;
+        for _ in 0..layout.faces.min(24) {
+            if count_bytes == 1 {
+                fields.push(Field::U8(at));
+            }
+            let corners = if count_bytes == 1 { seed[at] as usize } else { 3 };
+            at += count_bytes;
+            for _ in 0..corners {
+                if index_bytes == 4 {
+                    fields.push(Field::I32(at));
+                }
+                at += index_bytes;
+            }
+        }
+    }
+    Shape::Binary { fields, f32_data_from: None }
+}
+
+/// Where the parts of a binary PLY file of one vertex and one face element are (what the shape
+/// and the fixup need).
+struct BinaryPly {
+    /// The header's text.
+    header: String,
+    /// The payload's first byte.
+    vertices_at: usize,
+    vertices: usize,
+    /// Bytes and float-ness of each vertex property.
+    vertex_properties: Vec<(usize, bool)>,
+    faces_at: usize,
+    faces: usize,
+    /// Bytes of the face list's count and of each index.
+    face_list: (usize, usize),
+}
+
+impl BinaryPly {
+    fn of(bytes: &[u8]) -> Option<BinaryPly> {
+        let end = bytes.windows(11).position(|w| w == b"end_header\n")? + 11;
+        let header = String::from_utf8(bytes[..end].to_vec()).ok()?;
+        let size = |t: &str| match t {
+            "char" | "uchar" | "int8" | "uint8" => 1,
+            "short" | "ushort" | "int16" | "uint16" => 2,
+            "double" | "float64" => 8,
+            _ => 4,
+        };
+        let (mut element, mut vertices, mut faces, mut face_list) = ("", 0, 0, (0, 0));
+        let mut vertex_properties = Vec::new();
+        for line in header.lines() {
+            let w: Vec<&str> = line.split_whitespace().collect();
+            match w.as_slice() {
+                ["element", name, count] => {
+                    element = name;
+                    let count = count.parse().ok()?;
+                    if *name == "vertex" {
+                        vertices = count;
+                    } else if *name == "face" {
+                        faces = count;
+                    }
+                }
+                ["property", "list", c, i, _] if element == "face" => face_list = (size(c), size(i)),
+                ["property", t, _] if element == "vertex" => {
+                    vertex_properties.push((size(t), t.starts_with("float") || *t == "double"))
+                }
+                _ => {}
+            }
+        }
+        let vertex_bytes: usize = vertex_properties.iter().map(|p| p.0).sum();
+        Some(BinaryPly {
+            header,
+            vertices_at: end,
+            vertices,
+            vertex_properties,
+            faces_at: end + vertices * vertex_bytes,
+            faces,
+            face_list,
+        })
+    }
+}
+
+/// A third of the binary PLY inputs (chosen by a hash of the input, so that input `i` stays a
+/// function of `i`) get a vertex or face count in the header replaced by a lie: one more or
+/// one less, zero, a huge or an absurd count. Byte mutations alone rarely hit those digits.
+// The signature is `Target::fixup`'s, shared with fixups that change an input's length.
+#[allow(clippy::ptr_arg)]
+fn ply_header_counts(bytes: &mut Vec<u8>) {
+    let hash =
+        bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3));
+    if hash % 3 != 0 {
+        return;
+    }
+    let Some(layout) = BinaryPly::of(bytes) else { return };
+    let element = if hash & 8 == 0 { "element vertex " } else { "element face " };
+    let Some(at) = layout.header.find(element) else { return };
+    let digits = at + element.len();
+    let len = layout.header[digits..].bytes().take_while(u8::is_ascii_digit).count();
+    let Ok(count) = layout.header[digits..digits + len].parse::<u64>() else { return };
+    let lies =
+        [count + 1, count.saturating_sub(1), 0, 2 * count, 1 << 28, (1 << 28) + 1, 4_000_000_000, u64::MAX];
+    let lie = lies[((hash >> 4) % lies.len() as u64) as usize].to_string();
+    bytes.splice(digits..digits + len, lie.into_bytes());
 }
 
 fn run_vdb(bytes: &[u8], scratch: &Scratch) -> Outcome {

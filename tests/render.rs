@@ -15,6 +15,7 @@ use kiri::majorant::{MajorantKind, MajorantSpec};
 use kiri::phase::PhaseFunction;
 use kiri::scene::Scene;
 use kiri::stats::{MeanVar, TestFamily, z_test};
+use kiri::tracking::TrackedMedium;
 use kiri::tracking::TrackingOptions;
 
 use crate::common::{MODELS, medium, noise_field};
@@ -62,13 +63,13 @@ fn furnace(
     kind: MajorantKind,
     phase: PhaseFunction,
 ) -> Scene {
-    Scene {
-        camera: camera(4, 4),
-        medium: medium(&noise_field(Lookup::Trilinear), model, ff, kind),
-        albedo: Rgb::ONE,
+    Scene::box_medium(
+        camera(4, 4),
+        TrackedMedium::around(medium(&noise_field(Lookup::Trilinear), model, ff, kind)),
+        Rgb::ONE,
         phase,
-        light: Light::Constant(Rgb::ONE),
-    }
+        Light::Constant(Rgb::ONE),
+    )
 }
 
 #[test]
@@ -131,13 +132,13 @@ fn compare_films(family: &mut TestFamily, name: &str, a: &Film, b: &Film) {
 fn lit_scene(model: kiri::free_path::FreePathModel, kind: MajorantKind) -> Scene {
     let mut field = noise_field(Lookup::Trilinear);
     field = DensityField::new(field.bounds(), field.scale() * 1.5, field.source().clone()).unwrap();
-    Scene {
-        camera: camera(6, 5),
-        medium: medium(&field, model, FirstFlight::Reciprocal, kind),
-        albedo: Rgb::new(0.9, 0.7, 0.5),
-        phase: PhaseFunction::HenyeyGreenstein { g: 0.3 },
-        light: test_envmap(),
-    }
+    Scene::box_medium(
+        camera(6, 5),
+        TrackedMedium::around(medium(&field, model, FirstFlight::Reciprocal, kind)),
+        Rgb::new(0.9, 0.7, 0.5),
+        PhaseFunction::HenyeyGreenstein { g: 0.3 },
+        test_envmap(),
+    )
 }
 
 #[test]
@@ -213,9 +214,9 @@ fn camera_frustum_agrees_with_global_per_pixel() {
         let global = render(&base, &s).unwrap();
         let grid = base.with_majorant(MajorantSpec::new(MajorantKind::GridA).with_res([5, 7, 6])).unwrap();
         let auto = base.with_majorant(MajorantSpec::new(MajorantKind::Auto)).unwrap();
-        assert!(auto.medium.camera_majorant().is_some(), "auto bounds the primary rays");
-        for (name, scene) in [("grid-a+frustum", grid.with_camera_majorant()), ("auto", auto)] {
-            assert!(scene.medium.camera_majorant().is_some());
+        assert!(auto.media[0].tracked.flights.camera_majorant().is_some(), "auto bounds the primary rays");
+        for (name, scene) in [("grid-a+frustum", with_camera_majorant(&grid)), ("auto", auto)] {
+            assert!(scene.media[0].tracked.flights.camera_majorant().is_some());
             s.seed += 1;
             let r = render(&scene, &s).unwrap();
             assert_eq!(r.stats.majorant_violations, 0);
@@ -284,4 +285,12 @@ fn time_limit_stops_at_a_whole_pass() {
     assert!(r.film.pixels.iter().all(|p| p.count() == r.spp as u64), "every pixel has the same count");
     assert_eq!(r.paths, 30 * r.spp as u64);
     assert_eq!(r.progress.len(), r.spp as usize);
+}
+
+/// `scene` with bounds along its camera's frustum for the primary rays, whatever its structure.
+fn with_camera_majorant(scene: &Scene) -> Scene {
+    let mut s = scene.clone();
+    let flights = s.media[0].tracked.flights.clone().with_camera(s.camera.pinhole());
+    s.media[0].tracked = TrackedMedium::around(flights);
+    s
 }

@@ -23,6 +23,7 @@ use kiri::phase::PhaseFunction;
 use kiri::scene::Scene;
 use kiri::stats::{TestFamily, z_test};
 use kiri::tracking::Medium;
+use kiri::tracking::TrackedMedium;
 use proptest::prelude::*;
 
 use crate::common::noise_field;
@@ -128,13 +129,13 @@ fn settings(spp: u32, seed: u64) -> RenderSettings {
 }
 
 fn scene(camera: Camera, medium: Medium, light: Light) -> Scene {
-    Scene {
+    Scene::box_medium(
         camera,
-        medium,
-        albedo: Rgb::new(0.9, 0.7, 0.5),
-        phase: PhaseFunction::HenyeyGreenstein { g: 0.3 },
+        TrackedMedium::around(medium),
+        Rgb::new(0.9, 0.7, 0.5),
+        PhaseFunction::HenyeyGreenstein { g: 0.3 },
         light,
-    }
+    )
 }
 
 fn look_at(origin: Vec3, target: Vec3, up: Vec3) -> Camera {

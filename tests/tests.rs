@@ -17,6 +17,8 @@
 //! - `vdb`: the OpenVDB reader against files OpenVDB wrote, codecs, bad and broken files.
 //! - `checkpoint`: checkpoints, SIGKILL/SIGTERM/SIGINT and resume, pass ranges and `kiri merge`,
 //!   each final EXR byte for byte against one uninterrupted render.
+//! - `world`: media bounded by shapes, surfaces and lights: closed forms at index-matched
+//!   surfaces for every law and convention, white furnaces with surfaces, bad worlds.
 //! - `architecture`: modules use only their own and lower layers of `src/lib.rs`'s list.
 
 mod architecture;
@@ -34,3 +36,4 @@ mod render;
 mod sparse;
 mod transmittance;
 mod vdb;
+mod world;

@@ -550,6 +550,7 @@ fn the_same_density_as_vol_and_vdb_agrees() {
     use kiri::scene::Scene;
     use kiri::stats::{TestFamily, z_test};
     use kiri::tracking::Medium;
+    use kiri::tracking::TrackedMedium;
     use std::sync::Arc;
 
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/test-vol-vs-vdb");
@@ -618,13 +619,15 @@ fn the_same_density_as_vol_and_vdb_agrees() {
         let scene = |f: &DensityField| {
             let f = DensityField::new(f.bounds(), k, f.source().clone()).unwrap();
             let spec = MajorantSpec::new(MajorantKind::GridA);
-            Scene {
+            Scene::box_medium(
                 camera,
-                medium: Medium::new(f, FreePathModel::Gamma2, FirstFlight::Reciprocal, spec).unwrap(),
-                albedo: Rgb::splat(0.8),
-                phase: PhaseFunction::HenyeyGreenstein { g: 0.0 },
-                light: Light::Constant(Rgb::ONE),
-            }
+                TrackedMedium::around(
+                    Medium::new(f, FreePathModel::Gamma2, FirstFlight::Reciprocal, spec).unwrap(),
+                ),
+                Rgb::splat(0.8),
+                PhaseFunction::HenyeyGreenstein { g: 0.0 },
+                Light::Constant(Rgb::ONE),
+            )
         };
         let settings = |seed| RenderSettings {
             stop: StopCondition::Spp(spp),

@@ -148,6 +148,7 @@ impl MediumArgs {
             DensityFlag::Vol(path) => DensitySection::Vol { path: path.clone() },
         };
         MediumSection {
+            name: None,
             box_min: Some(self.box_min.into()),
             box_max: Some(self.box_max.into()),
             density,
@@ -177,9 +178,9 @@ impl MediumArgs {
     /// Builds the medium, as a scene file with these keys would (paths relative to the working
     /// directory).
     pub fn build(&self) -> Result<Medium> {
-        self.section().build(std::path::Path::new(".")).map_err(|e| {
+        self.section().build_flights(std::path::Path::new(".")).map_err(|e| {
             // Name the flags that set the key, not the scene file's key.
-            let flags = match e.key {
+            let flags = match e.key.as_ref() {
                 "[medium] scale" => "--scale",
                 "[medium] box_min/box_max" => "--box-min/--box-max",
                 "[medium.density]" => "--density (with --K, --E, --noise-res, --octaves)",

@@ -24,6 +24,7 @@ use crate::film::file::{FilmFile, Provenance};
 use crate::integrator::identity::identity;
 use crate::integrator::{Checkpointing, IntegratorKind, RenderControl, StopCondition, render_with};
 use crate::majorant::MajorantKind;
+use crate::scene::SceneMedium;
 use crate::scene_file::{self, LoadedScene, Resolution};
 
 /// Arguments of `kiri render`; flags override the scene file's settings.
@@ -108,6 +109,64 @@ pub fn parse_image_size(s: &str) -> Result<(u32, u32), String> {
     Ok((p(w)?, p(h)?))
 }
 
+/// The banner's lines about one medium: its law and structures (what `auto` chose, the camera
+/// and shadow-ray structures), its density's storage, and extreme voxels.
+fn print_medium(m: &SceneMedium, integrator: IntegratorKind) {
+    let flights = &m.tracked.flights;
+    eprintln!(
+        "medium {}: {} free paths, first flight {}, majorant {}{} ({} bytes)",
+        m.name,
+        flights.model(),
+        flights.first_flight(),
+        flights.majorant().kind(),
+        tracking_words(flights),
+        flights.majorant().bytes(),
+    );
+    if let Some(choice) = flights.auto_choice() {
+        eprintln!("{choice}");
+    }
+    if let Some(camera) = flights.camera_majorant() {
+        eprintln!("{}", camera.summary());
+    }
+    // Shadow rays are ratio-tracked through their own, looser structure (see
+    // `tracking::shadow_medium`).
+    if integrator == IntegratorKind::VolPath {
+        let shadow = &m.tracked.shadow;
+        eprintln!(
+            "shadow rays: {} ratio tracking, majorant {} ({} bytes)",
+            if shadow.tracking().residual { "residual" } else { "plain" },
+            shadow.majorant().label(),
+            shadow.majorant().bytes()
+        );
+    }
+    // The density's memory: a sparse grid's against the f32 data of its active voxels.
+    match flights.field().source() {
+        DensitySource::Sparse { grid, .. } => eprintln!(
+            "density: sparse, {} active voxels, {} bytes ({:.2}x their f32 data)",
+            grid.active_voxels(),
+            grid.bytes(),
+            grid.bytes() as f64 / (4 * grid.active_voxels().max(1)) as f64
+        ),
+        DensitySource::Grid { grid, .. } => {
+            let [x, y, z] = grid.res();
+            eprintln!("density: dense {x}x{y}x{z} voxels, {} bytes", grid.bytes());
+        }
+        DensitySource::Constant(_) => {}
+    }
+    let majorant = flights.majorant();
+    if let Some(extreme) = majorant.extreme_cells(flights.field()) {
+        if majorant.isolates_extreme_voxels() {
+            eprintln!("note: {extreme}; refined along the ray (resolved to f32 precision)");
+        } else {
+            eprintln!(
+                "warning: {extreme}; majorant {} cannot isolate them and flights through them may take \
+                 ~τ·length steps: use grid-b-direct, grid-age or auto",
+                majorant.kind()
+            );
+        }
+    }
+}
+
 /// How the medium tracks, for the banner: ` two-stage (point bound 32x32x32) residual`.
 fn tracking_words(medium: &crate::tracking::Medium) -> String {
     let tracking = medium.tracking();
@@ -128,17 +187,20 @@ fn tracking_words(medium: &crate::tracking::Medium) -> String {
 fn build(args: &RenderArgs) -> Result<LoadedScene> {
     let mut doc = scene_file::read(args.scene.as_deref())?;
     let file = &mut doc.file;
-    if let Some(kind) = args.majorant {
-        file.medium.majorant.structure = kind;
-    }
-    if let Some(two_stage) = args.two_stage {
-        file.medium.tracking.two_stage = Some(two_stage);
-    }
-    if let Some(residual) = args.residual {
-        file.medium.tracking.residual = Some(residual);
-    }
-    if let Some(res) = args.majorant_res {
-        file.medium.majorant.res = Resolution::Axes(res);
+    // The medium flags apply to every medium of the scene.
+    for medium in file.medium.iter_mut() {
+        if let Some(kind) = args.majorant {
+            medium.majorant.structure = kind;
+        }
+        if let Some(two_stage) = args.two_stage {
+            medium.tracking.two_stage = Some(two_stage);
+        }
+        if let Some(residual) = args.residual {
+            medium.tracking.residual = Some(residual);
+        }
+        if let Some(res) = args.majorant_res {
+            medium.majorant.res = Resolution::Axes(res);
+        }
     }
     if let Some((w, h)) = args.res {
         let (width, height) = file.camera.size_mut();
@@ -242,14 +304,10 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let scene = &loaded.scene;
     let first_pass = args.passes.as_ref().map_or(0, |p| p.start);
     eprintln!(
-        "rendering {}x{}, {} free paths, first flight {}, majorant {}{} ({} bytes), integrator {}, {}",
+        "rendering {}x{}, {} medium(s), integrator {}, {}",
         scene.camera.width,
         scene.camera.height,
-        scene.medium.model(),
-        scene.medium.first_flight(),
-        scene.medium.majorant().kind(),
-        tracking_words(&scene.medium),
-        scene.medium.majorant().bytes(),
+        scene.media.len(),
         settings.integrator,
         match (settings.stop, &args.passes) {
             (_, Some(p)) => format!("passes {}..{}", p.start, p.end),
@@ -257,49 +315,8 @@ pub fn run(args: RenderArgs) -> Result<()> {
             (StopCondition::TimeLimit { seconds, .. }, None) => format!("time limit {seconds} s"),
         }
     );
-    if let Some(choice) = scene.medium.auto_choice() {
-        eprintln!("{choice}");
-    }
-    if let Some(camera) = scene.medium.camera_majorant() {
-        eprintln!("{}", camera.summary());
-    }
-    // Shadow rays are ratio-tracked through their own, looser structure (see
-    // `volpath::shadow_medium`); built once here, printed, and handed to the renderer.
-    let shadow = (settings.integrator == IntegratorKind::VolPath).then(|| {
-        let shadow = crate::integrator::volpath::shadow_medium(&scene.medium);
-        eprintln!(
-            "shadow rays: {} ratio tracking, majorant {} ({} bytes)",
-            if shadow.tracking().residual { "residual" } else { "plain" },
-            shadow.majorant().label(),
-            shadow.majorant().bytes()
-        );
-        shadow
-    });
-    // The density's memory: a sparse grid's against the f32 data of its active voxels.
-    match scene.medium.field().source() {
-        DensitySource::Sparse { grid, .. } => eprintln!(
-            "density: sparse, {} active voxels, {} bytes ({:.2}x their f32 data)",
-            grid.active_voxels(),
-            grid.bytes(),
-            grid.bytes() as f64 / (4 * grid.active_voxels().max(1)) as f64
-        ),
-        DensitySource::Grid { grid, .. } => {
-            let [x, y, z] = grid.res();
-            eprintln!("density: dense {x}x{y}x{z} voxels, {} bytes", grid.bytes());
-        }
-        DensitySource::Constant(_) => {}
-    }
-    let majorant = scene.medium.majorant();
-    if let Some(extreme) = majorant.extreme_cells(scene.medium.field()) {
-        if majorant.isolates_extreme_voxels() {
-            eprintln!("note: {extreme}; refined along the ray (resolved to f32 precision)");
-        } else {
-            eprintln!(
-                "warning: {extreme}; majorant {} cannot isolate them and flights through them may take \
-                 ~τ·length steps: use grid-b-direct, grid-age or auto",
-                majorant.kind()
-            );
-        }
+    for m in &scene.media {
+        print_medium(m, settings.integrator);
     }
     // Fail now, not at the first checkpoint a minute into the render.
     for (flag, path) in [("--checkpoint", &args.checkpoint), ("--partial", &args.partial)] {
@@ -339,7 +356,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         }),
         _ => None,
     };
-    let control = RenderControl { resume, first_pass, interrupt: Some(&stop.requested), checkpoint, shadow };
+    let control = RenderControl { resume, first_pass, interrupt: Some(&stop.requested), checkpoint };
     let result = render_with(scene, &settings, control)?;
     let abs = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_owned());
     if write_images {

@@ -257,9 +257,12 @@ impl RunConfig {
             f.render.integrator = integrator;
         }
         if let Some((e_new, k_new)) = point {
-            match &mut f.medium.density {
-                DensitySection::Noise { k, e, .. } => (*k, *e) = (k_new, e_new),
-                _ => bail!("an E/K sweep needs a scene whose [medium.density] is of type \"noise\""),
+            let one = f.medium.len() == 1;
+            match f.medium.first_mut().map(|m| &mut m.density) {
+                Some(DensitySection::Noise { k, e, .. }) if one => (*k, *e) = (k_new, e_new),
+                _ => bail!(
+                    "an E/K sweep needs a scene of one medium whose [medium.density] is of type \"noise\""
+                ),
             }
         }
         Ok(doc)

@@ -108,8 +108,8 @@ pub fn measure_point(
             rates: Vec::new(),
             stats: TrackStats::default(),
             paths: 0,
-            bytes: s.medium.majorant().bytes() + s.medium.camera_majorant().map_or(0, |c| c.bytes()),
-            density_bytes: s.medium.field().bytes(),
+            bytes: s.media.iter().map(|m| m.tracked.flights.structure_bytes()).sum(),
+            density_bytes: s.media.iter().map(|m| m.tracked.flights.field().bytes()).sum(),
             film: None,
         })
         .collect();

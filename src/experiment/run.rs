@@ -11,7 +11,7 @@ use crate::film::Film;
 use crate::integrator::{RenderSettings, Renderer};
 use crate::majorant::{MajorantKind, MajorantSpec};
 use crate::scene::Scene;
-use crate::tracking::Medium;
+use crate::tracking::{Medium, TrackedMedium};
 
 use super::config::{ExperimentFile, MethodSpec, PlotKind};
 use super::figures::draw_plots;
@@ -125,10 +125,15 @@ fn write_sheet(
     reference: &Film,
     reference_spp: u32,
 ) -> Result<()> {
-    let m = &scene.medium;
-    let empty = DensityField::constant(m.field().bounds(), 0.0)?;
-    let medium = Medium::new(empty, m.model(), m.first_flight(), MajorantSpec::new(MajorantKind::Global))?;
-    let bare = Scene { medium, ..scene.clone() };
+    let mut bare = scene.clone();
+    for sm in &mut bare.media {
+        let m = &sm.tracked.flights;
+        let empty = DensityField::constant(m.field().bounds(), 0.0)?;
+        let medium =
+            Medium::new(empty, m.model(), m.first_flight(), MajorantSpec::new(MajorantKind::Global))?
+                .placed(m.frame());
+        sm.tracked = TrackedMedium::around(medium);
+    }
     let mut r = Renderer::new(&bare, settings);
     for _ in 0..16 {
         r.pass();

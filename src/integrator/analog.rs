@@ -1,16 +1,18 @@
-//! The reference integrator: an analog random walk. Free flights by delta tracking, phase
-//! sampling at every real collision, radiance only when a path escapes; no NEE, no MIS, no
-//! Russian roulette. Slow but with nothing to get wrong — the fast integrator is tested
-//! against it, and with albedo 1 in a uniform environment of radiance 1 every sample is
-//! exactly 1.
+//! The reference integrator: an analog random walk. Free flights by delta tracking, phase or
+//! BSDF sampling at every event, radiance only where a path hits an emitter or escapes; no
+//! NEE, no MIS, no Russian roulette. Slow but with nothing to get wrong — the fast integrator
+//! is tested against it, and with albedo 1 in a uniform environment of radiance 1 every sample
+//! is exactly 1. Delta lights (point, spot, a sun of radius 0) cannot be hit, so they add
+//! nothing here: compare against it only scenes without them.
 
 use crate::color::Rgb;
-use crate::geometry::Ray;
+use crate::geometry::{Frame, Ray};
 use crate::sampler::Sampler;
-use crate::scene::Scene;
+use crate::scene::{Scene, SceneLight};
 use crate::tracking::{FlightEvent, FlightStart, TrackStats};
 
 use super::PathOptions;
+use super::trace::RayState;
 
 /// Radiance arriving at the camera along `ray`.
 pub fn radiance(
@@ -21,22 +23,72 @@ pub fn radiance(
     stats: &mut TrackStats,
 ) -> Rgb {
     let mut beta = Rgb::ONE;
-    let mut ray = ray;
-    let mut start = FlightStart::Uncorrelated { s0: 0.0 };
-    for _ in 0..=opts.max_depth {
-        match scene.medium.sample_flight(&ray, f32::INFINITY, start, sampler, stats) {
-            FlightEvent::Escaped => return beta * scene.light.eval(ray.d),
-            FlightEvent::Collision { t, .. } => {
-                beta *= scene.albedo;
-                let ps = scene.phase.sample(-ray.d, sampler.next_2d());
+    let mut l = Rgb::ZERO;
+    let mut state = RayState::new(ray, scene.camera_medium, FlightStart::Uncorrelated { s0: 0.0 });
+    let mut depth = 0;
+    while depth <= opts.max_depth {
+        let hit = scene.shapes.intersect(&state.ray, state.t_min, f32::INFINITY);
+        let t_hi = hit.map_or(f32::INFINITY, |h| h.t);
+        if let Some(m) = state.medium {
+            let m = &scene.media[m as usize];
+            let flight = m.tracked.flights.sample_flight_between(
+                &state.ray,
+                state.t_min,
+                t_hi,
+                state.start,
+                sampler,
+                stats,
+                || {},
+            );
+            if let FlightEvent::Collision { t, .. } = flight {
+                // Handle real scattering in the medium.
+                depth += 1;
+                beta *= m.albedo;
+                let ps = m.phase.sample(-state.ray.d, sampler.next_2d());
                 if ps.pdf <= 0.0 {
                     break;
                 }
                 beta *= ps.value / ps.pdf;
-                ray = Ray { o: ray.at(t), d: ps.wi };
-                start = FlightStart::Scattered { s0: 0.0 };
+                let ray = Ray { o: state.ray.at(t), d: ps.wi };
+                state = RayState::new(ray, state.medium, FlightStart::Scattered { s0: 0.0 });
+                continue;
             }
         }
+        let Some(h) = hit else {
+            // Handle escape.
+            if let Some(env) = &scene.environment {
+                l += beta * env.eval(state.ray.d);
+            }
+            if scene.lights.has_sun_disc() {
+                l += beta * scene.lights.escape(state.ray.o, state.ray.d).0;
+            }
+            break;
+        };
+        let surface = *scene.surface(&h);
+        if surface.pass_through {
+            state.pass_through(scene, &h, stats);
+            continue;
+        }
+        // Handle a surface: its emission, then a BSDF-sampled continuation.
+        stats.surface_hits += 1;
+        let wo = -state.ray.d;
+        if let Some(i) = surface.emitter
+            && let SceneLight::Area { radiance, two_sided, .. } = &scene.lights.list()[i as usize]
+        {
+            l += beta * SceneLight::area_radiance(*radiance, *two_sided, h.n, wo);
+        }
+        depth += 1;
+        let material = &scene.materials[surface.material.expect("not a pass-through") as usize];
+        let frame = Frame::from_z(h.n);
+        let u_lobe = sampler.next_f32();
+        let Some(bs) = material.sample(frame.to_local(wo), u_lobe, sampler.next_2d()) else { break };
+        if bs.pdf <= 0.0 {
+            break;
+        }
+        beta *= bs.weight;
+        let wi = frame.to_world(bs.wi);
+        let medium = surface.medium_beyond(h.n, -wi);
+        state = RayState::new(h.spawn_ray(wi), medium, FlightStart::Uncorrelated { s0: 0.0 });
     }
-    Rgb::ZERO
+    l
 }

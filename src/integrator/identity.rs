@@ -20,7 +20,9 @@ use sha2::{Digest, Sha256};
 use crate::density::{DensityField, field::DensitySource};
 use crate::film::file::Identity;
 use crate::light::Light;
-use crate::scene::Scene;
+use crate::scene::{Scene, SceneMedium};
+use crate::shape::{PlacedShape, Shape};
+use crate::tracking::TrackedMedium;
 
 use super::RenderSettings;
 
@@ -29,20 +31,39 @@ const INLINE_CHARS: usize = 160;
 
 /// The identity of rendering `scene` with `settings`.
 pub fn identity(scene: &Scene, settings: &RenderSettings) -> Identity {
-    let Scene { camera, medium, albedo, phase, light } = scene;
+    let Scene { camera, camera_medium, media, materials, shapes, surfaces, environment, lights } = scene;
     let mut id = Identity::new();
     id.push("image size", format!("{}x{}", camera.width, camera.height));
     id.push("camera", describe(camera));
-    id.push("density field", describe_field(medium.field()));
-    id.push("free-path model", describe(&medium.model()));
-    id.push("first flight", medium.first_flight().to_string());
-    id.push("majorant", format!("{}: {}", medium.majorant().kind(), describe(medium.majorant())));
-    id.push("auto choice", describe(&medium.auto_choice()));
-    id.push("camera majorant", describe(&medium.camera_majorant().map(|c| c.summary())));
-    id.push("tracking", describe(&medium.tracking()));
-    id.push("albedo", describe(albedo));
-    id.push("phase function", describe(phase));
-    id.push("light", describe_light(light));
+    for (i, m) in media.iter().enumerate() {
+        let SceneMedium { name, tracked, albedo, phase } = m;
+        // The shadow rays' structure is derived from the flights'.
+        let TrackedMedium { flights: medium, shadow: _ } = tracked;
+        // The first medium's entries keep their names, so one-medium films stay comparable.
+        let key = |what: &str| if i == 0 { what.to_string() } else { format!("medium {i} {what}") };
+        if i > 0 {
+            id.push(key("name"), name.clone());
+        }
+        id.push(key("density field"), describe_field(medium.field()));
+        id.push(key("free-path model"), describe(&medium.model()));
+        id.push(key("first flight"), medium.first_flight().to_string());
+        id.push(key("majorant"), format!("{}: {}", medium.majorant().kind(), describe(medium.majorant())));
+        id.push(key("auto choice"), describe(&medium.auto_choice()));
+        id.push(key("camera majorant"), describe(&medium.camera_majorant().map(|c| c.summary())));
+        id.push(key("tracking"), describe(&medium.tracking()));
+        id.push(key("albedo"), describe(albedo));
+        id.push(key("phase function"), describe(phase));
+    }
+    match environment {
+        Some(env) => id.push("light", describe_light(env)),
+        None => id.push("light", "none"),
+    }
+    id.push("camera medium", describe(camera_medium));
+    id.push("materials", describe(materials));
+    for (i, (shape, surface)) in shapes.iter().zip(surfaces).enumerate() {
+        id.push(format!("shape {i}"), format!("{} {}", describe_shape(shape), describe(surface)));
+    }
+    id.push("lights", describe(&lights.list()));
     id.push("seed", settings.seed.to_string());
     id.push("integrator", settings.integrator.to_string());
     id.push("max depth", settings.path.max_depth.to_string());
@@ -94,6 +115,21 @@ fn describe_field(field: &DensityField) -> String {
         }
     };
     format!("{:?} scale {:?} {source}", field.bounds(), field.scale())
+}
+
+/// A shape's kind and placement; a mesh's vertices and triangles by digest.
+fn describe_shape(shape: &PlacedShape) -> String {
+    let kind = match &shape.shape {
+        Shape::Mesh(m) => format!(
+            "mesh of {} triangles, positions sha256 {}, triangles sha256 {}, normals {}",
+            m.triangles.len(),
+            digest_f32s(m.positions.iter().flat_map(|p| p.to_array())),
+            digest_f32s(m.triangles.iter().flat_map(|t| t.map(f32::from_bits))),
+            m.normals.as_ref().map_or("none".into(), |n| digest_f32s(n.iter().flat_map(|v| v.to_array()))),
+        ),
+        other => describe(other),
+    };
+    format!("{kind} placed {}", describe(&shape.to_world.to_world()))
 }
 
 /// A constant's radiance, or an environment map's parameters and texels by digest.

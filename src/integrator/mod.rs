@@ -1,12 +1,14 @@
 //! Integrators: the unidirectional volumetric path tracer with next-event estimation and MIS
-//! ([`volpath`]), the analog random walk kept as a reference ([`analog`]), and the parallel,
-//! deterministic render loop that drives either ([`render`](mod@render)).
+//! ([`volpath`]), the analog random walk kept as a reference ([`analog`]), how both walk a ray
+//! through surfaces and media ([`trace`]), and the parallel, deterministic render loop that
+//! drives either ([`render`](mod@render)).
 
 pub mod analog;
 pub mod identity;
 pub mod render;
 #[cfg(test)]
 mod test_scene;
+pub mod trace;
 pub mod volpath;
 
 pub use render::{CheckpointStats, Checkpointing, RenderControl, RenderError, render_with};

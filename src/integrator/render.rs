@@ -22,7 +22,7 @@ use crate::film::file::{FilmFileError, Provenance};
 use crate::film::{BadSamples, Film};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
-use crate::tracking::{Medium, TrackStats};
+use crate::tracking::TrackStats;
 
 use super::{IntegratorKind, PathOptions, analog, volpath};
 
@@ -97,9 +97,6 @@ pub struct RenderControl<'a> {
     pub interrupt: Option<&'a AtomicBool>,
     /// Save checkpoints.
     pub checkpoint: Option<Checkpointing>,
-    /// The medium shadow rays are tracked through, if the caller already built it
-    /// ([`volpath::shadow_medium`] of the scene's, e.g. to print it); built here otherwise.
-    pub shadow: Option<Medium>,
 }
 
 /// Why a render could not run.
@@ -163,7 +160,8 @@ impl RenderResult {
         let passes = &self.film.passes;
         let mut line = format!(
             "spp={} paths={} paths/s={:.0} wall={:.2}s lookups/path={:.2} null/path={:.2} real/path={:.3} \
-             shadow_points/path={:.2} segments/path={:.2} majorant_violations={} bad_samples={}",
+             shadow_points/path={:.2} segments/path={:.2} surface_hits/path={:.3} pass_throughs/path={:.3} \
+             majorant_violations={} bad_samples={}",
             self.spp,
             self.paths,
             self.paths_per_second(),
@@ -173,6 +171,8 @@ impl RenderResult {
             per_path(self.stats.real_collisions),
             per_path(self.stats.shadow_points),
             per_path(self.stats.segments),
+            per_path(self.stats.surface_hits),
+            per_path(self.stats.pass_throughs),
             self.stats.majorant_violations,
             self.film.bad,
         );
@@ -239,13 +239,12 @@ fn render_on_current_pool(
                     film.passes.start, film.passes.end
                 )));
             }
-            Renderer::from_parts(scene, settings, film, control.shadow)
+            Renderer::resume(scene, settings, film)
         }
-        None => Renderer::from_parts(
+        None => Renderer::resume(
             scene,
             settings,
             Film::starting_at(scene.camera.width, scene.camera.height, control.first_pass),
-            control.shadow,
         ),
     };
     let resumed_passes = renderer.spp();
@@ -312,9 +311,6 @@ fn render_on_current_pool(
 /// loop drives, and what experiments interleave between methods so machine drift cancels.
 pub struct Renderer<'a> {
     scene: &'a Scene,
-    /// The medium volpath's shadow rays are tracked through ([`volpath::shadow_medium`]),
-    /// built once per render.
-    shadow: Medium,
     settings: RenderSettings,
     film: Film,
     stats: TrackStats,
@@ -334,16 +330,7 @@ impl<'a> Renderer<'a> {
 
     /// Continues `film` (whose size must be the scene's) with its next pass.
     pub fn resume(scene: &'a Scene, settings: &RenderSettings, film: Film) -> Self {
-        Self::from_parts(scene, settings, film, None)
-    }
-
-    /// [`resume`](Self::resume) with the shadow rays' medium, if already built.
-    fn from_parts(scene: &'a Scene, settings: &RenderSettings, film: Film, shadow: Option<Medium>) -> Self {
-        let shadow = shadow.unwrap_or_else(|| match settings.integrator {
-            IntegratorKind::VolPath => volpath::shadow_medium(&scene.medium),
-            IntegratorKind::Analog => scene.medium.clone(),
-        });
-        Self { scene, shadow, settings: *settings, film, stats: TrackStats::default() }
+        Self { scene, settings: *settings, film, stats: TrackStats::default() }
     }
 
     /// Pixels of the image.
@@ -385,7 +372,7 @@ impl<'a> Renderer<'a> {
     /// reaches the film (tests inject bad samples with it).
     fn pass_mapped(&mut self, map: impl Fn(u64, u32, Rgb) -> Rgb + Sync) {
         let index = self.film.passes.end;
-        let (stats, bad) = render_pass(self.scene, &self.shadow, &self.settings, &mut self.film, index, map);
+        let (stats, bad) = render_pass(self.scene, &self.settings, &mut self.film, index, map);
         self.stats += stats;
         self.film.bad += bad;
         self.film.passes.end += 1;
@@ -401,7 +388,6 @@ impl<'a> Renderer<'a> {
 /// Sample `index` for every pixel, rows in parallel; each sample goes through `map`.
 fn render_pass(
     scene: &Scene,
-    shadow: &Medium,
     settings: &RenderSettings,
     film: &mut Film,
     index: u32,
@@ -421,7 +407,7 @@ fn render_pass(
                 let ray = scene.camera.ray(x as f32 + jx, y as f32 + jy);
                 let l = match settings.integrator {
                     IntegratorKind::VolPath => {
-                        volpath::radiance(scene, shadow, ray, &settings.path, &mut sampler, &mut stats)
+                        volpath::radiance(scene, ray, &settings.path, &mut sampler, &mut stats)
                     }
                     IntegratorKind::Analog => {
                         analog::radiance(scene, ray, &settings.path, &mut sampler, &mut stats)

@@ -10,7 +10,7 @@ use crate::light::Light;
 use crate::majorant::{MajorantKind, MajorantSpec};
 use crate::phase::PhaseFunction;
 use crate::scene::Scene;
-use crate::tracking::Medium;
+use crate::tracking::{Medium, TrackedMedium};
 
 /// An octave-noise medium of density scale `k` in a unit box seen by a `w`×`h` camera, lit by a
 /// constant sky.
@@ -29,11 +29,11 @@ pub fn tiny_scene(k: f32, w: u32, h: u32) -> Scene {
         h,
     )
     .unwrap();
-    Scene {
+    Scene::box_medium(
         camera,
-        medium,
-        albedo: Rgb::splat(0.8),
-        phase: PhaseFunction::Isotropic,
-        light: Light::Constant(Rgb::new(1.0, 0.8, 0.6)),
-    }
+        TrackedMedium::around(medium),
+        Rgb::splat(0.8),
+        PhaseFunction::Isotropic,
+        Light::Constant(Rgb::new(1.0, 0.8, 0.6)),
+    )
 }

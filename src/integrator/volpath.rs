@@ -1,200 +1,232 @@
-//! Unidirectional volumetric path tracing for non-exponential media, lit by the environment.
+//! Unidirectional volumetric path tracing for non-exponential media among surfaces.
 //!
-//! Free flights are delta-tracked through the medium's majorant structure (first flight under
-//! its convention, later flights aged from the last real scattering). At each real collision:
-//! next-event estimation to the environment — a direction sampled from the light, weighted by
-//! the phase function and a ratio-tracked transmittance that starts at age 0 — combined by MIS
-//! (power heuristic) with the phase-sampled continuation, whose escape picks up the
-//! environment. Both strategies estimate the transmittance unbiasedly, so MIS weights need only
-//! the directional densities.
+//! Free flights are delta-tracked through each medium's majorant structure up to the next
+//! surface (first flights under the medium's convention, flights from a scattering point aged
+//! from it). At each real collision and each surface with a non-delta lobe: next-event
+//! estimation — a light chosen by power, a direction or point sampled from it, weighted by the
+//! phase function or BSDF and a ratio-tracked transmittance ([`trace::transmittance`]) —
+//! combined by MIS (power heuristic) with the phase- or BSDF-sampled continuation, which picks
+//! up emission where it hits an emitter or escapes to the environment or a sun disc. Delta
+//! lights take no MIS weight; a delta BSDF lobe none either. Both strategies estimate the
+//! transmittance unbiasedly, so MIS weights need only the directional densities.
 //!
-//! Shadow rays are ratio-tracked through their own majorant structure ([`shadow_medium`]),
-//! looser than the one the flights use. Over a stretch where σ and σ̄ are constant, ratio
-//! tracking's relative variance is Var[T̂]/T² = exp(∫σ²/σ̄ dt) − 1, which falls as σ̄ grows:
-//! with σ̄ = σ the estimate is as coarse as a binary hit-or-miss one, with σ̄ → ∞ it becomes
-//! exact. A tight per-cell majorant is what free flights want (fewer tentative collisions, same
-//! distribution) but not what shadow rays want. On a 64³ noise medium (K = 10, E = 2) under a
-//! constant sky, ratio tracking through the flights' 16³ grid gave 1.22× the pixel variance of
-//! Mitsuba 3's volpath, which ratio-tracks through one global majorant; through the global
-//! majorant Kiri matched it (`tools/variance_vs_mitsuba.py`). A looser structure costs more
-//! tentative collisions per shadow ray, so it is chosen per medium within a cost budget.
+//! Shadow rays are ratio-tracked through their own majorant structure, looser than the one the
+//! flights use ([`shadow_medium`](crate::tracking::shadow_medium) says why).
 
 use crate::color::Rgb;
-use crate::geometry::Ray;
-use crate::majorant::{Majorant, MajorantGrid, MajorantKind, MajorantSpec};
+use crate::geometry::{Frame, Ray, Vec3};
 use crate::sampler::Sampler;
-use crate::scene::Scene;
-use crate::tracking::{FlightEvent, FlightStart, Medium, TrackStats, TrackingOptions};
+use crate::scene::{LightSampleAt, Scene, SceneLight};
+use crate::shape::SurfaceHit;
+use crate::tracking::{FlightEvent, FlightStart, TrackStats};
 
+use super::trace::{self, RayState};
 use super::{PathOptions, power_heuristic};
 
 /// Bounces before Russian roulette may end a path.
 const RR_START_DEPTH: u32 = 3;
 
-/// How much more a shadow ray may cost than through the flights' structure, as the ratio of
-/// the volume means of the per-cell bounds τ_max (tentative collisions per unit length of a
-/// ray crossing the medium). Measured with `tools/variance_vs_mitsuba.py` and `kiri render
-/// --variance`: see [`shadow_medium`].
-pub const SHADOW_COST_LIMIT: f32 = 2.0;
-
-/// The medium shadow rays are ratio-tracked through: `medium` over the coarsest structure —
-/// the flights' grid coarsened by halving its resolution, down to the global majorant — whose
-/// mean per-cell τ bound is at most [`SHADOW_COST_LIMIT`] times that of the flights' grid.
-/// Coarser cells bound σ more loosely, which lowers ratio tracking's variance (see the module
-/// doc) and raises its cost. Any conservative structure keeps the estimate unbiased.
-///
-/// Where the density is smooth (a dense, low-contrast medium), coarse cells are barely looser
-/// on average and the global majorant is affordable; where it is sparse (high contrast, most
-/// cells nearly empty), even a halved grid would double the work and little is gained, since
-/// per-cell bounds are then loose within each cell anyway. Grids of method B are replaced by
-/// method A: their age bins would tighten the bound further. With residual ratio tracking the
-/// flights' own structure is kept if it carries per-cell minima (a uniform grid of method A or
-/// the direct method-B bound); otherwise the estimate is plain ratio tracking, chosen as above.
-pub fn shadow_medium(medium: &Medium) -> Medium {
-    // Residual ratio tracking wants the flights' tight cells: its rate is σ̄ − σ_c, small where
-    // τ_max and τ_min are close, and its factors stay near 1 however tight σ̄ is. A structure
-    // without minima has no control to offer: its shadow rays go as plain ratio tracking's.
-    if medium.tracking().residual {
-        if medium.majorant().has_minorants() {
-            return medium.clone();
-        }
-        let plain = TrackingOptions { residual: false, ..medium.tracking() };
-        return shadow_medium(&medium.clone().with_tracking(plain));
-    }
-    // The flights' cells: the grid itself, or an adaptive partition's coarse cells.
-    let coarse;
-    let flights = match medium.majorant() {
-        Majorant::Global(_) | Majorant::GlobalAge(_) => return medium.clone(),
-        Majorant::GridA(m) => m.grid(),
-        Majorant::GridB(m) => m.grid(),
-        Majorant::GridBDirect(m) => m.grid(),
-        Majorant::GridAge(m) => m.grid(),
-        Majorant::AdaptiveA(m) => {
-            coarse = MajorantGrid::new(medium.field(), m.res());
-            &coarse
-        }
-        Majorant::AdaptiveBDirect(m) => {
-            coarse = MajorantGrid::new(medium.field(), m.res());
-            &coarse
-        }
-    };
-    // Extreme voxels: only the flights' own uniform grid refines them along the ray; a global
-    // or coarser bound would take the speck's τ for every shadow ray.
-    if flights.extreme_cells().is_some() {
-        return match medium.majorant().kind() {
-            MajorantKind::AdaptiveA | MajorantKind::AdaptiveBDirect => medium
-                .with_majorant(MajorantSpec::new(MajorantKind::GridA).with_res(flights.res()))
-                .expect("a grid as fine as a valid partition's coarse cells"),
-            _ => medium.clone(),
-        };
-    }
-    let budget = SHADOW_COST_LIMIT as f64 * mean_tau_max(flights);
-    let spec = if medium.field().tau_max() as f64 <= budget {
-        MajorantSpec::new(MajorantKind::Global)
-    } else {
-        let mut res = flights.res();
-        while res.iter().any(|&n| n > 1) {
-            let coarser = res.map(|n| n.div_ceil(2));
-            if mean_tau_max(&MajorantGrid::new(medium.field(), coarser)) > budget {
-                break;
-            }
-            res = coarser;
-        }
-        // Not coarsened at all: the flights' own structure, unless its bound is method B's
-        // (its age bins only tighten it) — an adaptive partition keeps its refined cells, which a
-        // grid at its coarse resolution would lose.
-        let kind = medium.majorant().kind();
-        if res == flights.res() && !matches!(kind, MajorantKind::GridB | MajorantKind::GridBDirect) {
-            return medium.clone();
-        }
-        MajorantSpec::new(MajorantKind::GridA).with_res(res)
-    };
-    medium.with_majorant(spec).expect("the global majorant, or a grid no finer than a valid one")
+/// The vertex a continuation ray left from, for MIS where it finds light.
+#[derive(Clone, Copy, Debug)]
+struct Sampled {
+    /// Where the ray starts.
+    p: Vec3,
+    /// Density of its direction per solid angle (phase function or BSDF).
+    pdf: f32,
 }
 
-/// The volume mean of a grid's per-cell τ bounds (1/length).
-fn mean_tau_max(grid: &MajorantGrid) -> f64 {
-    grid.tau_max().iter().map(|&t| t as f64).sum::<f64>() / grid.tau_max().len() as f64
+/// What the walk to the next event found.
+enum Event {
+    /// A real collision at `t` in the state's medium.
+    Collision(f32),
+    /// A surface that is not a pass-through.
+    Surface(SurfaceHit),
+    /// Nothing more: the ray left the world.
+    Escape,
+}
+
+/// Walks `state` through pass-throughs to the next collision, surface or escape; `prefetch`
+/// runs once, when a flight enters a medium.
+#[inline]
+fn next_event(
+    scene: &Scene,
+    state: &mut RayState,
+    sampler: &mut Sampler,
+    stats: &mut TrackStats,
+    prefetch: impl Fn(),
+) -> Event {
+    loop {
+        let hit = scene.shapes.intersect(&state.ray, state.t_min, f32::INFINITY);
+        let t_hi = hit.map_or(f32::INFINITY, |h| h.t);
+        if let Some(m) = state.medium {
+            let flights = &scene.media[m as usize].tracked.flights;
+            let event = flights.sample_flight_between(
+                &state.ray,
+                state.t_min,
+                t_hi,
+                state.start,
+                sampler,
+                stats,
+                &prefetch,
+            );
+            if let FlightEvent::Collision { t, .. } = event {
+                return Event::Collision(t);
+            }
+        }
+        let Some(h) = hit else { return Event::Escape };
+        if !scene.surface(&h).pass_through {
+            return Event::Surface(h);
+        }
+        state.pass_through(scene, &h, stats);
+    }
+}
+
+/// The shadow ray of a light sample from `p` (a medium point, or a surface hit's offset
+/// origin) with `medium` and `start` on its first piece.
+#[inline]
+fn light_transmittance(
+    scene: &Scene,
+    ls: &LightSampleAt,
+    from: Result<Vec3, &SurfaceHit>,
+    medium: Option<u32>,
+    start: FlightStart,
+    sampler: &mut Sampler,
+    stats: &mut TrackStats,
+) -> f32 {
+    let (ray, t_max) = match (from, ls.point) {
+        (Ok(p), None) => (Ray { o: p, d: ls.wi }, ls.dist),
+        (Ok(p), Some(q)) => (Ray { o: p, d: ls.wi }, (q - p).length() * (1.0 - crate::shape::SHADOW_EPSILON)),
+        (Err(h), Some(q)) => h.spawn_ray_to(q),
+        (Err(h), None) => (h.spawn_ray(ls.wi), ls.dist),
+    };
+    trace::transmittance(scene, RayState::new(ray, medium, start), t_max, sampler, stats)
 }
 
 /// Radiance arriving at the camera along `ray`.
-///
-/// `shadow` is the medium shadow rays are tracked through: [`shadow_medium`] of the scene's.
 pub fn radiance(
     scene: &Scene,
-    shadow: &Medium,
     ray: Ray,
     opts: &PathOptions,
     sampler: &mut Sampler,
     stats: &mut TrackStats,
 ) -> Rgb {
-    let medium = &scene.medium;
     let mut l = Rgb::ZERO;
     let mut beta = Rgb::ONE;
-    let mut ray = ray;
-    let mut start = FlightStart::Uncorrelated { s0: 0.0 };
-    // Density of the phase sample that produced `ray`; None for the camera ray (no MIS).
-    let mut phase_pdf: Option<f32> = None;
+    let mut state = RayState::new(ray, scene.camera_medium, FlightStart::Uncorrelated { s0: 0.0 });
+    // The vertex and density of the sample that produced the current ray; None for the camera
+    // ray and after a delta lobe (no MIS).
+    let mut sampled: Option<Sampled> = None;
     let mut depth = 0u32;
     loop {
         // The next event's light sample depends only on random numbers: draw them now and,
-        // if the ray enters the medium, prefetch what the draw reads, so its cache miss
-        // overlaps the flight (a ray that misses the box needs no light sample).
+        // if the ray enters a medium, prefetch what the draw reads, so its cache miss overlaps
+        // the flight (a ray that meets no medium needs no light sample there).
         let u_light = sampler.next_2d();
-        let prefetch = || scene.light.prefetch(u_light);
-        let t = match medium.sample_flight_entering(&ray, f32::INFINITY, start, sampler, stats, prefetch) {
-            FlightEvent::Escaped => {
-                // Handle escape: the environment, MIS-weighted against NEE after a scattering;
-                // a camera ray has no light sample to weigh against, and needs no light pdf.
-                let (radiance, w) = match phase_pdf {
-                    None => (scene.light.eval(ray.d), 1.0),
-                    Some(p) => {
-                        let (radiance, light_pdf) = scene.light.eval_pdf(ray.d);
-                        (radiance, power_heuristic(p, light_pdf))
-                    }
-                };
-                l += beta * radiance * w;
+        let prefetch = || {
+            if let Some(env) = &scene.environment {
+                env.prefetch(u_light)
+            }
+        };
+        match next_event(scene, &mut state, sampler, stats, prefetch) {
+            Event::Escape => {
+                add_escaped(&mut l, beta, scene, &state.ray, sampled);
                 break;
             }
-            FlightEvent::Collision { t, .. } => t,
-        };
+            Event::Collision(t) => {
+                // Handle real scattering in the medium.
+                depth += 1;
+                if depth > opts.max_depth {
+                    break;
+                }
+                let m = &scene.media[state.medium.expect("a collision happens in a medium") as usize];
+                beta *= m.albedo;
+                let x = state.ray.at(t);
+                let wo = -state.ray.d;
 
-        // Handle real scattering.
-        depth += 1;
-        if depth > opts.max_depth {
-            break;
-        }
-        beta *= scene.albedo;
-        let x = ray.at(t);
-        let wo = -ray.d;
+                // Next-event estimation, the shadow ray correlated with this scattering.
+                if let Some(ls) = scene.lights.sample(scene.environment.as_ref(), &scene.shapes, x, u_light) {
+                    let f = m.phase.eval(wo, ls.wi);
+                    if f > 0.0 && ls.radiance.max_element() > 0.0 {
+                        let start = FlightStart::Scattered { s0: 0.0 };
+                        let tr = light_transmittance(scene, &ls, Ok(x), state.medium, start, sampler, stats);
+                        let w = if ls.delta { 1.0 } else { power_heuristic(ls.pdf, m.phase.pdf(wo, ls.wi)) };
+                        l += beta * ls.radiance * (f * tr * w / ls.pdf);
+                    }
+                }
 
-        // Next-event estimation: a light direction, its transmittance from age 0.
-        let ls = scene.light.sample(u_light);
-        if ls.pdf > 0.0 {
-            let f = scene.phase.eval(wo, ls.wi);
-            if f > 0.0 && ls.radiance.max_element() > 0.0 {
-                let shadow_ray = Ray { o: x, d: ls.wi };
-                let tr = shadow.transmittance(
-                    &shadow_ray,
-                    f32::INFINITY,
-                    FlightStart::Scattered { s0: 0.0 },
-                    sampler,
-                    stats,
-                );
-                let w = power_heuristic(ls.pdf, scene.phase.pdf(wo, ls.wi));
-                l += beta * ls.radiance * (f * tr * w / ls.pdf);
+                // Sample the phase function for the continuation.
+                let ps = m.phase.sample(wo, sampler.next_2d());
+                if ps.pdf <= 0.0 {
+                    break;
+                }
+                beta *= ps.value / ps.pdf;
+                sampled = Some(Sampled { p: x, pdf: ps.pdf });
+                state =
+                    RayState::new(Ray { o: x, d: ps.wi }, state.medium, FlightStart::Scattered { s0: 0.0 });
+            }
+            Event::Surface(h) => {
+                stats.surface_hits += 1;
+                let surface = *scene.surface(&h);
+                let wo = -state.ray.d;
+                // Emission found by the continuation, weighed against the light sample that
+                // could have found it.
+                if let Some(i) = surface.emitter
+                    && let SceneLight::Area { radiance, two_sided, .. } = &scene.lights.list()[i as usize]
+                {
+                    let le = SceneLight::area_radiance(*radiance, *two_sided, h.n, wo);
+                    let w = match sampled {
+                        None => 1.0,
+                        Some(s) => {
+                            let shape = scene.shapes.get(h.shape as usize);
+                            let light_pdf = scene.lights.pmf(i as usize) * shape.pdf_towards(s.p, h.p, h.n);
+                            power_heuristic(s.pdf, light_pdf)
+                        }
+                    };
+                    l += beta * le * w;
+                }
+                depth += 1;
+                if depth > opts.max_depth {
+                    break;
+                }
+                let material = &scene.materials[surface.material.expect("not a pass-through") as usize];
+                let frame = Frame::from_z(h.n);
+                let wo_local = frame.to_local(wo);
+
+                // Next-event estimation from the surface: uncorrelated shadow rays.
+                if material.has_non_delta()
+                    && let Some(ls) =
+                        scene.lights.sample(scene.environment.as_ref(), &scene.shapes, h.p, u_light)
+                {
+                    let wi_local = frame.to_local(ls.wi);
+                    let f = material.eval(wo_local, wi_local);
+                    if f.max_element() > 0.0 && ls.radiance.max_element() > 0.0 {
+                        let medium = surface.medium_beyond(h.n, -ls.wi);
+                        let start = FlightStart::Uncorrelated { s0: 0.0 };
+                        let tr = light_transmittance(scene, &ls, Err(&h), medium, start, sampler, stats);
+                        let w = if ls.delta {
+                            1.0
+                        } else {
+                            power_heuristic(ls.pdf, material.pdf(wo_local, wi_local))
+                        };
+                        l += beta * ls.radiance * f * (tr * w / ls.pdf);
+                    }
+                }
+
+                // Sample the BSDF for the continuation.
+                let u_lobe = sampler.next_f32();
+                let Some(bs) = material.sample(wo_local, u_lobe, sampler.next_2d()) else { break };
+                if bs.pdf <= 0.0 || bs.weight.max_element() <= 0.0 {
+                    break;
+                }
+                beta *= bs.weight;
+                let wi = frame.to_world(bs.wi);
+                sampled = (!bs.delta).then_some(Sampled { p: h.p, pdf: bs.pdf });
+                // The side the new ray leaves to decides its medium; the surface event ended the
+                // particles' correlation, so its flight starts uncorrelated at the surface.
+                let medium = surface.medium_beyond(h.n, -wi);
+                state = RayState::new(h.spawn_ray(wi), medium, FlightStart::Uncorrelated { s0: 0.0 });
             }
         }
-
-        // Sample the phase function for the continuation.
-        let ps = scene.phase.sample(wo, sampler.next_2d());
-        if ps.pdf <= 0.0 {
-            break;
-        }
-        beta *= ps.value / ps.pdf;
-        phase_pdf = Some(ps.pdf);
-        ray = Ray { o: x, d: ps.wi };
-        start = FlightStart::Scattered { s0: 0.0 };
 
         // Russian roulette on the throughput.
         if opts.russian_roulette && depth >= RR_START_DEPTH {
@@ -208,69 +240,24 @@ pub fn radiance(
     l
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::density::{DensityField, Lookup, VoxelGrid};
-    use crate::free_path::{FirstFlight, FreePathModel};
-    use crate::geometry::Aabb;
-
-    fn medium_over(field: DensityField, kind: MajorantKind) -> Medium {
-        Medium::new(field, FreePathModel::Exponential, FirstFlight::Reciprocal, MajorantSpec::new(kind))
-            .unwrap()
+/// Adds what an escaping ray brings back: the environment and any sun disc, MIS-weighted
+/// against light sampling after a non-delta scattering (a camera ray, or one after a delta
+/// lobe, has no light sample to weigh against, and needs no light pdf).
+#[inline]
+fn add_escaped(l: &mut Rgb, beta: Rgb, scene: &Scene, ray: &Ray, sampled: Option<Sampled>) {
+    if let Some(env) = &scene.environment {
+        let (radiance, w) = match sampled {
+            None => (env.eval(ray.d), 1.0),
+            Some(s) => {
+                let (radiance, light_pdf) = env.eval_pdf(ray.d);
+                (radiance, power_heuristic(s.pdf, light_pdf * scene.lights.environment_pmf()))
+            }
+        };
+        *l += beta * radiance * w;
     }
-
-    /// A 32³ grid that is 0 except in one corner voxel: per-cell bounds are nearly all 0.
-    fn sparse_field() -> DensityField {
-        let n = 32;
-        let mut data = vec![0.0; n * n * n];
-        data[0] = 10.0;
-        DensityField::grid(Aabb::UNIT, 1.0, VoxelGrid::new([n; 3], data).unwrap(), Lookup::Trilinear).unwrap()
-    }
-
-    #[test]
-    fn a_uniform_medium_ratio_tracks_shadow_rays_through_the_global_majorant() {
-        let m = medium_over(DensityField::constant(Aabb::UNIT, 4.0).unwrap(), MajorantKind::GridA);
-        assert_eq!(shadow_medium(&m).majorant().kind(), MajorantKind::Global);
-    }
-
-    #[test]
-    fn a_sparse_medium_keeps_a_grid_no_looser_than_the_cost_limit() {
-        for kind in [MajorantKind::GridA, MajorantKind::GridB, MajorantKind::GridBDirect] {
-            let m = medium_over(sparse_field(), kind);
-            let s = shadow_medium(&m);
-            let Majorant::GridA(grid) = s.majorant() else { panic!("{kind}: expected a method-A grid") };
-            let flights = match m.majorant() {
-                Majorant::GridA(g) => g.grid(),
-                Majorant::GridB(g) => g.grid(),
-                Majorant::GridBDirect(g) => g.grid(),
-                _ => unreachable!("only grids are in the list"),
-            };
-            assert_eq!(grid.grid().res(), flights.res(), "{kind}: one hot voxel must not be spread");
-            assert!(mean_tau_max(grid.grid()) <= SHADOW_COST_LIMIT as f64 * mean_tau_max(flights));
-        }
-    }
-
-    #[test]
-    fn the_global_majorant_stays_global() {
-        let m = medium_over(sparse_field(), MajorantKind::Global);
-        assert_eq!(shadow_medium(&m).majorant().kind(), MajorantKind::Global);
-    }
-
-    #[test]
-    fn residual_tracking_keeps_a_grid_with_minima_and_falls_back_without() {
-        let residual = TrackingOptions { residual: true, ..TrackingOptions::default() };
-        // A uniform grid keeps its minima: shadow rays use the flights' own cells.
-        let m = medium_over(sparse_field(), MajorantKind::GridBDirect).with_tracking(residual);
-        let s = shadow_medium(&m);
-        assert!(s.tracking().residual && s.majorant().has_minorants());
-        assert_eq!(s.majorant().label(), m.majorant().label());
-        // The age-exact grid has none: plain ratio tracking through the structure the plain rule
-        // picks (method A at the same cells here, one hot voxel must not be spread).
-        let m = medium_over(sparse_field(), MajorantKind::GridAge).with_tracking(residual);
-        let s = shadow_medium(&m);
-        assert!(!s.tracking().residual);
-        let plain = shadow_medium(&medium_over(sparse_field(), MajorantKind::GridAge));
-        assert_eq!(s.majorant().label(), plain.majorant().label());
+    if scene.lights.has_sun_disc() {
+        let (radiance, light_pdf) = scene.lights.escape(ray.o, ray.d);
+        let w = sampled.map_or(1.0, |s| power_heuristic(s.pdf, light_pdf));
+        *l += beta * radiance * w;
     }
 }

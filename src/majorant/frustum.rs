@@ -22,6 +22,7 @@
 
 use rayon::prelude::*;
 
+use crate::camera::Pinhole;
 use crate::density::DensityField;
 use crate::free_path::ExtinctionLaw;
 use crate::geometry::{LocalFrame, Ray, Vec3};
@@ -40,54 +41,6 @@ const MAX_RUN: usize = 64;
 
 /// Most slices a column is cut into, however fine the voxels.
 const MAX_SLICES: usize = 1024;
-
-/// A pinhole camera as the frustum structure sees it: primary rays are
-/// `normalize(forward + sx · half_w · right + sy · half_h · up)` from `apex`, with
-/// sx = 2x/width − 1 and sy = 1 − 2y/height at image position (x, y) in pixels.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Pinhole {
-    /// The rays' common origin.
-    pub apex: Vec3,
-    /// Unit view axis.
-    pub forward: Vec3,
-    /// Unit image x axis, orthogonal to `forward`.
-    pub right: Vec3,
-    /// Unit image y axis (up), orthogonal to both.
-    pub up: Vec3,
-    /// Half the image plane's width at unit depth.
-    pub half_w: f32,
-    /// Half its height at unit depth.
-    pub half_h: f32,
-    /// Image width, pixels.
-    pub width: u32,
-    /// Image height, pixels.
-    pub height: u32,
-}
-
-impl Pinhole {
-    /// The direction (not normalized) through image position (x, y), in f64 for building.
-    fn plane_point(&self, x: f64, y: f64) -> [f64; 3] {
-        let sx = (2.0 * x / f64::from(self.width) - 1.0) * f64::from(self.half_w);
-        let sy = (1.0 - 2.0 * y / f64::from(self.height)) * f64::from(self.half_h);
-        let (f, r, u) = (self.forward.as_dvec3(), self.right.as_dvec3(), self.up.as_dvec3());
-        (f + sx * r + sy * u).to_array()
-    }
-
-    /// Image position (x, y) in pixels of the direction `d`, and d · forward; None behind the
-    /// apex or parallel to the image plane.
-    #[inline(always)]
-    fn image_position(&self, d: Vec3) -> Option<(f32, f32, f32)> {
-        let cos = d.dot(self.forward);
-        // (Also rejects NaN.)
-        if cos.is_nan() || cos <= 0.0 {
-            return None;
-        }
-        let inv = 1.0 / cos;
-        let x = (d.dot(self.right) * inv / self.half_w + 1.0) * (0.5 * self.width as f32);
-        let y = (1.0 - d.dot(self.up) * inv / self.half_h) * (0.5 * self.height as f32);
-        Some((x, y, cos))
-    }
-}
 
 /// One piece of a column: the slices up to depth `z_end` merged, and their largest τ.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -46,7 +46,7 @@ use crate::geometry::{Ray, Vec3};
 pub use adaptive::AdaptiveGrid;
 pub use costs::TrackingCosts;
 pub use dda::{Dda, GridFrame};
-pub use frustum::{FrustumMajorant, FrustumSummary, Pinhole};
+pub use frustum::{FrustumMajorant, FrustumSummary};
 pub use global::{GlobalAgeMajorant, GlobalMajorant};
 pub use grid::{
     CellBound, ExtremeCell, GridA, GridAge, GridB, GridBDirect, GridMajorant, MajorantGrid, MethodA,

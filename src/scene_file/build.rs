@@ -11,13 +11,14 @@ use std::sync::Arc;
 
 use glam::{DAffine3, DQuat, DVec3};
 
+use crate::camera::Pinhole;
 use crate::density::{DensityField, OctaveMedium, OctaveNoise, SparseGrid, VoxelTree, read_vol};
 use crate::geometry::{Aabb, LocalFrame, Vec3};
 use crate::integrator::{PathOptions, RenderSettings, StopCondition};
-use crate::light::{Envmap, Light};
+use crate::light::{AnalyticLight, DirectionalLight, Envmap, Light, PointLight, SpotLight};
 use crate::majorant::MajorantSpec;
 use crate::scene::Scene;
-use crate::tracking::{Medium, TrackingOptions};
+use crate::tracking::{Medium, MediumPlan, TrackedMedium, TrackingOptions, resolve};
 
 use super::default_scene::bundled_probe;
 use super::error::{AtKey, KeyError, range};
@@ -51,20 +52,10 @@ impl SceneFile {
     pub fn build(&self, dir: &Path) -> Result<LoadedScene, KeyError> {
         let mut warnings = Vec::new();
         let camera = self.camera.build().at("[camera]")?;
-        let medium = self.medium.build(dir)?;
-        let albedo = self.medium.albedo.rgb();
-        if !(albedo.is_finite() && albedo.cmpge(Rgb::ZERO).all() && albedo.cmple(Rgb::ONE).all()) {
-            return Err(range("[medium] albedo", format!("each channel must be in [0, 1], got {albedo}")));
-        }
-        let phase = self.medium.phase;
-        phase.validate().at("[medium.phase]")?;
-        let light = self.light.build(dir, &mut warnings)?;
+        let world = super::world_build::World::build(self, dir, &camera, &mut warnings)?;
         let settings = self.render.settings()?;
-        let scene = Scene { camera, medium, albedo, phase, light };
-        // `auto` also bounds the primary rays along the camera's frustum, now that it is known.
-        let scene = if scene.medium.auto_choice().is_some() { scene.with_camera_majorant() } else { scene };
         Ok(LoadedScene {
-            scene,
+            scene: world,
             settings,
             output: self.render.output.clone(),
             variance: self.render.variance,
@@ -116,7 +107,7 @@ impl CameraSection {
     /// The camera.
     pub fn build(&self) -> Result<Camera, crate::camera::CameraError> {
         match *self {
-            CameraSection::Perspective { origin, target, up, fov, width, height } => Camera::look_at(
+            CameraSection::Perspective { origin, target, up, fov, width, height, .. } => Camera::look_at(
                 vec3(origin),
                 vec3(target),
                 vec3(up),
@@ -124,14 +115,25 @@ impl CameraSection {
                 width,
                 height,
             ),
-            CameraSection::Orthographic { origin, target, up, view_width, width, height } => Camera::look_at(
-                vec3(origin),
-                vec3(target),
-                vec3(up),
-                Projection::Orthographic { view_width },
-                width,
-                height,
-            ),
+            CameraSection::Orthographic { origin, target, up, view_width, width, height, .. } => {
+                Camera::look_at(
+                    vec3(origin),
+                    vec3(target),
+                    vec3(up),
+                    Projection::Orthographic { view_width },
+                    width,
+                    height,
+                )
+            }
+        }
+    }
+
+    /// The `[[medium]]` the camera is said to sit in.
+    pub fn medium(&self) -> Option<&str> {
+        match self {
+            CameraSection::Perspective { medium, .. } | CameraSection::Orthographic { medium, .. } => {
+                medium.as_deref()
+            }
         }
     }
 
@@ -250,21 +252,31 @@ impl MediumSection {
         MajorantSpec { kind: self.majorant.structure, res: self.majorant.res.axes() }
     }
 
-    /// The tracking options `[medium.tracking]` asks for.
-    pub fn tracking_options(&self) -> TrackingOptions {
-        let default = TrackingOptions::default_for(self.majorant.structure);
-        TrackingOptions {
-            two_stage: self.tracking.two_stage.unwrap_or(default.two_stage),
-            residual: self.tracking.residual.unwrap_or(default.residual),
+    /// What `[medium.majorant]` and `[medium.tracking]` ask of the medium's tracking.
+    pub fn plan(&self) -> MediumPlan {
+        MediumPlan {
+            spec: self.majorant_spec(),
+            two_stage: self.tracking.two_stage,
+            residual: self.tracking.residual,
         }
     }
 
-    /// The medium: field, model, first-flight convention, majorant structure, tracking.
-    pub fn build(&self, dir: &Path) -> Result<Medium, KeyError> {
+    /// The tracking options `[medium.tracking]` asks for.
+    pub fn tracking_options(&self) -> TrackingOptions {
+        self.plan().tracking()
+    }
+
+    /// The medium, resolved for flights, shadow rays and the primary rays of `camera` (a
+    /// pinhole, if the scene's camera is one).
+    pub fn build(&self, dir: &Path, camera: Option<Pinhole>) -> Result<TrackedMedium, KeyError> {
         let (field, frame) = self.placed_field(dir)?;
-        let medium =
-            Medium::new(field, self.model, self.first_flight, self.majorant_spec()).at("[medium]")?;
-        Ok(medium.with_tracking(self.tracking_options()).placed(frame))
+        resolve(field, frame, self.model, self.first_flight, &self.plan(), camera).at("[medium]")
+    }
+
+    /// The flights' medium alone (no camera, no shadow structure): for the free-path sampler
+    /// and the flight benchmarks.
+    pub fn build_flights(&self, dir: &Path) -> Result<Medium, KeyError> {
+        Ok(self.build(dir, None)?.flights)
     }
 }
 
@@ -305,6 +317,48 @@ fn read_vdb(path: &Path, grid: &str) -> Result<VoxelTree, KeyError> {
 }
 
 impl LightSection {
+    /// The environment this section describes; None for the other lights.
+    pub(super) fn environment(
+        &self,
+        dir: &Path,
+        warnings: &mut Vec<String>,
+    ) -> Result<Option<Light>, KeyError> {
+        if matches!(
+            self,
+            LightSection::Point { .. } | LightSection::Spot { .. } | LightSection::Directional { .. }
+        ) {
+            return Ok(None);
+        }
+        self.build(dir, warnings).map(Some)
+    }
+
+    /// The point, spot or directional light this section describes; None for an environment.
+    pub(super) fn analytic(&self, key: String) -> Result<Option<AnalyticLight>, KeyError> {
+        let light: AnalyticLight = match self {
+            LightSection::Point { position, intensity } => {
+                PointLight::new(vec3(*position), intensity.rgb()).at(key)?.into()
+            }
+            LightSection::Spot { position, target, intensity, cutoff_angle, beam_width } => {
+                SpotLight::look_at(
+                    vec3(*position),
+                    vec3(*target),
+                    intensity.rgb(),
+                    *cutoff_angle,
+                    *beam_width,
+                )
+                .at(key)?
+                .into()
+            }
+            LightSection::Directional { direction, irradiance, angular_radius } => {
+                DirectionalLight::radiating_along(vec3(*direction), irradiance.rgb(), *angular_radius)
+                    .at(key)?
+                    .into()
+            }
+            _ => return Ok(None),
+        };
+        Ok(Some(light))
+    }
+
     fn build(&self, dir: &Path, warnings: &mut Vec<String>) -> Result<Light, KeyError> {
         const KEY: &str = "[light]";
         let (map, what) = match self {
@@ -324,6 +378,9 @@ impl LightSection {
             }
             LightSection::Bundled { scale, rotation } => {
                 (bundled_probe(*scale, *rotation).at(KEY)?, "the bundled probe".into())
+            }
+            LightSection::Point { .. } | LightSection::Spot { .. } | LightSection::Directional { .. } => {
+                unreachable!("not an environment: see `environment`")
             }
         };
         // The bundled probe's 5 clamped texels are known and documented in assets/README.md.

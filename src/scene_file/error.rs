@@ -37,9 +37,9 @@ pub enum SceneFileError {
     Invalid {
         /// The file.
         scene: String,
-        /// Which key, and what was wrong.
+        /// Which key, and what was wrong (boxed: it is large, and errors are returned often).
         #[source]
-        source: KeyError,
+        source: Box<KeyError>,
     },
 }
 
@@ -48,7 +48,7 @@ pub enum SceneFileError {
 #[error("{key}")]
 pub struct KeyError {
     /// The key or section, as the file writes it (`[medium.density]`, `[render] spp`).
-    pub key: &'static str,
+    pub key: std::borrow::Cow<'static, str>,
     /// What was wrong.
     #[source]
     pub problem: Problem,
@@ -84,24 +84,51 @@ pub enum Problem {
     /// An environment map.
     #[error(transparent)]
     Envmap(#[from] EnvmapError),
+    /// A material.
+    #[error(transparent)]
+    Material(#[from] crate::material::MaterialError),
+    /// A light.
+    #[error(transparent)]
+    Light(#[from] crate::light::LightError),
+    /// A mesh file (boxed: its messages carry paths).
+    #[error(transparent)]
+    Mesh(Box<crate::shape::MeshError>),
+    /// A shape's transform.
+    #[error(transparent)]
+    Transform(#[from] crate::shape::TransformError),
+    /// The world: media that do not nest (boxed: it names them).
+    #[error(transparent)]
+    World(Box<crate::scene::WorldError>),
     /// A value outside the range the format allows.
     #[error("{0}")]
     Range(String),
 }
 
+impl From<crate::shape::MeshError> for Problem {
+    fn from(e: crate::shape::MeshError) -> Self {
+        Problem::Mesh(Box::new(e))
+    }
+}
+
+impl From<crate::scene::WorldError> for Problem {
+    fn from(e: crate::scene::WorldError) -> Self {
+        Problem::World(Box::new(e))
+    }
+}
+
 /// Attaches a key to the errors of a fallible step.
 pub(super) trait AtKey<T> {
     /// The error, at `key`.
-    fn at(self, key: &'static str) -> Result<T, KeyError>;
+    fn at(self, key: impl Into<std::borrow::Cow<'static, str>>) -> Result<T, KeyError>;
 }
 
 impl<T, E: Into<Problem>> AtKey<T> for Result<T, E> {
-    fn at(self, key: &'static str) -> Result<T, KeyError> {
-        self.map_err(|e| KeyError { key, problem: e.into() })
+    fn at(self, key: impl Into<std::borrow::Cow<'static, str>>) -> Result<T, KeyError> {
+        self.map_err(|e| KeyError { key: key.into(), problem: e.into() })
     }
 }
 
 /// A range-check failure at `key`.
-pub(super) fn range(key: &'static str, message: String) -> KeyError {
-    KeyError { key, problem: Problem::Range(message) }
+pub(super) fn range(key: impl Into<std::borrow::Cow<'static, str>>, message: String) -> KeyError {
+    KeyError { key: key.into(), problem: Problem::Range(message) }
 }

@@ -16,6 +16,8 @@ use crate::light::EnvMapping;
 use crate::majorant::{DEFAULT_GRID_RES, MajorantKind};
 use crate::phase::PhaseFunction;
 
+use super::world::{LightList, MaterialSection, Media, ShapeSection};
+
 /// A whole scene file.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -25,10 +27,18 @@ pub struct SceneFile {
     pub render: RenderSection,
     /// `[camera]`.
     pub camera: CameraSection,
-    /// `[medium]`.
-    pub medium: MediumSection,
-    /// `[light]`.
-    pub light: LightSection,
+    /// `[medium]`, or `[[medium]]` entries.
+    #[serde(default)]
+    pub medium: Media,
+    /// `[light]`, or `[[light]]` entries.
+    #[serde(default)]
+    pub light: LightList,
+    /// `[[material]]` entries.
+    #[serde(default)]
+    pub material: Vec<MaterialSection>,
+    /// `[[shape]]` entries.
+    #[serde(default)]
+    pub shape: Vec<ShapeSection>,
 }
 
 /// `[render]`.
@@ -106,6 +116,9 @@ pub enum CameraSection {
         width: u32,
         /// Image height, pixels.
         height: u32,
+        /// The `[[medium]]` the camera sits in; unset, found from the surfaces around it.
+        #[serde(default)]
+        medium: Option<String>,
     },
     /// Parallel projection.
     Orthographic {
@@ -122,13 +135,19 @@ pub enum CameraSection {
         width: u32,
         /// Image height, pixels.
         height: u32,
+        /// The `[[medium]]` the camera sits in; unset, found from the surfaces around it.
+        #[serde(default)]
+        medium: Option<String>,
     },
 }
 
-/// `[medium]`.
+/// `[medium]` or one `[[medium]]` entry.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MediumSection {
+    /// The name shapes refer to it by (`[[medium]]`; `[medium]` is "medium").
+    #[serde(default)]
+    pub name: Option<String>,
     /// Box minimum corner (every density type but `vdb`, whose box comes from its file).
     #[serde(default)]
     pub box_min: Option<[f32; 3]>,
@@ -382,6 +401,43 @@ pub enum LightSection {
         #[serde(default)]
         rotation: f32,
     },
+    /// An isotropic point light (Mitsuba 3's `point`).
+    Point {
+        /// Position.
+        position: [f32; 3],
+        /// Radiant intensity, W/sr: one number or [r, g, b].
+        intensity: ScalarOrRgb,
+    },
+    /// A spot light (Mitsuba 3's `spot`): full intensity within `beam_width` of its axis,
+    /// falling to 0 at `cutoff_angle`.
+    Spot {
+        /// Position.
+        position: [f32; 3],
+        /// Point the axis aims at.
+        target: [f32; 3],
+        /// On-axis radiant intensity, W/sr.
+        intensity: ScalarOrRgb,
+        /// Half-angle of the cone, degrees (default 20).
+        #[serde(default = "cutoff")]
+        cutoff_angle: f32,
+        /// Half-angle of full intensity, degrees (default ¾ of the cutoff).
+        #[serde(default)]
+        beam_width: Option<f32>,
+    },
+    /// Light from one direction (Mitsuba 3's `directional`), or a sun disc of `angular_radius`.
+    Directional {
+        /// The direction the light travels (towards the scene), as Mitsuba writes it.
+        direction: [f32; 3],
+        /// Irradiance on a surface facing the light, W/m².
+        irradiance: ScalarOrRgb,
+        /// Angular radius of the disc, degrees (0: a delta direction; the sun is about 0.27).
+        #[serde(default)]
+        angular_radius: f32,
+    },
+}
+
+fn cutoff() -> f32 {
+    20.0
 }
 
 /// Reads a `type`-tagged section into the library's enum and rejects keys its variant does not

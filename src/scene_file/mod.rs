@@ -11,6 +11,8 @@ pub mod build;
 pub mod default_scene;
 pub mod error;
 pub mod format;
+pub mod world;
+mod world_build;
 
 use std::path::{Path, PathBuf};
 
@@ -65,7 +67,7 @@ impl SceneDoc {
     pub fn build(&self) -> Result<LoadedScene, SceneFileError> {
         self.file
             .build(&self.dir)
-            .map_err(|source| SceneFileError::Invalid { scene: self.name.clone(), source })
+            .map_err(|source| SceneFileError::Invalid { scene: self.name.clone(), source: Box::new(source) })
     }
 }
 

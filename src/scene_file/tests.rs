@@ -70,27 +70,27 @@ fn every_shipped_scene_and_the_default_read_and_build() {
     for path in &scenes {
         let mut doc = read(Some(path)).unwrap_or_else(|e| panic!("{}: {}", path.display(), error_text(&e)));
         // Keep the build cheap: the noise grids are the expensive part.
-        if let DensitySection::Noise { res, .. } = &mut doc.file.medium.density {
+        if let DensitySection::Noise { res, .. } = &mut doc.file.medium[0].density {
             *res = Resolution::Cube(8);
         }
         // A vdb scene's file is generated (tools/make_cloud.py), not shipped: its medium keys are
         // built over a small tree here, and the rest of the scene over a constant stand-in.
-        if let DensitySection::Vdb { transform, dense, .. } = &doc.file.medium.density {
+        if let DensitySection::Vdb { transform, dense, .. } = &doc.file.medium[0].density {
             let (field, _) =
-                doc.file.medium.vdb_from_tree(&small_tree(), transform.as_ref(), *dense).unwrap();
+                doc.file.medium[0].vdb_from_tree(&small_tree(), transform.as_ref(), *dense).unwrap();
             assert!(field.tau_max() > 0.0);
-            doc.file.medium.density = DensitySection::Constant { value: 1.0 };
-            doc.file.medium.box_min = Some(field.bounds().min.into());
-            doc.file.medium.box_max = Some(field.bounds().max.into());
+            doc.file.medium[0].density = DensitySection::Constant { value: 1.0 };
+            doc.file.medium[0].box_min = Some(field.bounds().min.into());
+            doc.file.medium[0].box_max = Some(field.bounds().max.into());
         }
         let loaded = doc.build().unwrap_or_else(|e| panic!("{}: {}", path.display(), error_text(&e)));
-        let m = &loaded.scene.medium;
+        let m = &loaded.scene.media[0].tracked.flights;
         match m.auto_choice() {
             Some(choice) => {
-                assert_eq!(doc.file.medium.majorant.structure, MajorantKind::Auto);
+                assert_eq!(doc.file.medium[0].majorant.structure, MajorantKind::Auto);
                 assert_eq!(m.majorant().kind(), choice.spec.kind);
             }
-            None => assert_eq!(m.majorant().kind(), doc.file.medium.majorant.structure),
+            None => assert_eq!(m.majorant().kind(), doc.file.medium[0].majorant.structure),
         }
     }
     // The built-in default is scenes/default.toml, byte for byte.
@@ -103,7 +103,7 @@ fn every_shipped_scene_and_the_default_read_and_build() {
 #[test]
 fn defaults_and_keys_land_where_they_should() {
     let loaded = parse_small(SMALL).unwrap();
-    let m = &loaded.scene.medium;
+    let m = &loaded.scene.media[0].tracked.flights;
     assert_eq!(m.model(), FreePathModel::Gamma2);
     assert_eq!(m.first_flight(), FirstFlight::Reciprocal);
     // `auto` by default: a constant medium needs no partition.
@@ -111,11 +111,11 @@ fn defaults_and_keys_land_where_they_should() {
     assert_eq!(m.majorant().kind(), choice.spec.kind);
     // `auto` thins in two stages and ratio-tracks shadow rays residually unless told otherwise.
     assert!(m.tracking().two_stage && m.tracking().residual);
-    assert_eq!(loaded.scene.phase, PhaseFunction::Isotropic);
+    assert_eq!(loaded.scene.media[0].phase, PhaseFunction::Isotropic);
     assert_eq!(loaded.settings.stop, StopCondition::Spp(3));
     assert_eq!(loaded.settings.integrator, IntegratorKind::VolPath);
     assert_eq!(loaded.output, PathBuf::from("kiri.exr"));
-    assert_eq!(loaded.scene.albedo, crate::color::Rgb::new(0.5, 0.6, 0.7));
+    assert_eq!(loaded.scene.media[0].albedo, crate::color::Rgb::new(0.5, 0.6, 0.7));
 
     let text = SMALL.replacen(
         "[medium.density]",
@@ -132,20 +132,26 @@ fn defaults_and_keys_land_where_they_should() {
     );
     let text = text.replacen("[render]\nspp = 3", "[render]\ntime_limit = 2.5\nintegrator = \"analog\"", 1);
     let file = parse(&text, "t").unwrap();
-    assert_eq!(file.medium.lookup, Lookup::Nearest);
-    assert_eq!(file.medium.majorant_spec(), MajorantSpec::new(MajorantKind::GridBDirect).with_res([2, 3, 4]));
+    assert_eq!(file.medium[0].lookup, Lookup::Nearest);
+    assert_eq!(
+        file.medium[0].majorant_spec(),
+        MajorantSpec::new(MajorantKind::GridBDirect).with_res([2, 3, 4])
+    );
     let loaded = parse_small(&text).unwrap();
-    let m = &loaded.scene.medium;
+    let m = &loaded.scene.media[0].tracked.flights;
     assert_eq!(m.model(), FreePathModel::Davis { a: 3.0 });
     assert_eq!(m.first_flight(), FirstFlight::Origin);
     assert!(m.tracking().two_stage);
-    assert_eq!(loaded.scene.phase, PhaseFunction::HenyeyGreenstein { g: 0.25 });
+    assert_eq!(loaded.scene.media[0].phase, PhaseFunction::HenyeyGreenstein { g: 0.25 });
     assert_eq!(loaded.settings.integrator, IntegratorKind::Analog);
     assert_eq!(loaded.settings.stop, StopCondition::TimeLimit { seconds: 2.5, max_spp: u32::MAX });
     // davis without a shape takes the documented default.
     let text = SMALL.replacen("[medium.density]", "first_flight = \"entry\"\n[medium.density]", 1);
     let text = text.replacen("[light]", "[medium.model]\ntype = \"davis\"\n[light]", 1);
-    assert_eq!(parse_small(&text).unwrap().scene.medium.model(), FreePathModel::Davis { a: 2.0 });
+    assert_eq!(
+        parse_small(&text).unwrap().scene.media[0].tracked.flights.model(),
+        FreePathModel::Davis { a: 2.0 }
+    );
 }
 
 /// Scene files (serde) and the command line (clap) name every closed set identically, and the
@@ -250,7 +256,7 @@ fn vdb_scene(extra: &str) -> String {
 #[test]
 fn vdb_media_sit_where_the_file_and_the_transform_put_them() {
     let file = parse(&vdb_scene(""), "t").unwrap();
-    let DensitySection::Vdb { path, grid, transform, dense } = &file.medium.density else {
+    let DensitySection::Vdb { path, grid, transform, dense } = &file.medium[0].density else {
         panic!("not vdb")
     };
     assert_eq!(
@@ -258,16 +264,16 @@ fn vdb_media_sit_where_the_file_and_the_transform_put_them() {
         (Path::new("cloud.vdb"), "density", true, false)
     );
     // The file's transform alone: the active voxels (index −½ ..= 15½, 7½) at half a unit each.
-    let (field, frame) = file.medium.vdb_from_tree(&small_tree(), None, false).unwrap();
+    let (field, frame) = file.medium[0].vdb_from_tree(&small_tree(), None, false).unwrap();
     assert!(frame.is_none());
     assert_eq!(field.bounds(), crate::geometry::Aabb::new(Vec3::splat(-0.25), Vec3::new(7.75, 3.75, 3.75)));
     // Translated and scaled: still axis-aligned, no frame.
     let text =
         vdb_scene("grid = \"smoke\"\n[medium.density.transform]\ntranslate = [1.0, 0.0, 0.0]\nscale = 2.0");
     let file = parse(&text, "t").unwrap();
-    let DensitySection::Vdb { grid, transform, .. } = &file.medium.density else { panic!("not vdb") };
+    let DensitySection::Vdb { grid, transform, .. } = &file.medium[0].density else { panic!("not vdb") };
     assert_eq!(grid, "smoke");
-    let (field, frame) = file.medium.vdb_from_tree(&small_tree(), transform.as_ref(), false).unwrap();
+    let (field, frame) = file.medium[0].vdb_from_tree(&small_tree(), transform.as_ref(), false).unwrap();
     assert!(frame.is_none());
     assert_eq!(
         field.bounds(),
@@ -278,9 +284,9 @@ fn vdb_media_sit_where_the_file_and_the_transform_put_them() {
         "dense = true\n[medium.density.transform]\nrotate = { axis = [0.0, 1.0, 1.0], degrees = 30.0 }",
     );
     let file = parse(&text, "t").unwrap();
-    let DensitySection::Vdb { transform, dense, .. } = &file.medium.density else { panic!("not vdb") };
+    let DensitySection::Vdb { transform, dense, .. } = &file.medium[0].density else { panic!("not vdb") };
     assert!(*dense);
-    let (field, frame) = file.medium.vdb_from_tree(&small_tree(), transform.as_ref(), *dense).unwrap();
+    let (field, frame) = file.medium[0].vdb_from_tree(&small_tree(), transform.as_ref(), *dense).unwrap();
     assert!(frame.is_some());
     assert!(matches!(field.source(), crate::density::field::DensitySource::Grid { .. }));
     assert!((field.bounds().extent() - Vec3::new(8.0, 4.0, 4.0)).abs().max_element() < 1e-5);

@@ -1,14 +1,13 @@
 //! A medium ready to track through: density, free-path model, first-flight convention and a
 //! built majorant structure.
 
+use crate::camera::Pinhole;
 use crate::density::DensityField;
 use crate::free_path::{FirstFlight, FreePathModel, Law, ModelError};
 use crate::geometry::{LocalFrame, Ray};
 use std::sync::Arc;
 
-use crate::majorant::{
-    FrustumMajorant, Majorant, MajorantError, MajorantKind, MajorantSpec, Pinhole, TrackingCosts,
-};
+use crate::majorant::{FrustumMajorant, Majorant, MajorantError, MajorantSpec, TrackingCosts};
 use crate::sampler::Sampler;
 use crate::{dispatch_field, dispatch_law, dispatch_majorant};
 
@@ -65,25 +64,6 @@ impl Default for TrackingOptions {
     }
 }
 
-impl TrackingOptions {
-    /// The options a medium over a structure of `kind` is tracked with unless told otherwise.
-    ///
-    /// `auto` chooses the shadow-ray estimator too: residual ratio tracking through its own
-    /// structure. On the seed's medium at E ≤ 2 it needs a third to a half of plain ratio
-    /// tracking's lookups per path, for a per-sample variance at or below Mitsuba 3's (whose shadow rays
-    /// ratio-track through one global majorant), and `auto` prices its candidates' shadow rays
-    /// that way. The structures named explicitly keep plain ratio tracking, so that their
-    /// recorded comparisons (the seed paper's methods) stay what they were.
-    ///
-    /// `auto` also thins its flights in two stages, against a finer grid of maxima read at the
-    /// point ([`PointBound`](crate::majorant::PointBound)), which it builds for that: where the
-    /// density grid is larger than the cache, each lookup saved is a memory miss saved.
-    pub fn default_for(kind: MajorantKind) -> Self {
-        let auto = kind == MajorantKind::Auto;
-        Self { two_stage: auto || DEFAULT_TWO_STAGE, residual: auto }
-    }
-}
-
 /// What makes a medium impossible to build.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum MediumError {
@@ -115,7 +95,9 @@ pub struct Medium {
 
 impl Medium {
     /// Builds the majorant structure `spec` for `field` and the laws that `model` and
-    /// `first_flight` use; tracking uses [`TrackingOptions::default_for`] the structure.
+    /// `first_flight` use (`auto` chosen by [`super::resolve`]); tracking uses
+    /// [`TrackingOptions::default_for`] the structure. A scene's media go through
+    /// [`resolve`](super::resolve::resolve), which also decides camera and shadow rays.
     pub fn new(
         field: DensityField,
         model: FreePathModel,
@@ -124,12 +106,7 @@ impl Medium {
     ) -> Result<Self, MediumError> {
         model.validate(first_flight)?;
         let tracking = TrackingOptions::default_for(spec.kind);
-        let (spec, auto) = if spec.kind == MajorantKind::Auto {
-            let choice = auto::choose(&field, model, first_flight, &TrackingCosts::default())?;
-            (choice.spec, Some(choice))
-        } else {
-            (spec, None)
-        };
+        let (spec, auto) = super::resolve::choose_structure(&field, model, first_flight, spec)?;
         let laws = [model.scatter_law(), model.first_flight_law(first_flight)];
         let majorant = Majorant::build(spec, &field, &laws)?;
         let majorant = if tracking.residual { majorant.with_minorants(&field) } else { majorant };
@@ -197,6 +174,11 @@ impl Medium {
         Self { camera, ..self }
     }
 
+    /// Bytes of the flights' structures: the majorant structure and the camera's.
+    pub fn structure_bytes(&self) -> usize {
+        self.majorant.bytes() + self.camera.as_ref().map_or(0, |c| c.bytes())
+    }
+
     /// The camera structure, if the medium has one ([`with_camera`](Self::with_camera)).
     pub fn camera_majorant(&self) -> Option<&FrustumMajorant> {
         self.camera.as_deref()
@@ -247,14 +229,14 @@ impl Medium {
         }
     }
 
-    /// The law and span of a flight along `ray` up to `t_max` starting as `start`; None when
-    /// the ray misses the box.
-    fn span(&self, ray: &Ray, t_max: f32, start: FlightStart) -> Option<(Law, FlightSpan)> {
+    /// The law and span of a flight along `ray` over `[t_min, t_max]` starting as `start`;
+    /// None when that stretch of the ray misses the box.
+    fn span(&self, ray: &Ray, t_min: f32, t_max: f32, start: FlightStart) -> Option<(Law, FlightSpan)> {
         let ray = match &self.frame {
             None => *ray,
             Some(frame) => frame.ray_to_local(ray),
         };
-        let (t_min, t_max) = self.field.bounds().intersect(&ray, 0.0, t_max)?;
+        let (t_min, t_max) = self.field.bounds().intersect(&ray, t_min, t_max)?;
         let (law, s_offset) = self.flight_law(start, t_min);
         Some((law, FlightSpan { ray, t_min, t_max, s_offset }))
     }
@@ -283,7 +265,25 @@ impl Medium {
         stats: &mut TrackStats,
         on_entry: impl FnOnce(),
     ) -> FlightEvent {
-        let Some((law, span)) = self.span(ray, t_max, start) else {
+        self.sample_flight_between(ray, 0.0, t_max, start, sampler, stats, on_entry)
+    }
+
+    /// [`sample_flight_entering`](Self::sample_flight_entering) over the stretch `[t_min,
+    /// t_max]` of `ray`: a flight that continues a ray past an index-matched surface from empty
+    /// space keeps the ray (and its origin, which a camera structure recognizes), so its age
+    /// reference is where the stretch enters the box.
+    #[allow(clippy::too_many_arguments)]
+    pub fn sample_flight_between(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        start: FlightStart,
+        sampler: &mut Sampler,
+        stats: &mut TrackStats,
+        on_entry: impl FnOnce(),
+    ) -> FlightEvent {
+        let Some((law, span)) = self.span(ray, t_min, t_max, start) else {
             stats.flights += 1;
             return FlightEvent::Escaped;
         };
@@ -318,7 +318,20 @@ impl Medium {
         sampler: &mut Sampler,
         stats: &mut TrackStats,
     ) -> f32 {
-        let Some((law, span)) = self.span(ray, t_max, start) else {
+        self.transmittance_between(ray, 0.0, t_max, start, sampler, stats)
+    }
+
+    /// [`transmittance`](Self::transmittance) over the stretch `[t_min, t_max]` of `ray`.
+    pub fn transmittance_between(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        start: FlightStart,
+        sampler: &mut Sampler,
+        stats: &mut TrackStats,
+    ) -> f32 {
+        let Some((law, span)) = self.span(ray, t_min, t_max, start) else {
             stats.transmittance_calls += 1;
             return 1.0;
         };

@@ -11,11 +11,15 @@ pub mod delta;
 pub mod medium;
 pub mod pilot;
 pub mod ratio;
+pub mod resolve;
+pub mod shadow;
 pub mod stats;
 pub mod traverse;
 
 pub use delta::{FlightEvent, delta_track};
 pub use medium::{DEFAULT_TWO_STAGE, FlightStart, Medium, MediumError, TrackingOptions};
 pub use ratio::ratio_track;
+pub use resolve::{MediumPlan, TrackedMedium, resolve};
+pub use shadow::shadow_medium;
 pub use stats::TrackStats;
 pub use traverse::FlightSpan;

@@ -29,6 +29,11 @@ pub struct TrackStats {
     pub segments: u64,
     /// Times σ > σ̄ was seen: a bound that failed to bound. Must stay 0.
     pub majorant_violations: u64,
+    /// Surfaces a path scattered at (a material other than an index-matched interface).
+    pub surface_hits: u64,
+    /// Index-matched interfaces a path or shadow ray passed through (each one ends the
+    /// particles' correlation: the next flight starts uncorrelated).
+    pub pass_throughs: u64,
 }
 
 impl AddAssign for TrackStats {
@@ -42,6 +47,8 @@ impl AddAssign for TrackStats {
         self.real_collisions += o.real_collisions;
         self.segments += o.segments;
         self.majorant_violations += o.majorant_violations;
+        self.surface_hits += o.surface_hits;
+        self.pass_throughs += o.pass_throughs;
     }
 }
 

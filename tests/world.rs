@@ -1,0 +1,212 @@
+//! The world: media bounded by shapes, surfaces and lights, through the scene format. Closed
+//! forms for the non-exponential statistics at surfaces (a slab between index-matched planes,
+//! for every law and convention, and the same slab split in two), white furnaces with surfaces,
+//! and the scene format's errors for bad worlds.
+
+use kiri::integrator::{RenderSettings, StopCondition, render};
+use kiri::scene_file::{self, SceneDoc};
+use kiri::stats::{TestFamily, z_test};
+
+/// Builds scene text (relative paths against the test folder).
+fn load(text: &str) -> Result<kiri::scene_file::LoadedScene, kiri::scene_file::SceneFileError> {
+    let file = scene_file::parse(text, "test scene")?;
+    SceneDoc { file, dir: std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")), name: "test scene".into() }
+        .build()
+}
+
+fn settings(spp: u32, seed: u64) -> RenderSettings {
+    RenderSettings { stop: StopCondition::Spp(spp), seed, ..RenderSettings::default() }
+}
+
+/// A slab z ∈ [0, d] of constant τ between two index-matched planes (or, `split`, two media
+/// meeting at an index-matched plane at z = d/2), seen along −z by an orthographic camera, no
+/// scattering, under a constant sky of 1: every pixel is the slab's transmittance.
+fn slab_scene(model: &str, first_flight: &str, tau: f32, d: f32, split: bool) -> String {
+    let medium = |name: &str| {
+        format!(
+            "[[medium]]\nname = \"{name}\"\nalbedo = 0.0\nfirst_flight = \"{first_flight}\"\n\
+             [medium.density]\ntype = \"constant\"\nvalue = {tau}\n[medium.model]\n{model}\n"
+        )
+    };
+    // A rectangle facing +z at height z, `interior` below it (behind its normal).
+    let plane = |z: f32, interior: &str, exterior: &str| {
+        let side = |k: &str, m: &str| if m.is_empty() { String::new() } else { format!("{k} = \"{m}\"\n") };
+        format!(
+            "[[shape]]\ntype = \"rectangle\"\n{}{}transform = {{ translate = [0.0, 0.0, {z}], scale = [5.0, 5.0, 1.0] }}\n",
+            side("interior", interior),
+            side("exterior", exterior)
+        )
+    };
+    let (media, planes) = if split {
+        (
+            medium("lower") + &medium("upper"),
+            plane(d, "upper", "") + &plane(0.5 * d, "lower", "upper") + &plane(0.0, "", "lower"),
+        )
+    } else {
+        (medium("slab"), plane(d, "slab", "") + &plane(0.0, "", "slab"))
+    };
+    format!(
+        "[render]\nmax_depth = 8\n[camera]\ntype = \"orthographic\"\norigin = [0.0, 0.0, 3.0]\ntarget = [0.0, 0.0, 0.0]\n\
+         view_width = 2.0\nwidth = 4\nheight = 4\n[light]\ntype = \"constant\"\nradiance = 1.0\n{media}{planes}"
+    )
+}
+
+/// Survival over s of the laws at constant τ, and the mean-free-path-weighted (reciprocal) one.
+fn survival(model: &str, tau: f64, s: f64, reciprocal: bool) -> f64 {
+    match (model, reciprocal) {
+        ("exponential", _) => (-tau * s).exp(),
+        // Gamma(2, τ): T = (1 + τs) e^{−τs}; T_u = (1/μ) ∫ₛ^∞ T with μ = 2/τ.
+        ("gamma2", false) => (1.0 + tau * s) * (-tau * s).exp(),
+        ("gamma2", true) => (1.0 + 0.5 * tau * s) * (-tau * s).exp(),
+        _ => unreachable!(),
+    }
+}
+
+/// Runs a slab and z-tests its mean transmittance against `expected`.
+fn check_slab(family: &mut TestFamily, text: &str, expected: f64, name: &str) {
+    let loaded = load(text).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let r = render(&loaded.scene, &settings(4096, 11)).unwrap();
+    let (mut sum, mut var) = (0.0, 0.0);
+    let n = r.film.pixels.len() as f64;
+    for p in &r.film.pixels {
+        sum += p.mean()[1];
+        var += p.variance_of_mean()[1];
+    }
+    let (mean, se) = (sum / n, var.sqrt() / n);
+    family.check(&format!("{name}: {mean:.5} vs {expected:.5} (±{se:.5})"), z_test(mean, se, expected));
+    assert!(r.stats.pass_throughs > 0, "{name}: the planes were crossed");
+}
+
+/// A slab of a non-exponential medium between two index-matched planes, for every law and
+/// convention: the first flight from the plane is uncorrelated (the reciprocal convention's
+/// T_u, the entry convention's T, and the origin convention's T from the plane too, since the
+/// camera's flight enters from vacuum with its origin 3 units away: aged by 3).
+#[test]
+fn a_slab_between_index_matched_planes_transmits_its_closed_form() {
+    let (tau, d) = (1.5f64, 0.8f64);
+    let cases =
+        [("exponential", "reciprocal"), ("gamma2", "reciprocal"), ("gamma2", "entry"), ("gamma2", "origin")];
+    let mut family = TestFamily::new(1e-3, cases.len() + 3);
+    for (model, ff) in cases {
+        let text = slab_scene(&format!("type = \"{model}\""), ff, tau as f32, d as f32, false);
+        let expected = match ff {
+            "reciprocal" => survival(model, tau, d, true),
+            "entry" => survival(model, tau, d, false),
+            // Age 3 at the top plane: T(3 + d) / T(3).
+            "origin" => survival(model, tau, 3.0 - d + d, false) / survival(model, tau, 3.0 - d, false),
+            _ => unreachable!(),
+        };
+        check_slab(&mut family, &text, expected, &format!("{model} {ff}"));
+    }
+    // Split in two media at an index-matched plane: the exponential law cannot tell; under
+    // gamma2 the pass-through ends the correlation, so each half starts afresh.
+    let exp_split = slab_scene("type = \"exponential\"", "reciprocal", tau as f32, d as f32, true);
+    check_slab(&mut family, &exp_split, survival("exponential", tau, d, true), "exponential split");
+    let g_split = slab_scene("type = \"gamma2\"", "reciprocal", tau as f32, d as f32, true);
+    let half = survival("gamma2", tau, 0.5 * d, true);
+    check_slab(&mut family, &g_split, half * half, "gamma2 reciprocal split");
+    let g_entry = slab_scene("type = \"gamma2\"", "entry", tau as f32, d as f32, true);
+    let half = survival("gamma2", tau, 0.5 * d, false);
+    check_slab(&mut family, &g_entry, half * half, "gamma2 entry split");
+    family.finish();
+}
+
+/// The white furnace with surfaces: a closed diffuse sphere of albedo 1 — alone, and holding a
+/// scattering medium of albedo 1 behind an index-matched sphere inside it — under a uniform
+/// environment of 1 is 1 in every pixel.
+#[test]
+fn a_white_diffuse_sphere_in_a_white_furnace_is_one_everywhere() {
+    let base = "[render]\nmax_depth = 1000\n[camera]\ntype = \"perspective\"\norigin = [0.0, 0.0, 4.0]\ntarget = [0.0, 0.0, 0.0]\n\
+                fov = 40.0\nwidth = 6\nheight = 6\n[light]\ntype = \"constant\"\nradiance = 1.0\n\
+                [[material]]\nname = \"white\"\ntype = \"diffuse\"\nreflectance = 1.0\n\
+                [[shape]]\ntype = \"sphere\"\nradius = 1.0\nmaterial = \"white\"\n";
+    let with_medium = format!(
+        "{base}[[shape]]\ntype = \"sphere\"\nradius = 2.0\ninterior = \"fog\"\n\
+         [[medium]]\nname = \"fog\"\nalbedo = 1.0\n[medium.density]\ntype = \"noise\"\nK = 3.0\nE = 2.0\nres = 16\n\
+         [medium.model]\ntype = \"gamma2\"\n"
+    );
+    // The fog's sphere holds the white one: its exterior must be the fog.
+    let with_medium =
+        with_medium.replacen("material = \"white\"\n", "material = \"white\"\nexterior = \"fog\"\n", 1);
+    let mut family = TestFamily::new(1e-3, 2 * 36 * 3);
+    for (name, text) in [("sphere", base.to_string()), ("sphere in fog", with_medium)] {
+        let loaded = load(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let r = render(&loaded.scene, &settings(256, 5)).unwrap();
+        for (i, p) in r.film.pixels.iter().enumerate() {
+            let (m, v) = (p.mean(), p.variance_of_mean());
+            for k in 0..3 {
+                family.check(
+                    &format!("{name} pixel {i} ch {k}: {:.4}", m[k]),
+                    z_test(m[k], v[k].sqrt().max(1e-9), 1.0),
+                );
+            }
+        }
+        assert_eq!(r.stats.majorant_violations, 0);
+        assert!(r.stats.surface_hits > 0, "{name}");
+    }
+    family.finish();
+}
+
+/// Bad worlds give errors that name the key and what is wrong.
+#[test]
+fn bad_worlds_are_clear_errors() {
+    let head = "[camera]\ntype = \"perspective\"\norigin = [0.0, 0.0, 4.0]\ntarget = [0.0, 0.0, 0.0]\nfov = 40.0\nwidth = 4\nheight = 4\n\
+                [light]\ntype = \"constant\"\nradiance = 1.0\n";
+    let fog =
+        "[[medium]]\nname = \"fog\"\nalbedo = 0.5\n[medium.density]\ntype = \"constant\"\nvalue = 1.0\n";
+    let cases = [
+        (
+            format!("{head}[[shape]]\ntype = \"sphere\"\nmaterial = \"chalk\"\n"),
+            "no [[material]] is named 'chalk'",
+        ),
+        (
+            format!("{head}{fog}[[shape]]\ntype = \"sphere\"\ninterior = \"smoke\"\n"),
+            "no [[medium]] is named 'smoke'",
+        ),
+        (format!("{head}[[shape]]\ntype = \"disk\"\nradius = 2.0\n"), "unknown key `radius`"),
+        (
+            format!(
+                "{head}[[material]]\nname = \"w\"\ntype = \"diffuse\"\nreflectance = 0.5\n[[shape]]\ntype = \"sphere\"\nmaterial = \"w\"\nemission = 0.0\n"
+            ),
+            "not all 0",
+        ),
+        (format!("{head}[[shape]]\ntype = \"sphere\"\nradius = -1.0\n"), "radius"),
+        (
+            format!("{head}[[shape]]\ntype = \"mesh\"\npath = \"tests/data/no-such-mesh.obj\"\n"),
+            "no-such-mesh.obj",
+        ),
+        // A sphere of fog inside another sphere of fog that claims vacuum outside.
+        (
+            format!(
+                "{head}{fog}[[shape]]\ntype = \"sphere\"\nradius = 2.0\ninterior = \"fog\"\n\
+                 [[shape]]\ntype = \"sphere\"\nradius = 0.5\ninterior = \"fog\"\n"
+            ),
+            "says its outside is vacuum, but the space around it is 'fog'",
+        ),
+        (
+            format!(
+                "[camera]\ntype = \"perspective\"\norigin = [0.0, 0.0, 4.0]\ntarget = [0.0, 0.0, 0.0]\nfov = 40.0\nwidth = 4\nheight = 4\n\
+                     [[light]]\ntype = \"point\"\nposition = [0.0, 1.0, 0.0]\nintensity = 0.0\n"
+            ),
+            "intensity",
+        ),
+    ];
+    for (text, want) in cases {
+        let e = match load(&text) {
+            Ok(_) => panic!("accepted:\n{text}"),
+            Err(e) => format!(
+                "{e}: {}",
+                std::error::Error::source(&e).map_or(String::new(), |s| {
+                    let mut m = s.to_string();
+                    let mut cur = s.source();
+                    while let Some(c) = cur {
+                        m += &format!(": {c}");
+                        cur = c.source();
+                    }
+                    m
+                })
+            ),
+        };
+        assert!(e.contains(want), "expected '{want}' in: {e}");
+    }
+}
