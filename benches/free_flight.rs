@@ -21,11 +21,11 @@ use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_m
 use kiri::density::{Lookup, OctaveMedium};
 use kiri::free_path::{FirstFlight, FreePathModel};
 use kiri::geometry::{Aabb, Vec3};
-use kiri::integrator::volpath::shadow_medium;
 use kiri::majorant::{MajorantKind, MajorantSpec};
 use kiri::sampler::Sampler;
 use kiri::stats::MeanVar;
 use kiri::tracking::pilot::{WorkloadFlight, flight_workload};
+use kiri::tracking::shadow_medium;
 use kiri::tracking::{FlightStart, Medium, TrackStats, TrackingOptions};
 
 const BATCH: usize = 20_000;

@@ -128,7 +128,7 @@ fn run_scene(bytes: &[u8], scratch: &Scratch) -> Outcome {
         Ok(doc) => doc,
         Err(e) => return Outcome::Rejected(e.to_string()),
     };
-    if let DensitySection::Noise { res, .. } = &doc.file.medium[0].density {
+    if let Some(DensitySection::Noise { res, .. }) = doc.file.medium.first().map(|m| &m.density) {
         // A noise grid is what the file asks for, not what it holds: within Kiri's limit
         // (MAX_VOXELS, 8 GiB) it is valid however large, but not built here.
         let voxels = res.axes().iter().try_fold(1u128, |n, &r| n.checked_mul(r as u128));
@@ -138,8 +138,11 @@ fn run_scene(bytes: &[u8], scratch: &Scratch) -> Outcome {
     }
     // Likewise majorant grids (1–1024 cells per axis is valid; the adaptive partition keeps
     // 32 bytes per coarse cell, method B a row of age bins per cell).
-    let cells =
-        doc.file.medium[0].majorant.res.axes().iter().try_fold(1u128, |n, &r| n.checked_mul(r as u128));
+    let cells = doc
+        .file
+        .medium
+        .first()
+        .and_then(|m| m.majorant.res.axes().iter().try_fold(1u128, |n, &r| n.checked_mul(r as u128)));
     if cells.is_some_and(|c| c <= 1 << 30 && c > CAMPAIGN_MAJORANT_CELLS) {
         return Outcome::Skipped;
     }

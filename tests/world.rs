@@ -64,7 +64,7 @@ fn survival(model: &str, tau: f64, s: f64, reciprocal: bool) -> f64 {
 
 /// Runs a slab and z-tests its mean transmittance against `expected`.
 fn check_slab(family: &mut TestFamily, text: &str, expected: f64, name: &str) {
-    let loaded = load(text).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let loaded = load(text).unwrap_or_else(|e| panic!("{name}: {e}: {:?}", std::error::Error::source(&e)));
     let r = render(&loaded.scene, &settings(4096, 11)).unwrap();
     let (mut sum, mut var) = (0.0, 0.0);
     let n = r.film.pixels.len() as f64;
@@ -184,10 +184,8 @@ fn bad_worlds_are_clear_errors() {
             "says its outside is vacuum, but the space around it is 'fog'",
         ),
         (
-            format!(
-                "[camera]\ntype = \"perspective\"\norigin = [0.0, 0.0, 4.0]\ntarget = [0.0, 0.0, 0.0]\nfov = 40.0\nwidth = 4\nheight = 4\n\
-                     [[light]]\ntype = \"point\"\nposition = [0.0, 1.0, 0.0]\nintensity = 0.0\n"
-            ),
+            "[camera]\ntype = \"perspective\"\norigin = [0.0, 0.0, 4.0]\ntarget = [0.0, 0.0, 0.0]\nfov = 40.0\nwidth = 4\nheight = 4\n\
+                     [[light]]\ntype = \"point\"\nposition = [0.0, 1.0, 0.0]\nintensity = 0.0\n".to_string(),
             "intensity",
         ),
     ];

@@ -3,6 +3,7 @@
 
 pub mod args;
 pub mod bench_flights;
+pub mod bench_rays;
 pub mod experiment;
 pub mod info;
 pub mod merge;
@@ -35,6 +36,8 @@ pub enum Command {
     SampleFreePaths(sample_free_paths::SampleFreePathsArgs),
     /// Measure free-flight throughput of every majorant structure side by side.
     BenchFlights(bench_flights::BenchFlightsArgs),
+    /// Measure closest-hit ray throughput, build time and memory of the surface BVH.
+    BenchRays(bench_rays::BenchRaysArgs),
     /// Describe a volume file (.vdb or .vol): grids, codec, voxels, bounds, values, memory.
     Info(info::InfoArgs),
 }
@@ -48,6 +51,7 @@ pub fn run() -> ExitCode {
         Command::SampleFreePaths(args) => sample_free_paths::run(args),
         Command::Experiment(args) => experiment::run(args),
         Command::BenchFlights(args) => bench_flights::run(args),
+        Command::BenchRays(args) => bench_rays::run(args),
         Command::Info(args) => info::run(args),
     };
     match result {

@@ -127,7 +127,7 @@ pub const ONE_STAGE_SUFFIX: &str = "+one-stage";
 /// when both are given).
 pub const RESIDUAL_SUFFIX: &str = "+residual";
 /// The method suffix that turns it off where it is the structure's default (`auto+ratio`:
-/// shadow rays plain ratio-tracked, through [`shadow_medium`](crate::integrator::volpath::shadow_medium)).
+/// shadow rays plain ratio-tracked, through [`shadow_medium`](crate::tracking::shadow_medium)).
 pub const RATIO_SUFFIX: &str = "+ratio";
 
 /// One method: a label, the structure it builds and how it tracks.

@@ -204,7 +204,8 @@ impl Scene {
     }
 
     /// Checks that every shape that bounds a medium names as its exterior the medium the space
-    /// around it is (nested media), from points just outside its surface.
+    /// around it is (nested media): rays from outside the shape's box towards its centre, along
+    /// each axis, that meet this shape first from its outside, probe the medium just before it.
     pub fn check_media(&self) -> Result<(), WorldError> {
         let name =
             |m: Option<u32>| m.map_or("vacuum".to_string(), |i| format!("'{}'", self.media[i as usize].name));
@@ -212,21 +213,28 @@ impl Scene {
             if s.interior.is_none() && s.exterior.is_none() {
                 continue;
             }
-            let shape = self.shapes.get(i);
-            let b = placed_bounds(shape);
-            // A point just outside the shape's bounding box, off each face's centre.
+            let b = placed_bounds(self.shapes.get(i));
             let c = 0.5 * (b.min + b.max);
-            let pad = 1e-3 * b.diagonal().max(1e-6);
+            let reach = b.diagonal().max(1e-6);
             for axis in 0..3 {
-                let mut p = c;
-                p[axis] = b.max[axis] + pad;
-                let found = self.medium_at(p);
-                if found != s.exterior {
-                    return Err(WorldError::ExteriorMismatch {
-                        shape: i,
-                        declared: name(s.exterior),
-                        found: name(found),
-                    });
+                for sign in [-1.0f32, 1.0] {
+                    let mut d = Vec3::ZERO;
+                    d[axis] = -sign;
+                    let mut o = c;
+                    o[axis] += sign * reach;
+                    let ray = Ray::new(o, d);
+                    let Some(h) = self.shapes.intersect(&ray, 0.0, f32::INFINITY) else { continue };
+                    if h.shape as usize != i || ray.d.dot(h.n) >= 0.0 {
+                        continue;
+                    }
+                    let found = self.medium_at(ray.at(h.t * (1.0 - 1e-4)));
+                    if found != s.exterior {
+                        return Err(WorldError::ExteriorMismatch {
+                            shape: i,
+                            declared: name(s.exterior),
+                            found: name(found),
+                        });
+                    }
                 }
             }
         }

@@ -124,7 +124,7 @@ impl World {
             placed.push(shape);
         }
 
-        // Media, each over its box: its own, or the box of the shapes that hold it.
+        // Media, each over its box: its own, or the box of the shapes that bound it.
         let pinhole = camera.pinhole();
         let mut media = Vec::new();
         for (i, m) in file.medium.iter().enumerate() {
@@ -132,7 +132,7 @@ impl World {
             let holders: Vec<&PlacedShape> = placed
                 .iter()
                 .zip(&surfaces)
-                .filter(|(_, s)| s.interior == Some(i as u32))
+                .filter(|(_, s)| s.interior == Some(i as u32) || s.exterior == Some(i as u32))
                 .map(|(p, _)| p)
                 .collect();
             let section = with_box_from(m, &holders, name)?;

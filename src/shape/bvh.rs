@@ -4,8 +4,8 @@
 //! mesh's triangles. It knows nothing of what the boxes bound: traversal hands leaf ranges
 //! of the primitive order to a callback.
 //!
-//! The hierarchy is built binary and then collapsed into a 4-wide tree whose nodes hold their
-//! children's boxes side by side, so one node visit tests four boxes with 4-lane vector
+//! The hierarchy is built binary and then collapsed into an 8-wide tree whose nodes hold their
+//! children's boxes side by side, so one node visit tests eight boxes with 4-lane vector
 //! arithmetic (glam's `Vec4`, SSE on x86-64).
 
 use glam::{Vec3, Vec4};
@@ -15,8 +15,10 @@ use crate::geometry::Aabb;
 
 /// Bins per axis of the SAH sweep.
 const BINS: usize = 16;
-/// Cost of a node visit relative to one primitive test, in the SAH.
-const TRAVERSAL_COST: f32 = 0.5;
+/// Cost of a node visit relative to one primitive test, in the SAH. A wide node visit is a
+/// cache miss or two on large meshes, a triangle test a few dozen flops: measured on 1.3 M
+/// triangles, 3 gives leaves of ~3 triangles and twice the rays/s of 0.5 (leaves of one).
+const TRAVERSAL_COST: f32 = 3.0;
 /// Subtrees with more primitives than this are built in parallel.
 const PARALLEL_THRESHOLD: usize = 16 * 1024;
 
@@ -57,32 +59,38 @@ fn half_area(min: Vec3, max: Vec3) -> f32 {
     e.x * e.y + e.y * e.z + e.z * e.x
 }
 
-/// A child slot of a 4-wide node: a leaf range, an inner node, or empty.
+/// Groups of four children per node: 2 makes the tree 8-wide, halving the chain of dependent
+/// node loads (each a cache or TLB miss on a large mesh) that bounds incoherent traversal.
+const GROUPS: usize = 2;
+/// Children per node.
+const WIDTH: usize = 4 * GROUPS;
+
+/// A child slot of a node: a leaf range, an inner node, or empty.
 const EMPTY: u32 = u32::MAX;
 /// Marks a child slot as a leaf: the low bits are the first primitive, the count is beside.
 const LEAF_BIT: u32 = 1 << 31;
 
-/// A 4-wide node: the boxes of up to four children in structure-of-arrays form, and for each
-/// child either an inner-node index or a leaf range.
+/// A wide node: the boxes of up to `WIDTH` children in structure-of-arrays form, four lanes
+/// per vector, and for each child either an inner-node index or a leaf range.
 #[derive(Clone, Copy, Debug)]
-#[repr(C, align(16))]
-pub(crate) struct Node4 {
-    min_x: Vec4,
-    min_y: Vec4,
-    min_z: Vec4,
-    max_x: Vec4,
-    max_y: Vec4,
-    max_z: Vec4,
+#[repr(C, align(64))]
+pub(crate) struct Node {
+    min_x: [Vec4; GROUPS],
+    min_y: [Vec4; GROUPS],
+    min_z: [Vec4; GROUPS],
+    max_x: [Vec4; GROUPS],
+    max_y: [Vec4; GROUPS],
+    max_z: [Vec4; GROUPS],
     /// Inner child: node index; leaf child: `LEAF_BIT | first`; empty: `EMPTY`.
-    child: [u32; 4],
+    child: [u32; WIDTH],
     /// Primitive count of a leaf child.
-    count: [u32; 4],
+    count: [u32; WIDTH],
 }
 
-/// A BVH over boxes: 4-wide nodes and the primitive order their leaf ranges index.
+/// A BVH over boxes: wide nodes and the primitive order their leaf ranges index.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Bvh {
-    nodes: Vec<Node4>,
+    nodes: Vec<Node>,
     /// `order[k]` is the original index of the k-th primitive of the leaf layout.
     pub order: Vec<u32>,
     /// Bounds of everything (None: empty).
@@ -111,6 +119,9 @@ impl BoxRay {
         }
     }
 }
+
+/// Traversal stack entries kept on the stack.
+const STACK: usize = 64;
 
 /// Slabs' far ends are stretched by this factor so that rounding in the box test never culls
 /// a box whose content the ray does cross (pbrt-v4's 1 + 2γ₃).
@@ -142,12 +153,12 @@ impl Bvh {
         bvh
     }
 
-    /// Fills node `slot` with the up-to-four grandchildren of the binary node `inner`.
+    /// Fills node `slot` with up to `WIDTH` descendants of the binary node `inner`.
     fn collapse(&mut self, inner: &BuildNode, slot: usize) {
         let BuildNode::Inner { children, .. } = inner else { unreachable!("collapse of a leaf") };
-        // Open the two children's inner nodes, largest area first, until four slots are used.
+        // Open the two children's inner nodes, largest area first, until all slots are used.
         let mut kids: Vec<&BuildNode> = vec![&children[0], &children[1]];
-        while kids.len() < 4 {
+        while kids.len() < WIDTH {
             let best = kids
                 .iter()
                 .enumerate()
@@ -167,12 +178,13 @@ impl Bvh {
         let mut pending = Vec::new();
         for (k, kid) in kids.iter().enumerate() {
             let (lo, hi) = kid.bounds();
-            node.min_x[k] = lo.x;
-            node.min_y[k] = lo.y;
-            node.min_z[k] = lo.z;
-            node.max_x[k] = hi.x;
-            node.max_y[k] = hi.y;
-            node.max_z[k] = hi.z;
+            let (g, l) = (k / 4, k % 4);
+            node.min_x[g][l] = lo.x;
+            node.min_y[g][l] = lo.y;
+            node.min_z[g][l] = lo.z;
+            node.max_x[g][l] = hi.x;
+            node.max_y[g][l] = hi.y;
+            node.max_z[g][l] = hi.z;
             match kid {
                 BuildNode::Leaf { first, count, .. } => {
                     node.child[k] = LEAF_BIT | first;
@@ -194,7 +206,7 @@ impl Bvh {
 
     /// Memory of the nodes and the primitive order, in bytes.
     pub(crate) fn bytes(&self) -> usize {
-        self.nodes.len() * size_of::<Node4>() + self.order.len() * size_of::<u32>()
+        self.nodes.len() * size_of::<Node>() + self.order.len() * size_of::<u32>()
     }
 
     /// Closest-hit traversal over `[t_min, *t_max]`: calls `leaf(first, count, t_max)` for every
@@ -215,36 +227,49 @@ impl Bvh {
         if self.nodes.is_empty() {
             return;
         }
-        // Entries: (child word, count, entry distance). Depth ≤ 64 binary levels → ≤ 3·32 + 4.
-        let mut stack: [(u32, u32, f32); 128] = [(0, 0, 0.0); 128];
+        // Entries: (child word, count, entry distance). A short array on the stack (it is
+        // zeroed per ray, so its size costs), spilling to the heap for pathologically deep trees.
+        let mut stack: [(u32, u32, f32); STACK] = [(0, 0, 0.0); STACK];
+        let mut spill: Vec<(u32, u32, f32)> = Vec::new();
         let mut sp = 0usize;
         let mut current = 0u32;
         let (nx, ny, nz) = (ray.neg[0], ray.neg[1], ray.neg[2]);
         loop {
             let node = &self.nodes[current as usize];
-            // Four slab tests at once; the near plane is chosen by the direction's sign.
-            let (lo_x, hi_x) = if nx { (node.max_x, node.min_x) } else { (node.min_x, node.max_x) };
-            let (lo_y, hi_y) = if ny { (node.max_y, node.min_y) } else { (node.min_y, node.max_y) };
-            let (lo_z, hi_z) = if nz { (node.max_z, node.min_z) } else { (node.min_z, node.max_z) };
-            let tn_x = (lo_x - ray.o[0]) * ray.inv_d[0];
-            let tn_y = (lo_y - ray.o[1]) * ray.inv_d[1];
-            let tn_z = (lo_z - ray.o[2]) * ray.inv_d[2];
-            let tf_x = (hi_x - ray.o[0]) * ray.inv_d[0];
-            let tf_y = (hi_y - ray.o[1]) * ray.inv_d[1];
-            let tf_z = (hi_z - ray.o[2]) * ray.inv_d[2];
-            // NaN (0·∞ for an origin on a slab plane of an axis-parallel ray) must not cull:
-            // SSE's `a.max(b)` returns `b` when `a` is NaN, so each slab goes first and the
-            // running bound second.
-            let near = tn_x.max(tn_y.max(tn_z.max(Vec4::splat(t_min))));
-            let far = (tf_x * FAR_STRETCH)
-                .min((tf_y * FAR_STRETCH).min((tf_z * FAR_STRETCH).min(Vec4::splat(*t_max))));
-            let hit = near.cmple(far).bitmask();
+            // Four slab tests at once per group; the near plane is chosen by the direction's
+            // sign.
+            let mut hit = 0u32;
+            let mut near = [Vec4::ZERO; GROUPS];
+            #[allow(clippy::needless_range_loop)] // g indexes six arrays and a bit offset
+            for g in 0..GROUPS {
+                let (lo_x, hi_x) =
+                    if nx { (node.max_x[g], node.min_x[g]) } else { (node.min_x[g], node.max_x[g]) };
+                let (lo_y, hi_y) =
+                    if ny { (node.max_y[g], node.min_y[g]) } else { (node.min_y[g], node.max_y[g]) };
+                let (lo_z, hi_z) =
+                    if nz { (node.max_z[g], node.min_z[g]) } else { (node.min_z[g], node.max_z[g]) };
+                let tn_x = (lo_x - ray.o[0]) * ray.inv_d[0];
+                let tn_y = (lo_y - ray.o[1]) * ray.inv_d[1];
+                let tn_z = (lo_z - ray.o[2]) * ray.inv_d[2];
+                let tf_x = (hi_x - ray.o[0]) * ray.inv_d[0];
+                let tf_y = (hi_y - ray.o[1]) * ray.inv_d[1];
+                let tf_z = (hi_z - ray.o[2]) * ray.inv_d[2];
+                // NaN (0·∞ for an origin on a slab plane of an axis-parallel ray) must not
+                // cull: SSE's `a.max(b)` returns `b` when `a` is NaN, so each slab goes first
+                // and the running bound second.
+                near[g] = tn_x.max(tn_y.max(tn_z.max(Vec4::splat(t_min))));
+                let far = (tf_x * FAR_STRETCH)
+                    .min((tf_y * FAR_STRETCH).min((tf_z * FAR_STRETCH).min(Vec4::splat(*t_max))));
+                hit |= near[g].cmple(far).bitmask() << (4 * g);
+            }
             // Push the hit children, farthest first, so the nearest is popped next.
-            let mut order = [(0u32, 0u32, 0.0f32); 4];
+            let mut order = [(0u32, 0u32, 0.0f32); WIDTH];
             let mut n = 0;
-            for k in 0..4 {
-                if hit & (1 << k) != 0 && node.child[k] != EMPTY {
-                    let entry = (node.child[k], node.count[k], near[k]);
+            while hit != 0 {
+                let k = hit.trailing_zeros() as usize;
+                hit &= hit - 1;
+                if node.child[k] != EMPTY {
+                    let entry = (node.child[k], node.count[k], near[k / 4][k % 4]);
                     // Insertion sort by distance, descending.
                     let mut j = n;
                     while j > 0 && order[j - 1].2 < entry.2 {
@@ -255,12 +280,18 @@ impl Bvh {
                     n += 1;
                 }
             }
+            if sp + n > STACK {
+                spill.extend_from_slice(&stack[..sp]);
+                sp = 0;
+            }
             stack[sp..sp + n].copy_from_slice(&order[..n]);
             sp += n;
             // Pop: leaves are intersected at once, the first inner node is visited next.
             loop {
                 if sp == 0 {
-                    return;
+                    let Some(e) = spill.pop() else { return };
+                    stack[0] = e;
+                    sp = 1;
                 }
                 sp -= 1;
                 let (word, count, dist) = stack[sp];
@@ -278,18 +309,19 @@ impl Bvh {
     }
 }
 
-fn empty_node() -> Node4 {
+fn empty_node() -> Node {
     // Empty slots get inverted boxes, which no ray crosses (and `child` says so anyway).
-    let inf = Vec4::splat(f32::INFINITY);
-    Node4 {
+    let inf = [Vec4::splat(f32::INFINITY); GROUPS];
+    let neg = [Vec4::splat(f32::NEG_INFINITY); GROUPS];
+    Node {
         min_x: inf,
         min_y: inf,
         min_z: inf,
-        max_x: -inf,
-        max_y: -inf,
-        max_z: -inf,
-        child: [EMPTY; 4],
-        count: [0; 4],
+        max_x: neg,
+        max_y: neg,
+        max_z: neg,
+        child: [EMPTY; WIDTH],
+        count: [0; WIDTH],
     }
 }
 

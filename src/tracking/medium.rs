@@ -95,7 +95,7 @@ pub struct Medium {
 
 impl Medium {
     /// Builds the majorant structure `spec` for `field` and the laws that `model` and
-    /// `first_flight` use (`auto` chosen by [`super::resolve`]); tracking uses
+    /// `first_flight` use (`auto` chosen by [`super::resolve`](mod@super::resolve)); tracking uses
     /// [`TrackingOptions::default_for`] the structure. A scene's media go through
     /// [`resolve`](super::resolve::resolve), which also decides camera and shadow rays.
     pub fn new(
