@@ -208,3 +208,115 @@ fn bad_worlds_are_clear_errors() {
         assert!(e.contains(want), "expected '{want}' in: {e}");
     }
 }
+
+/// A two-surface scene for reciprocity: a slab y ∈ [0, 1] of constant-τ medium between a
+/// diffuse floor (y = 0) and an index-matched ceiling (y = 1), a point light of intensity 1 at
+/// `light` above it in vacuum. Returns the scene text.
+fn reciprocity_scene(model: &str, first_flight: &str, light: [f32; 3]) -> String {
+    format!(
+        "[render]\nrussian_roulette = false\n[camera]\ntype = \"perspective\"\norigin = [0.0, 3.0, 0.0]\n\
+         target = [0.0, 0.0, 0.0]\nup = [0.0, 0.0, 1.0]\nfov = 40.0\nwidth = 4\nheight = 4\n\
+         [[light]]\ntype = \"point\"\nposition = {light:?}\nintensity = 1.0\n\
+         [[material]]\nname = \"floor\"\ntype = \"diffuse\"\nreflectance = 0.7\n\
+         [[medium]]\nname = \"slab\"\nalbedo = 0.9\nfirst_flight = \"{first_flight}\"\n\
+         [medium.density]\ntype = \"constant\"\nvalue = 2.0\n[medium.model]\ntype = \"{model}\"\n\
+         [[shape]]\ntype = \"rectangle\"\nmaterial = \"floor\"\nexterior = \"slab\"\n\
+         transform = {{ rotate = {{ axis = [1.0, 0.0, 0.0], degrees = -90.0 }}, scale = [6.0, 6.0, 1.0] }}\n\
+         [[shape]]\ntype = \"rectangle\"\ninterior = \"slab\"\n\
+         transform = {{ translate = [0.0, 1.0, 0.0], rotate = {{ axis = [1.0, 0.0, 0.0], degrees = -90.0 }}, scale = [6.0, 6.0, 1.0] }}\n"
+    )
+}
+
+/// The fluence at `sensor` (a point in vacuum that sees in every direction alike) from the
+/// scene's light: 4π times the mean radiance over uniform directions, with its standard error.
+fn fluence(scene: &kiri::scene::Scene, sensor: [f32; 3], paths: u64, seed: u64) -> (f64, f64) {
+    use kiri::geometry::{Ray, Vec3};
+    use kiri::integrator::PathOptions;
+    use kiri::sampler::Sampler;
+    use kiri::sampling::sample_uniform_sphere;
+    use rayon::prelude::*;
+    let opts = PathOptions { max_depth: 1000, russian_roulette: false };
+    let (sum, sum2) = (0..paths)
+        .into_par_iter()
+        .map(|i| {
+            let mut sampler = Sampler::new(seed, 0, i);
+            let mut stats = kiri::tracking::TrackStats::default();
+            let ray = Ray::new(Vec3::from(sensor), sample_uniform_sphere(sampler.next_2d()));
+            let l = kiri::integrator::volpath::radiance(scene, ray, &opts, &mut sampler, &mut stats);
+            let v = 4.0 * std::f64::consts::PI * l.y as f64;
+            (v, v * v)
+        })
+        .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+    let n = paths as f64;
+    let mean = sum / n;
+    (mean, ((sum2 / n - mean * mean) / (n - 1.0)).max(0.0).sqrt())
+}
+
+/// Reciprocity (Bitterli et al. 2018): swapping a point light and a point sensor around a slab
+/// of gamma2 medium between two surfaces gives the same fluence under the reciprocal
+/// convention; the paths cross an index-matched surface, scatter in the medium and bounce off
+/// a diffuse floor, so every kind of segment (surface–medium, medium–medium, medium–surface)
+/// is on them. The entry and origin conventions are not reciprocal here: the test says by how
+/// much, and requires that the difference be seen, so that the check has the power to tell.
+#[test]
+fn swapping_light_and_sensor_is_reciprocal_under_the_reciprocal_convention() {
+    let (a, b) = ([-0.6f32, 1.6, 0.1], [0.5f32, 1.35, -0.2]);
+    let paths = 600_000;
+    let mut family = TestFamily::new(1e-3, 2);
+    for (model, ff) in
+        [("gamma2", "reciprocal"), ("exponential", "reciprocal"), ("gamma2", "entry"), ("gamma2", "origin")]
+    {
+        let at_a = load(&reciprocity_scene(model, ff, a)).unwrap();
+        let at_b = load(&reciprocity_scene(model, ff, b)).unwrap();
+        let (f_ab, se_ab) = fluence(&at_a.scene, b, paths, 13);
+        let (f_ba, se_ba) = fluence(&at_b.scene, a, paths, 14);
+        let se = (se_ab * se_ab + se_ba * se_ba).sqrt();
+        let z = (f_ab - f_ba) / se;
+        let name = format!(
+            "{model} {ff}: light a → sensor b {f_ab:.6} ± {se_ab:.6}, b → a {f_ba:.6} ± {se_ba:.6}, \
+             ratio {:.4}, z = {z:.2}",
+            f_ab / f_ba
+        );
+        println!("{name}");
+        if ff == "reciprocal" {
+            family.check(&name, z_test(f_ab - f_ba, se, 0.0));
+        } else {
+            // Not reciprocal: the difference must show (p < 10⁻³ of being chance).
+            assert!(z_test(f_ab - f_ba, se, 0.0) < 1e-3, "expected a visible asymmetry: {name}");
+        }
+    }
+    family.finish();
+}
+
+/// A diffuse floor under a purely absorbing slab, lit by a directional light straight down and
+/// seen straight down by an orthographic camera: the light crosses the slab twice, so every
+/// pixel is (ρ/π)·E·T_u(d)² — the camera's flight from the top plane and the floor's shadow
+/// ray both start uncorrelated (the reciprocal convention's T_u; for the exponential law T).
+/// A ray leaving the floor must travel in the floor's exterior medium, the slab.
+#[test]
+fn a_floor_under_an_absorbing_slab_is_seen_through_it_both_ways() {
+    let (tau, d, rho, e) = (1.2f64, 0.7f64, 0.6f64, 2.0f64);
+    let mut family = TestFamily::new(1e-3, 2);
+    for model in ["exponential", "gamma2"] {
+        let text = format!(
+            "[render]\nmax_depth = 4\n[camera]\ntype = \"orthographic\"\norigin = [0.0, 3.0, 0.0]\ntarget = [0.0, 0.0, 0.0]\n\
+             up = [0.0, 0.0, 1.0]\nview_width = 2.0\nwidth = 4\nheight = 4\n\
+             [[light]]\ntype = \"directional\"\ndirection = [0.0, -1.0, 0.0]\nirradiance = {e}\n\
+             [[material]]\nname = \"floor\"\ntype = \"diffuse\"\nreflectance = {rho}\n\
+             [[medium]]\nname = \"slab\"\nalbedo = 0.0\nfirst_flight = \"reciprocal\"\n\
+             [medium.density]\ntype = \"constant\"\nvalue = {tau}\n[medium.model]\ntype = \"{model}\"\n\
+             [[shape]]\ntype = \"rectangle\"\nmaterial = \"floor\"\nexterior = \"slab\"\n\
+             transform = {{ rotate = {{ axis = [1.0, 0.0, 0.0], degrees = -90.0 }}, scale = [5.0, 5.0, 1.0] }}\n\
+             [[shape]]\ntype = \"rectangle\"\ninterior = \"slab\"\n\
+             transform = {{ translate = [0.0, {d}, 0.0], rotate = {{ axis = [1.0, 0.0, 0.0], degrees = -90.0 }}, scale = [5.0, 5.0, 1.0] }}\n"
+        );
+        let t = survival(model, tau, d, true);
+        check_slab(
+            &mut family,
+            &text,
+            rho / std::f64::consts::PI * e * t * t,
+            &format!("floor under {model}"),
+        );
+    }
+    family.finish();
+}

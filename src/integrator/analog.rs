@@ -87,7 +87,7 @@ pub fn radiance(
         }
         beta *= bs.weight;
         let wi = frame.to_world(bs.wi);
-        let medium = surface.medium_beyond(h.n, -wi);
+        let medium = surface.medium_beyond(h.n, wi);
         state = RayState::new(h.spawn_ray(wi), medium, FlightStart::Uncorrelated { s0: 0.0 });
     }
     l

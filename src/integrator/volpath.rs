@@ -200,7 +200,7 @@ pub fn radiance(
                     let wi_local = frame.to_local(ls.wi);
                     let f = material.eval(wo_local, wi_local);
                     if f.max_element() > 0.0 && ls.radiance.max_element() > 0.0 {
-                        let medium = surface.medium_beyond(h.n, -ls.wi);
+                        let medium = surface.medium_beyond(h.n, ls.wi);
                         let start = FlightStart::Uncorrelated { s0: 0.0 };
                         let tr = light_transmittance(scene, &ls, Err(&h), medium, start, sampler, stats);
                         let w = if ls.delta {
@@ -223,7 +223,7 @@ pub fn radiance(
                 sampled = (!bs.delta).then_some(Sampled { p: h.p, pdf: bs.pdf });
                 // The side the new ray leaves to decides its medium; the surface event ended the
                 // particles' correlation, so its flight starts uncorrelated at the surface.
-                let medium = surface.medium_beyond(h.n, -wi);
+                let medium = surface.medium_beyond(h.n, wi);
                 state = RayState::new(h.spawn_ray(wi), medium, FlightStart::Uncorrelated { s0: 0.0 });
             }
         }

@@ -56,7 +56,9 @@ pub struct Surface {
 }
 
 impl Surface {
-    /// The medium a ray in direction `d` is in after crossing a surface of normal `n`.
+    /// The medium on the side of the surface that direction `d` points into: where a ray
+    /// crossing it along `d` arrives, and where a ray leaving it along `d` (reflected,
+    /// refracted, or a shadow ray) travels. `n` is the geometric normal, towards the exterior.
     #[inline]
     pub fn medium_beyond(&self, n: Vec3, d: Vec3) -> Option<u32> {
         if d.dot(n) < 0.0 { self.interior } else { self.exterior }
