@@ -43,6 +43,7 @@ variances those of the estimates (sample variance / spp); pixels where both are 
 critical value for a family-wise false-alarm rate of 1% over its tests. Also printed: the ratio
 of the image means (kiri / tungsten) and its own z.
 """
+import functools
 import json
 import math
 import os
@@ -54,9 +55,12 @@ import time
 import numpy as np
 import OpenEXR
 
+print = functools.partial(print, flush=True)  # progress shows when piped to a file
+
 RES = int(os.environ.get("XCHECK_RES", "64"))
 SPP = int(os.environ.get("XCHECK_SPP", "1024"))
 THREADS = int(os.environ.get("XCHECK_THREADS", "2"))
+REUSE = os.environ.get("XCHECK_REUSE") == "1"  # compare the renders already in the work dir
 ALPHA_FW = 0.01  # family-wise false-alarm rate
 
 SIGMA_T = 1.0  # Tungsten's σ_t (1/length), grey
@@ -197,13 +201,19 @@ def read_exr(path):
         return np.stack([np.asarray(ch[c].pixels, dtype=np.float64) for c in "RGB"], axis=-1)
 
 
-def run(cmd, log):
+def run(cmd, log, output):
+    if REUSE and os.path.exists(output):
+        return float("nan")
     t0 = time.time()
     with open(log, "w") as f:
         r = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT)
     if r.returncode != 0:
         sys.exit(f"failed ({r.returncode}): {' '.join(cmd)}; see {log}")
     return time.time() - t0
+
+
+def took(secs):
+    return "reused" if math.isnan(secs) else f"{secs:.0f} s"
 
 
 def compare(k, vk, t, vt):
@@ -236,9 +246,9 @@ def main():
         tjson = os.path.join(work, f"tungsten-{case}.json")
         with open(tjson, "w") as f:
             json.dump(tungsten_scene(case, tpfm), f, indent=1)
-        secs = run([tungsten, "-t", str(THREADS), "--seed", "7", tjson], tjson[:-5] + ".log")
+        secs = run([tungsten, "-t", str(THREADS), "--seed", "7", tjson], tjson[:-5] + ".log", tpfm)
         t, vt = read_pfm(tpfm), read_pfm(tpfm[:-4] + "Variance.pfm")
-        print(f"{case}: tungsten {secs:.0f} s, image mean {t.mean():.5f}")
+        print(f"{case}: tungsten {took(secs)}, image mean {t.mean():.5f}")
         conventions = ["reciprocal"] if case == "exponential" else ["reciprocal", "entry", "origin"]
         for conv in conventions:
             kexr = os.path.join(work, f"kiri-{case}-{conv}.exr")
@@ -246,14 +256,15 @@ def main():
             with open(ktoml, "w") as f:
                 f.write(kiri_scene(case, conv, kexr))
             secs = run([kiri, "render", ktoml, "--threads", str(THREADS), "--seed", "11", "--variance"],
-                       ktoml[:-5] + ".log")
+                       ktoml[:-5] + ".log", kexr)
             k, vk = read_exr(kexr), read_exr(kexr[:-4] + ".variance.exr")
-            ok, zmax, crit, m, ratio, z_mean, _ = compare(k, vk, t, vt)
+            ok, zmax, crit, m, ratio, z_mean, z = compare(k, vk, t, vt)
+            z_sd = z[vk + vt > 0].std()
             expected = conv == "reciprocal"
             verdict = "PASS" if ok else "FAIL"
             note = "" if ok == expected else "  <-- unexpected"
-            print(f"  kiri {conv:<10} {secs:5.0f} s  mean {k.mean():.5f}  ratio {ratio:.4f} (z {z_mean:+.1f})  "
-                  f"max|z| {zmax:.2f} / crit {crit:.2f} over {m}  {verdict}{note}")
+            print(f"  kiri {conv:<10} {took(secs):>6}  mean {k.mean():.5f}  ratio {ratio:.4f} (z {z_mean:+.1f})  "
+                  f"z sd {z_sd:.2f}  max|z| {zmax:.2f} / crit {crit:.2f} over {m}  {verdict}{note}")
             results.append((case, conv, ok, expected))
     bad = [r for r in results if r[2] != r[3]]
     print("all as expected" if not bad else f"UNEXPECTED: {bad}")

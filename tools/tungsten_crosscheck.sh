@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Cross-check Kiri against Tungsten on non-exponential media among surfaces (a Cornell box
 # holding a homogeneous gas: exponential, Erlang k = 2 and Davis transmittances). A tool, not CI:
-# it needs a Tungsten build and about ten minutes of rendering at the defaults on two cores.
+# it needs a Tungsten build and about fifteen minutes of rendering at the defaults on two cores.
 #
 #   tools/tungsten_crosscheck.sh TUNGSTEN [work-dir]
 #
@@ -12,7 +12,8 @@
 # here (`cargo build --release`). Python needs numpy and OpenEXR (`pip install numpy OpenEXR`).
 #
 # XCHECK_RES (64), XCHECK_SPP (1024), XCHECK_THREADS (2) and XCHECK_CASES
-# (exponential,erlang2,davis) change the run; the scene, the parameter mapping and the test are
+# (exponential,erlang2,davis) change the run, and XCHECK_REUSE=1 compares the renders already in
+# the work dir instead of rendering again; the scene, the parameter mapping and the test are
 # described in tools/tungsten_crosscheck.py. Exits non-zero if any case does not come out as
 # expected (Kiri's `reciprocal` convention passes, its `entry` and `origin` fail).
 set -euo pipefail
@@ -23,7 +24,7 @@ repo="$(dirname "$here")"
 target="${1:-${TUNGSTEN_BIN:-}}"
 work="${2:-tungsten-crosscheck}"
 if [[ -z "$target" ]]; then
-    sed -n '2,19p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
+    awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "${BASH_SOURCE[0]}"
     exit 2
 fi
 if [[ -d "$target" ]]; then
