@@ -9,10 +9,10 @@ use crate::color::Rgb;
 use crate::geometry::{Frame, Ray};
 use crate::sampler::Sampler;
 use crate::scene::{Scene, SceneLight};
-use crate::tracking::{FlightEvent, FlightStart, TrackStats};
+use crate::tracking::{FlightStart, TrackStats};
 
 use super::PathOptions;
-use super::trace::RayState;
+use super::trace::{Event, RayState, next_event};
 
 /// Radiance arriving at the camera along `ray`.
 pub fn radiance(
@@ -27,22 +27,11 @@ pub fn radiance(
     let mut state = RayState::new(ray, scene.camera_medium, FlightStart::Uncorrelated { s0: 0.0 });
     let mut depth = 0;
     while depth <= opts.max_depth {
-        let hit = scene.shapes.intersect(&state.ray, state.t_min, f32::INFINITY);
-        let t_hi = hit.map_or(f32::INFINITY, |h| h.t);
-        if let Some(m) = state.medium {
-            let m = &scene.media[m as usize];
-            let flight = m.tracked.flights.sample_flight_between(
-                &state.ray,
-                state.t_min,
-                t_hi,
-                state.start,
-                sampler,
-                stats,
-                || {},
-            );
-            if let FlightEvent::Collision { t, .. } = flight {
+        let h = match next_event(scene, &mut state, sampler, stats, || {}) {
+            Event::Collision(t) => {
                 // Handle real scattering in the medium.
                 depth += 1;
+                let m = &scene.media[state.medium.expect("a collision happens in a medium") as usize];
                 beta *= m.albedo;
                 let ps = m.phase.sample(-state.ray.d, sampler.next_2d());
                 if ps.pdf <= 0.0 {
@@ -53,22 +42,18 @@ pub fn radiance(
                 state = RayState::new(ray, state.medium, FlightStart::Scattered { s0: 0.0 });
                 continue;
             }
-        }
-        let Some(h) = hit else {
-            // Handle escape.
-            if let Some(env) = &scene.environment {
-                l += beta * env.eval(state.ray.d);
+            Event::Escape => {
+                if let Some(env) = &scene.environment {
+                    l += beta * env.eval(state.ray.d);
+                }
+                if scene.lights.has_sun_disc() {
+                    l += beta * scene.lights.escape(state.ray.o, state.ray.d).0;
+                }
+                break;
             }
-            if scene.lights.has_sun_disc() {
-                l += beta * scene.lights.escape(state.ray.o, state.ray.d).0;
-            }
-            break;
+            Event::Surface(h) => h,
         };
         let surface = *scene.surface(&h);
-        if surface.pass_through {
-            state.pass_through(scene, &h, stats);
-            continue;
-        }
         // Handle a surface: its emission, then a BSDF-sampled continuation.
         stats.surface_hits += 1;
         let wo = -state.ray.d;

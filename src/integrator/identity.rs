@@ -31,7 +31,18 @@ const INLINE_CHARS: usize = 160;
 
 /// The identity of rendering `scene` with `settings`.
 pub fn identity(scene: &Scene, settings: &RenderSettings) -> Identity {
-    let Scene { camera, camera_medium, media, materials, shapes, surfaces, environment, lights } = scene;
+    // `lone_box_medium` is derived from the rest (a shortcut, not a part of the world).
+    let Scene {
+        camera,
+        camera_medium,
+        media,
+        materials,
+        shapes,
+        surfaces,
+        environment,
+        lights,
+        lone_box_medium: _,
+    } = scene;
     let mut id = Identity::new();
     id.push("image size", format!("{}x{}", camera.width, camera.height));
     id.push("camera", describe(camera));

@@ -16,7 +16,7 @@ use crate::geometry::Ray;
 use crate::sampler::Sampler;
 use crate::scene::Scene;
 use crate::shape::SurfaceHit;
-use crate::tracking::{FlightStart, TrackStats};
+use crate::tracking::{FlightEvent, FlightStart, TrackStats};
 
 /// Where a ray is in the world: the ray, the stretch of it still to walk, the medium it is in
 /// and how a flight through that medium starts.
@@ -30,12 +30,71 @@ pub struct RayState {
     pub medium: Option<u32>,
     /// How a flight through `medium` starts (its law and age reference).
     pub start: FlightStart,
+    /// Nothing lies ahead: the ray left the world's only, convex, surface outwards.
+    pub clear: bool,
+}
+
+/// What the walk to the next event found.
+#[derive(Clone, Copy, Debug)]
+pub enum Event {
+    /// A real collision at `t` in the state's medium.
+    Collision(f32),
+    /// A surface that is not a pass-through.
+    Surface(SurfaceHit),
+    /// Nothing more: the ray left the world.
+    Escape,
+}
+
+/// Walks `state` through pass-throughs to the next collision, surface or escape; `prefetch`
+/// runs once, when a flight enters a medium.
+#[inline]
+pub fn next_event(
+    scene: &Scene,
+    state: &mut RayState,
+    sampler: &mut Sampler,
+    stats: &mut TrackStats,
+    prefetch: impl Fn(),
+) -> Event {
+    loop {
+        // In the world's lone box medium the flight's own box clip is the surface search;
+        // only a flight that gets out needs the exit's hit record.
+        let lone = state.medium.is_some() && state.medium == scene.lone_box_medium;
+        let hit = if lone { None } else { state.next_hit(scene, f32::INFINITY) };
+        let t_hi = hit.map_or(f32::INFINITY, |h| h.t);
+        if let Some(m) = state.medium {
+            let flights = &scene.media[m as usize].tracked.flights;
+            let event = flights.sample_flight_between(
+                &state.ray,
+                state.t_min,
+                t_hi,
+                state.start,
+                sampler,
+                stats,
+                &prefetch,
+            );
+            if let FlightEvent::Collision { t, .. } = event {
+                return Event::Collision(t);
+            }
+        }
+        let hit = if lone { state.next_hit(scene, f32::INFINITY) } else { hit };
+        let Some(h) = hit else { return Event::Escape };
+        if !scene.surface(&h).pass_through {
+            return Event::Surface(h);
+        }
+        state.pass_through(scene, &h, stats);
+    }
 }
 
 impl RayState {
     /// A ray from a point in `medium` (the camera, a surface just left, a scattering point).
     pub fn new(ray: Ray, medium: Option<u32>, start: FlightStart) -> Self {
-        Self { ray, t_min: 0.0, medium, start }
+        Self { ray, t_min: 0.0, medium, start, clear: false }
+    }
+
+    /// The closest surface ahead, before `t_max`.
+    #[inline]
+    pub fn next_hit(&self, scene: &Scene, t_max: f32) -> Option<SurfaceHit> {
+        if self.clear { None } else { scene.shapes.intersect(&self.ray, self.t_min, t_max) }
     }
 
     /// Crosses the index-matched surface `hit` (see the module doc).
@@ -53,6 +112,7 @@ impl RayState {
         } else {
             self.t_min = hit.continue_past();
         }
+        self.clear = scene.shapes.nothing_beyond(hit, self.ray.d);
     }
 }
 
@@ -70,7 +130,20 @@ pub fn transmittance(
     let mut walked = 0.0;
     loop {
         let t_end = t_max - walked;
-        let hit = scene.shapes.intersect(&state.ray, state.t_min, t_end);
+        if let Some(m) = state.medium
+            && scene.lone_box_medium == Some(m)
+        {
+            // Nothing but the medium lies ahead (see `Scene::lone_box_medium`): its exit is
+            // not counted as a pass-through.
+            let shadow = &scene.media[m as usize].tracked.shadow;
+            return tr
+                * shadow.transmittance_between(&state.ray, state.t_min, t_end, state.start, sampler, stats);
+        }
+        let hit = state.next_hit(scene, t_end);
+        // A surface that blocks ends the shadow ray whatever the medium before it transmits.
+        if hit.is_some_and(|h| !scene.surface(&h).pass_through) {
+            return 0.0;
+        }
         let t_hi = hit.map_or(t_end, |h| h.t);
         if let Some(m) = state.medium {
             let shadow = &scene.media[m as usize].tracked.shadow;
@@ -80,9 +153,6 @@ pub fn transmittance(
             }
         }
         let Some(h) = hit else { return tr };
-        if !scene.surface(&h).pass_through {
-            return 0.0;
-        }
         let continued = state.medium.is_none();
         state.pass_through(scene, &h, stats);
         if !continued {

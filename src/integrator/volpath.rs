@@ -18,9 +18,9 @@ use crate::geometry::{Frame, Ray, Vec3};
 use crate::sampler::Sampler;
 use crate::scene::{LightSampleAt, Scene, SceneLight};
 use crate::shape::SurfaceHit;
-use crate::tracking::{FlightEvent, FlightStart, TrackStats};
+use crate::tracking::{FlightStart, TrackStats};
 
-use super::trace::{self, RayState};
+use super::trace::{self, Event, RayState, next_event};
 use super::{PathOptions, power_heuristic};
 
 /// Bounces before Russian roulette may end a path.
@@ -33,52 +33,6 @@ struct Sampled {
     p: Vec3,
     /// Density of its direction per solid angle (phase function or BSDF).
     pdf: f32,
-}
-
-/// What the walk to the next event found.
-enum Event {
-    /// A real collision at `t` in the state's medium.
-    Collision(f32),
-    /// A surface that is not a pass-through.
-    Surface(SurfaceHit),
-    /// Nothing more: the ray left the world.
-    Escape,
-}
-
-/// Walks `state` through pass-throughs to the next collision, surface or escape; `prefetch`
-/// runs once, when a flight enters a medium.
-#[inline]
-fn next_event(
-    scene: &Scene,
-    state: &mut RayState,
-    sampler: &mut Sampler,
-    stats: &mut TrackStats,
-    prefetch: impl Fn(),
-) -> Event {
-    loop {
-        let hit = scene.shapes.intersect(&state.ray, state.t_min, f32::INFINITY);
-        let t_hi = hit.map_or(f32::INFINITY, |h| h.t);
-        if let Some(m) = state.medium {
-            let flights = &scene.media[m as usize].tracked.flights;
-            let event = flights.sample_flight_between(
-                &state.ray,
-                state.t_min,
-                t_hi,
-                state.start,
-                sampler,
-                stats,
-                &prefetch,
-            );
-            if let FlightEvent::Collision { t, .. } = event {
-                return Event::Collision(t);
-            }
-        }
-        let Some(h) = hit else { return Event::Escape };
-        if !scene.surface(&h).pass_through {
-            return Event::Surface(h);
-        }
-        state.pass_through(scene, &h, stats);
-    }
 }
 
 /// The shadow ray of a light sample from `p` (a medium point, or a surface hit's offset

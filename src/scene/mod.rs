@@ -84,6 +84,11 @@ pub struct Scene {
     pub environment: Option<Light>,
     /// Every light, the environment and emitting shapes included, with their selection table.
     pub lights: Lights,
+    /// The world's one medium when it fills exactly its density's box, bounded by the world's
+    /// only shape — an index-matched box with vacuum outside (every one-medium-in-a-box
+    /// scene). Its flights and shadow rays need not look for surfaces before they leave: the
+    /// medium's own box clip ends them at the same exit, bit for bit, and nothing lies beyond.
+    pub lone_box_medium: Option<u32>,
 }
 
 /// What makes a world inconsistent.
@@ -143,13 +148,38 @@ impl Scene {
             vec![1.0; lights.len()]
         };
         let lights = Lights::new(lights, &powers);
-        let mut scene =
-            Scene { camera, camera_medium: None, media, materials, shapes, surfaces, environment, lights };
+        let mut scene = Scene {
+            camera,
+            camera_medium: None,
+            media,
+            materials,
+            shapes,
+            surfaces,
+            environment,
+            lights,
+            lone_box_medium: None,
+        };
+        scene.lone_box_medium = scene.find_lone_box_medium();
         scene.camera_medium = match camera_medium {
             Some(m) => m,
             None => scene.medium_at(scene.camera.position()),
         };
         scene
+    }
+
+    /// See [`Scene::lone_box_medium`].
+    fn find_lone_box_medium(&self) -> Option<u32> {
+        let [surface] = self.surfaces.as_slice() else { return None };
+        let m = surface.interior?;
+        if !surface.pass_through || surface.exterior.is_some() {
+            return None;
+        }
+        let b = self.shapes.get(0).axis_aligned_box()?;
+        let tracked = &self.media[m as usize].tracked;
+        [&tracked.flights, &tracked.shadow]
+            .iter()
+            .all(|medium| medium.frame().is_none() && medium.field().bounds() == b)
+            .then_some(m)
     }
 
     /// One medium in its own box under `environment`: the world every scene was before
@@ -289,7 +319,9 @@ impl Scene {
             .iter()
             .map(|m| Ok(SceneMedium { tracked: f(&m.tracked)?, ..m.clone() }))
             .collect::<Result<_, E>>()?;
-        Ok(Scene { media, ..self.clone() })
+        let mut scene = Scene { media, ..self.clone() };
+        scene.lone_box_medium = scene.find_lone_box_medium();
+        Ok(scene)
     }
 }
 

@@ -169,48 +169,46 @@ pub(crate) fn aligned_box(b: &Aabb, ray: &Ray, t_min: f32, t_max: f32) -> Option
     // `Aabb::intersect`'s slab test in one pass, remembering which slab set each end: the same
     // arithmetic per axis, and max/min are exact whatever their order, so t is bit for bit
     // what the medium's own box test computes. The first axis that attains an end names it.
+    // Plain arrays (not glam's indexing) let the three axes unroll.
+    let (o, d) = (ray.o.to_array(), ray.d.to_array());
+    let (lo, hi) = (b.min.to_array(), b.max.to_array());
     let (mut t0, mut t1) = (t_min, t_max);
-    let (mut near_hit, mut far_hit) = (None, None);
+    // The axis that set each end (3: none yet) and whether the ray runs towards −axis there.
+    let (mut near_axis, mut far_axis) = (3usize, 3usize);
+    let (mut near_neg, mut far_neg) = (false, false);
     for axis in 0..3 {
-        let o = ray.o[axis];
-        let d = ray.d[axis];
-        if d == 0.0 {
-            if o < b.min[axis] || o > b.max[axis] {
+        if d[axis] == 0.0 {
+            if o[axis] < lo[axis] || o[axis] > hi[axis] {
                 return None;
             }
             continue;
         }
-        let inv = 1.0 / d;
-        let mut near = (b.min[axis] - o) * inv;
-        let mut far = (b.max[axis] - o) * inv;
-        let mut near_sign = -1.0;
-        if near > far {
+        let inv = 1.0 / d[axis];
+        let (mut near, mut far) = ((lo[axis] - o[axis]) * inv, (hi[axis] - o[axis]) * inv);
+        let neg = near > far;
+        if neg {
             std::mem::swap(&mut near, &mut far);
-            near_sign = 1.0;
         }
         if near > t0 {
             t0 = near;
-            near_hit = Some((axis, near_sign));
+            near_axis = axis;
+            near_neg = neg;
         }
         if far < t1 {
             t1 = far;
-            far_hit = Some((axis, -near_sign));
+            far_axis = axis;
+            far_neg = neg;
         }
         if t0 > t1 {
             return None;
         }
     }
-    if t0 > t_min
-        && t0 < t_max
-        && let Some((axis, sign)) = near_hit
-    {
-        return Some(BoxHit { t: t0, axis, sign });
+    // Entering across the near slab's face: its outward normal points against the ray.
+    if t0 > t_min && t0 < t_max && near_axis < 3 {
+        return Some(BoxHit { t: t0, axis: near_axis, sign: if near_neg { 1.0 } else { -1.0 } });
     }
-    if t1 < t_max
-        && t1 > t_min
-        && let Some((axis, sign)) = far_hit
-    {
-        return Some(BoxHit { t: t1, axis, sign });
+    if t1 < t_max && t1 > t_min && far_axis < 3 {
+        return Some(BoxHit { t: t1, axis: far_axis, sign: if far_neg { -1.0 } else { 1.0 } });
     }
     None
 }

@@ -209,6 +209,12 @@ impl Bvh {
         self.nodes.len() * size_of::<Node>() + self.order.len() * size_of::<u32>()
     }
 
+    /// The hierarchy's only leaf (first, count), when it is a single leaf.
+    #[inline]
+    pub(crate) fn root_leaf(&self) -> Option<(usize, usize)> {
+        self.root_leaf.map(|(first, count)| (first as usize, count as usize))
+    }
+
     /// Closest-hit traversal over `[t_min, *t_max]`: calls `leaf(first, count, t_max)` for every
     /// leaf whose box the ray may cross, nearest boxes first; the callback lowers `t_max` when it
     /// finds a hit, which culls the boxes beyond.

@@ -138,6 +138,9 @@ pub struct Shapes {
     /// The top level over the shapes that have bounds; its primitives index `top_shapes`.
     top: Bvh,
     top_shapes: Vec<u32>,
+    /// The world is one convex shape: Some(whether it is flat). A ray leaving such a world's
+    /// only surface outwards (any way, for a flat one) meets nothing more.
+    sole_convex: Option<bool>,
 }
 
 /// The best hit so far, before its details are worked out.
@@ -185,7 +188,15 @@ impl Shapes {
             }
         }
         let top = Bvh::build(&boxes, 1);
-        Shapes { shapes, geometry, blas, top, top_shapes }
+        let sole_convex = match shapes.as_slice() {
+            [only] => match only.shape {
+                Shape::Sphere { .. } | Shape::Cuboid => Some(false),
+                Shape::Rectangle | Shape::Disk => Some(true),
+                Shape::Mesh(_) => None,
+            },
+            _ => None,
+        };
+        Shapes { shapes, geometry, blas, top, top_shapes, sole_convex }
     }
 
     /// Number of shapes.
@@ -221,6 +232,14 @@ impl Shapes {
             + self.blas.iter().map(MeshBvh::bytes).sum::<usize>()
     }
 
+    /// Whether a ray leaving `hit` along `d` can meet no surface at all, so that looking for
+    /// one can be skipped: the world is that one shape, it is convex (an affine image of a
+    /// sphere or cube, whose normals point outwards) and `d` leaves it outwards — or it is flat.
+    #[inline]
+    pub fn nothing_beyond(&self, hit: &SurfaceHit, d: Vec3) -> bool {
+        self.sole_convex.is_some_and(|flat| flat || d.dot(hit.n) > 0.0)
+    }
+
     /// Closest hit with t strictly inside (t_min, t_max). A ray with a NaN or infinite
     /// component, or a zero direction, hits nothing.
     pub fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<SurfaceHit> {
@@ -229,8 +248,7 @@ impl Shapes {
         }
         let mut best: Option<Candidate> = None;
         let mut closest = t_max;
-        let boxes = BoxRay::new(ray.o, ray.d);
-        self.top.traverse(&boxes, t_min, &mut closest, |first, count, closest| {
+        let mut leaf = |first: usize, count: usize, closest: &mut f32| {
             for k in first..first + count {
                 let shape = self.top_shapes[self.top.order[k] as usize];
                 if let Some((t, c)) = self.intersect_one(shape, ray, t_min, *closest) {
@@ -238,7 +256,12 @@ impl Shapes {
                     best = Some(c);
                 }
             }
-        });
+        };
+        // A world of a few shapes is one leaf: no traversal state to set up.
+        match self.top.root_leaf() {
+            Some((first, count)) => leaf(first, count, &mut closest),
+            None => self.top.traverse(&BoxRay::new(ray.o, ray.d), t_min, &mut closest, leaf),
+        }
         best.map(|c| self.finish(ray, c))
     }
 
