@@ -17,6 +17,10 @@ directory) and to a Mitsuba dictionary (`mi.load_dict`):
                  `cutoff_angle`)
   directional    by a directional light entering through the open front (Mitsuba's
                  `directional`: `direction` is the way the light travels, `irradiance` in W/m²)
+  fog-at-lamp    a homogeneous medium in a sphere whose top is 0.05 below the area light, where
+                 Mitsuba 3.9.1's next-event estimation from medium points is biased (below);
+                 Mitsuba renders it with the medium's `sample_emitters = false` (emitters found
+                 by phase sampling only: unbiased, noisier)
   mixed          the area, point, spot and directional lights together, with a homogeneous
                  medium in the sphere (backward-scattering phase): Kiri chooses among the lights
                  by power, so its light-sampling probabilities and MIS weights are not 1 here,
@@ -40,7 +44,7 @@ and the same for the sum over each 6×6 block of pixels and over the whole image
 (the pixels are independent, so the variances of a sum add; the sums see a small bias spread
 over many pixels that no single pixel shows). A pixel whose estimates have no variance in
 either renderer (one that sees only the constant environment) must be equal in both instead
-(to a relative 1e-6).
+(to a relative 1e-6, or 1e-9 absolute).
 The scene fails if any |z| exceeds the two-sided Šidák-corrected critical value for a
 family-wise false-alarm rate of 1% over its n z-tests, z_crit = Φ⁻¹(1 − α/2) with
 α = 1 − 0.99^(1/n) (Šidák's inequality holds for correlated two-sided normal tests — a pixel's
@@ -53,6 +57,16 @@ Mitsuba's side only): the lamp's radiance +1%, one albedo channel −2%, g 0.5 �
 beam width 14° → 16°, its cutoff 32° → 31°, η 1.5 → 1.45, the directional irradiance +2%, the
 point light moved by 0.05, the grid's box stretched 8% along z or mirrored in x: each fails.
 A 3% change of σ_t in the optically thick fog sphere does not.
+
+Mitsuba 3.9.1's volume integrators (`volpath`, `volpathmis`, `prbvolpath` alike) are biased low
+where a medium lit by an area light comes close to it. With the fog-at-lamp geometry, single
+scattering only (Kiri `max_depth = 1`, Mitsuba `max_depth = 2`), black lamp, no walls, the
+image mean of the red channel is 0.1368 by an independent numerical integration (numpy, 20000
+samples per pixel), 0.1371 ± 0.0007 by Kiri's volpath, 0.1367 ± 0.0004 by Kiri's analog walk,
+0.1372 by Mitsuba with the medium's `sample_emitters = false`, but 0.1290 by Mitsuba's default;
+at the top of the sphere, under the lamp, Mitsuba's default gives a third of the radiance.
+Point lights at the same place, and area lights 0.65 away (sphere-fog), agree. The scenes above
+keep their media far from the lamp; fog-at-lamp checks Kiri where Mitsuba's default cannot.
 
 On failure the two images and a map of max |z| per pixel are left in the work directory
 (`<scene>-kiri.exr`, `<scene>-mitsuba.exr`, `<scene>-z.exr`).
@@ -99,6 +113,8 @@ BOX_WALLS = [
 ]
 LAMP = {"type": "rectangle", "material": "lamp", "emission": [17.0, 12.0, 4.0],
         "translate": [0, 0.998, 0], "rotate": ([1, 0, 0], 90), "scale": [0.25, 0.2, 1.0]}
+# A lamp that phase sampling alone finds often enough for per-pixel z-tests at SPP.
+BIG_LAMP = dict(LAMP, emission=[3.0, 2.2, 0.8], scale=[0.7, 0.6, 1.0])
 FOG_SPHERE = {"type": "sphere", "center": [0.1, -0.3, 0.0], "radius": 0.65, "interior": "fog"}
 FOG_BOX = ([-0.55, -0.95, -0.65], [0.75, 0.35, 0.65])  # the sphere's bounding box
 
@@ -137,6 +153,10 @@ def scenes(grid):
         "point": box_scene(lights=[POINT]),
         "spot": box_scene(lights=[SPOT]),
         "directional": box_scene(lights=[DIRECTIONAL]),
+        # Mitsuba's next-event estimation from the medium is biased here (see the module doc):
+        # its medium samples emitters by phase sampling only.
+        "fog-at-lamp": box_scene(shapes=[BIG_LAMP, dict(FOG_SPHERE, center=[0.1, 0.3, 0.0])], media={
+            "fog": {"sigma_t": 2.0, "albedo": [0.9, 0.8, 0.7], "g": 0.3, "mitsuba_sample_emitters": False}}),
         "mixed": box_scene(lights=[POINT, SPOT, DIRECTIONAL], shapes=[LAMP, FOG_SPHERE], media={
             "fog": {"sigma_t": 1.5, "albedo": [0.95, 0.9, 0.8], "g": -0.3}}),
     }
@@ -179,6 +199,8 @@ def kiri_toml(scene, out):
         lines += ["[[shape]]", f"type = {toml_value(s['type'])}"]
         if s["type"] == "sphere":
             lines += [f"center = {toml_value(s['center'])}", f"radius = {toml_value(s['radius'])}"]
+        if s["type"] == "box":
+            lines += [f"min = {toml_value(s['min'])}", f"max = {toml_value(s['max'])}"]
         for key in ("material", "interior", "emission"):
             if key in s:
                 lines.append(f"{key} = {toml_value(s[key])}")
@@ -245,6 +267,7 @@ def mitsuba_dict(scene):
         else:
             media[name] = {"type": "homogeneous", "sigma_t": m["sigma_t"], "albedo": rgb(m["albedo"]),
                            "phase": phase}
+        media[name]["sample_emitters"] = m.get("mitsuba_sample_emitters", True)
     d = {
         "type": "scene",
         "integrator": {"type": "volpath" if media else "path", "max_depth": 1000, "rr_depth": 1000},
@@ -259,6 +282,9 @@ def mitsuba_dict(scene):
     for i, s in enumerate(scene["shapes"]):
         if s["type"] == "sphere":
             shape = {"type": "sphere", "center": s["center"], "radius": s["radius"]}
+        elif s["type"] == "box":
+            lo, hi = np.array(s["min"]), np.array(s["max"])
+            shape = {"type": "cube", "to_world": T().translate(((lo + hi) / 2).tolist()).scale(((hi - lo) / 2).tolist())}
         else:
             t = T()
             if "translate" in s:
@@ -327,8 +353,9 @@ def compare(name, k, var_k, m, var_m, work):
     tests = int(noisy.sum()) + z_mean.size
     alpha = 1 - (1 - FAMILY_ALPHA) ** (1 / tests)
     z_crit = _normal_quantile(1 - alpha / 2)
-    # Noiseless pixels: the same constant in both, up to f32 rounding of the radiance.
-    rel = np.abs(k - m) / np.maximum(np.abs(m), 1e-30)
+    # Noiseless pixels: the same constant in both, up to f32 rounding of the radiance (a
+    # relative 1e-6, and 1e-9 absolute for values that are all but 0).
+    rel = np.maximum(np.abs(k - m) - 1e-9, 0) / np.maximum(np.abs(m), 1e-30)
     silent_err = float(rel[~noisy].max()) if (~noisy).any() else 0.0
     worst = np.unravel_index(np.argmax(np.abs(z_pix)), z_pix.shape)
     max_pix, max_mean = float(np.abs(z_pix).max()), float(np.abs(z_mean).max())
