@@ -59,14 +59,14 @@ point light moved by 0.05, the grid's box stretched 8% along z or mirrored in x:
 A 3% change of σ_t in the optically thick fog sphere does not.
 
 Mitsuba 3.9.1's volume integrators (`volpath`, `volpathmis`, `prbvolpath` alike) are biased low
-where a medium lit by an area light comes close to it. With the fog-at-lamp geometry, single
-scattering only (Kiri `max_depth = 1`, Mitsuba `max_depth = 2`), black lamp, no walls, the
-image mean of the red channel is 0.1368 by an independent numerical integration (numpy, 20000
-samples per pixel), 0.1371 ± 0.0007 by Kiri's volpath, 0.1367 ± 0.0004 by Kiri's analog walk,
-0.1372 by Mitsuba with the medium's `sample_emitters = false`, but 0.1290 by Mitsuba's default;
-at the top of the sphere, under the lamp, Mitsuba's default gives a third of the radiance.
-Point lights at the same place, and area lights 0.65 away (sphere-fog), agree. The scenes above
-keep their media far from the lamp; fog-at-lamp checks Kiri where Mitsuba's default cannot.
+where a medium lit by an area light comes close to it (`tools/mitsuba_medium_nee_bias.py`).
+With the fog-at-lamp sphere, single scattering only, a black lamp and no walls, the red
+channel's image mean is 0.1366 by an independent numerical integration, 0.1371 by Kiri's
+volpath, 0.1367 by its analog walk, 0.1365 by Mitsuba with the medium's
+`sample_emitters = false`, but 0.1290 by Mitsuba's default, which at the top of the sphere,
+under the lamp, gives about a third of the radiance. A point light in the lamp's place agrees,
+and so do area lights 0.65 away (sphere-fog). The other scenes keep their media far from the
+lamp; fog-at-lamp checks Kiri where Mitsuba's default cannot.
 
 On failure the two images and a map of max |z| per pixel are left in the work directory
 (`<scene>-kiri.exr`, `<scene>-mitsuba.exr`, `<scene>-z.exr`).
