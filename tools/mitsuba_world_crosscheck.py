@@ -91,8 +91,9 @@ FAMILY_ALPHA = 0.01
 
 # ---------------------------------------------------------------------------------------------
 # The scenes, in a neutral form: materials {name: ("diffuse", rgb) | ("dielectric", eta)};
-# shapes [{type: rectangle | sphere, transform | center/radius, material, emission, interior}];
-# media {name: {sigma_t | grid, albedo, g, box}}; lights [{type: point | spot | directional |
+# shapes [{type: rectangle | sphere | box, translate/rotate/scale | center/radius | min/max,
+# material, emission, interior}];
+# media {name: {sigma_t | grid, albedo, g, box, mitsuba_sample_emitters}}; lights [{type: point | spot | directional |
 # constant, ...}]; camera {origin, target, fov (horizontal)}.
 
 BOX_CAMERA = {"origin": [0.0, 0.0, 3.9], "target": [0.0, 0.0, 0.0], "fov": 39.3}
@@ -284,7 +285,8 @@ def mitsuba_dict(scene):
             shape = {"type": "sphere", "center": s["center"], "radius": s["radius"]}
         elif s["type"] == "box":
             lo, hi = np.array(s["min"]), np.array(s["max"])
-            shape = {"type": "cube", "to_world": T().translate(((lo + hi) / 2).tolist()).scale(((hi - lo) / 2).tolist())}
+            to_world = T().translate(((lo + hi) / 2).tolist()).scale(((hi - lo) / 2).tolist())
+            shape = {"type": "cube", "to_world": to_world}
         else:
             t = T()
             if "translate" in s:
