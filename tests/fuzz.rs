@@ -37,6 +37,12 @@ const CAMPAIGN_SEED: u64 = 0x6b69_7269_6675_7a7a;
 /// The largest procedural density grid a campaign input builds (bytes of f32 voxels).
 const CAMPAIGN_GRID_BYTES: u128 = 64 << 20;
 
+/// The most voxel-octaves of procedural noise a campaign input sums (255³ voxels of 2 octaves,
+/// the most the one-medium seeds reach in one mutation: about 2.5 s of one core). scene #15885
+/// (cornell-fog's noise, 6 octaves by default, at `res = 255`: 7.6 s of one core) ran past the
+/// 20 s budget on a loaded machine: slow, not hung.
+const CAMPAIGN_NOISE_WORK: u128 = 1 << 25;
+
 /// The most majorant cells a campaign input builds (128³).
 const CAMPAIGN_MAJORANT_CELLS: u128 = 1 << 21;
 
@@ -121,30 +127,33 @@ fn run_hdr(bytes: &[u8], scratch: &Scratch) -> Outcome {
     run_envmap(bytes, scratch, "hdr")
 }
 
-/// A scene file: read, built at its own settings, then rendered at 8 × 8 and 1 spp.
+/// A scene file: read, built at its own settings, then rendered at 8 × 8 and 1 spp. Every
+/// medium's grids are checked against the campaign's limits, not only the first's.
 fn run_scene(bytes: &[u8], scratch: &Scratch) -> Outcome {
     let path = scratch.write_input("toml", bytes);
     let mut doc = match scene_file::read(Some(&path)) {
         Ok(doc) => doc,
         Err(e) => return Outcome::Rejected(e.to_string()),
     };
-    if let Some(DensitySection::Noise { res, .. }) = doc.file.medium.first().map(|m| &m.density) {
-        // A noise grid is what the file asks for, not what it holds: within Kiri's limit
-        // (MAX_VOXELS, 8 GiB) it is valid however large, but not built here.
-        let voxels = res.axes().iter().try_fold(1u128, |n, &r| n.checked_mul(r as u128));
-        if voxels.is_some_and(|v| v <= MAX_VOXELS as u128 && 4 * v > CAMPAIGN_GRID_BYTES) {
+    for m in doc.file.medium.iter() {
+        if let DensitySection::Noise { res, octaves, .. } = &m.density {
+            // A noise grid is what the file asks for, not what it holds: within Kiri's limit
+            // (MAX_VOXELS, 8 GiB) it is valid however large, but not built here; nor one whose
+            // octaves take seconds to sum.
+            let voxels = res.axes().iter().try_fold(1u128, |n, &r| n.checked_mul(r as u128));
+            if voxels.is_some_and(|v| {
+                v <= MAX_VOXELS as u128
+                    && (4 * v > CAMPAIGN_GRID_BYTES || v * u128::from(*octaves) > CAMPAIGN_NOISE_WORK)
+            }) {
+                return Outcome::Skipped;
+            }
+        }
+        // Likewise majorant grids (1–1024 cells per axis is valid; the adaptive partition keeps
+        // 32 bytes per coarse cell, method B a row of age bins per cell).
+        let cells = m.majorant.res.axes().iter().try_fold(1u128, |n, &r| n.checked_mul(r as u128));
+        if cells.is_some_and(|c| c <= 1 << 30 && c > CAMPAIGN_MAJORANT_CELLS) {
             return Outcome::Skipped;
         }
-    }
-    // Likewise majorant grids (1–1024 cells per axis is valid; the adaptive partition keeps
-    // 32 bytes per coarse cell, method B a row of age bins per cell).
-    let cells = doc
-        .file
-        .medium
-        .first()
-        .and_then(|m| m.majorant.res.axes().iter().try_fold(1u128, |n, &r| n.checked_mul(r as u128)));
-    if cells.is_some_and(|c| c <= 1 << 30 && c > CAMPAIGN_MAJORANT_CELLS) {
-        return Outcome::Skipped;
     }
     let mut loaded = match doc.build() {
         Ok(loaded) => loaded,
@@ -562,7 +571,8 @@ fn hdr_seeds() -> Vec<Vec<u8>> {
 }
 
 /// Scene files covering every section and variant, small enough to build and render in
-/// milliseconds; they use the companion files `grid.vol`, `env.exr`, `probe.exr`, `env.hdr`.
+/// milliseconds: four of one medium in a box, one of every world key, and the repository's world
+/// scenes; they use the companion files of [`write_companions`].
 fn scene_seeds() -> Vec<Vec<u8>> {
     let camera = "[camera]\ntype = \"perspective\"\norigin = [0.0, 1.0, 5.0]\ntarget = [0.0, 0.0, 0.0]\nfov = 40.0\nwidth = 8\nheight = 8\n";
     let scenes = [
@@ -577,10 +587,247 @@ fn scene_seeds() -> Vec<Vec<u8>> {
             "[render]\ntime_limit = 5.0\nspp = 1\nexposure = 1.0\nvariance = true\noutput = \"x.exr\"\nthreads = 1\n\n{camera}\n[medium]\nbox_min = [-1.0, -1.0, -1.0]\nbox_max = [1.0, 1.0, 1.0]\nalbedo = 1.0\n\n[medium.density]\ntype = \"noise\"\nK = 2.0\nE = 1.0\nres = [4, 5, 6]\noctaves = 1\nbase_frequency = 2.0\n\n[medium.majorant]\nstructure = \"grid-age\"\nres = 3\n\n[light]\ntype = \"envmap\"\npath = \"env.hdr\"\n"
         ),
     ];
-    scenes.into_iter().map(String::into_bytes).collect()
+    let mut seeds: Vec<Vec<u8>> = scenes.into_iter().map(String::into_bytes).collect();
+    seeds.push(WORLD_SEED.as_bytes().to_vec());
+    // The repository's world scenes, made cheap to build (milk-glass keeps `auto`, whose pilot
+    // flights cost 0.1 s on the others): a coarser noise grid, a tiny VDB, a small map for the
+    // bundled one.
+    let fog_majorant = "type = \"gamma2\"\n\n[medium.majorant]\nstructure = \"grid-b-direct\"\nres = 4";
+    seeds.push(repository_scene(
+        "cornell-fog",
+        &[("res = 64", "res = 8"), ("type = \"gamma2\"", fog_majorant)],
+    ));
+    seeds.push(repository_scene("milk-glass", &[]));
+    seeds.push(repository_scene(
+        "cloud-sun",
+        &[
+            ("\"../target/cloud.vdb\"", "\"cloud.vdb\""),
+            ("structure = \"auto\"", "structure = \"grid-age\"\nres = 4"),
+            ("type = \"bundled\"", "type = \"envmap\"\npath = \"env.exr\""),
+        ],
+    ));
+    seeds
 }
 
-/// The companion files the scene seeds name, written into the scratch folder.
+/// `scenes/<name>.toml` with each `(from, to)` replaced once; the companions it names are
+/// written by [`write_companions`].
+fn repository_scene(name: &str, replace: &[(&str, &str)]) -> Vec<u8> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(format!("{name}.toml"));
+    let mut text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    for (from, to) in replace {
+        assert_eq!(text.matches(from).count(), 1, "{name}.toml has `{from}` once");
+        text = text.replace(from, to);
+    }
+    text.into_bytes()
+}
+
+/// One scene of every world key: each shape type (meshes from OBJ and PLY, transforms of every
+/// form), each material type, named media nested by interior and exterior with the camera in
+/// one, an area light on each side of a disk, and point, spot, delta and disc directional
+/// lights beside the environment.
+const WORLD_SEED: &str = r#"[render]
+spp = 1
+max_depth = 12
+
+[camera]
+type = "perspective"
+origin = [0.0, 0.5, 2.5]
+target = [0.0, 0.0, -1.0]
+fov = 60.0
+width = 8
+height = 8
+medium = "air"
+
+[[material]]
+name = "white"
+type = "diffuse"
+reflectance = 0.7
+
+[[material]]
+name = "glass"
+type = "dielectric"
+eta = 1.5
+
+[[material]]
+name = "frosted"
+type = "roughdielectric"
+eta = 1.3
+alpha = 0.2
+
+[[material]]
+name = "gold"
+type = "roughconductor"
+eta = [0.2, 0.9, 1.1]
+k = [3.9, 2.4, 2.2]
+alpha = 0.3
+two_sided = true
+
+[[material]]
+name = "boundary"
+type = "interface"
+
+# The room: an index-matched box of air around everything.
+[[shape]]
+type = "box"
+min = [-3.0, -3.0, -3.0]
+max = [3.0, 3.0, 3.0]
+interior = "air"
+
+[[shape]]
+type = "rectangle"
+material = "white"
+interior = "air"
+exterior = "air"
+transform = { translate = [0.0, -1.0, -1.0], rotate = { axis = [1.0, 0.0, 0.0], degrees = -90.0 }, scale = [2.0, 1.5, 1.0] }
+
+[[shape]]
+type = "sphere"
+center = [-1.0, 0.0, -1.0]
+radius = 0.5
+material = "glass"
+interior = "fog"
+exterior = "air"
+
+[[shape]]
+type = "box"
+min = [0.4, -0.5, -1.5]
+max = [1.2, 0.3, -0.7]
+material = "frosted"
+interior = "smoke"
+exterior = "air"
+
+[[shape]]
+type = "mesh"
+path = "meshes/cube.obj"
+material = "gold"
+exterior = "air"
+transform = { translate = [0.0, -0.6, -2.0], rotate = [{ axis = [0.0, 1.0, 0.0], degrees = 30.0 }, { axis = [1.0, 0.0, 0.0], degrees = 10.0 }], scale = 0.2 }
+
+[[shape]]
+type = "mesh"
+path = "meshes/dodecahedron.ply"
+material = "boundary"
+interior = "inner"
+exterior = "air"
+transform = { matrix = [0.3, 0.0, 0.0, 1.5, 0.0, 0.3, 0.0, 1.0, 0.0, 0.0, 0.3, -1.5, 0.0, 0.0, 0.0, 1.0] }
+
+[[shape]]
+type = "disk"
+material = "white"
+interior = "air"
+exterior = "air"
+emission = [2.0, 2.0, 1.0]
+two_sided_emission = true
+transform = { translate = [0.0, 2.0, -1.0], rotate = { axis = [1.0, 0.0, 0.0], degrees = 90.0 }, scale = 0.5 }
+
+[[medium]]
+name = "air"
+albedo = 0.5
+
+[medium.density]
+type = "constant"
+value = 0.05
+
+[medium.model]
+type = "exponential"
+
+[medium.majorant]
+structure = "global"
+
+[[medium]]
+name = "fog"
+albedo = [0.9, 0.8, 0.7]
+first_flight = "origin"
+
+[medium.density]
+type = "noise"
+K = 3.0
+E = 1.0
+res = 4
+octaves = 1
+
+[medium.phase]
+type = "hg"
+g = 0.3
+
+[medium.model]
+type = "gamma2"
+
+[medium.majorant]
+structure = "grid-a"
+res = 2
+
+[[medium]]
+name = "smoke"
+lookup = "nearest"
+albedo = 0.8
+first_flight = "entry"
+
+[medium.density]
+type = "vol"
+path = "grid.vol"
+
+[medium.model]
+type = "davis"
+a = 3.0
+
+[medium.majorant]
+structure = "grid-b"
+res = 2
+
+[medium.tracking]
+two_stage = true
+residual = true
+
+[[medium]]
+name = "inner"
+scale = 0.5
+albedo = 0.95
+
+[medium.density]
+type = "constant"
+value = 2.0
+
+[medium.model]
+type = "davis"
+a = 2.0
+
+[medium.majorant]
+structure = "adaptive-a"
+res = 2
+
+[[light]]
+type = "constant"
+radiance = 0.2
+
+[[light]]
+type = "point"
+position = [0.0, 2.0, 0.0]
+intensity = 1.0
+
+[[light]]
+type = "spot"
+position = [1.0, 2.0, 1.0]
+target = [0.0, 0.0, -1.0]
+intensity = [5.0, 4.0, 3.0]
+cutoff_angle = 30.0
+beam_width = 20.0
+
+[[light]]
+type = "directional"
+direction = [0.0, -1.0, -0.2]
+irradiance = 1.0
+
+[[light]]
+type = "directional"
+direction = [0.3, -1.0, 0.0]
+irradiance = [1.0, 0.9, 0.8]
+angular_radius = 0.5
+"#;
+
+/// The companion files the scene seeds name, written into the scratch folder: a `.vol` grid,
+/// environment maps, meshes (`meshes/`: OBJ and PLY fixtures and the milk glass's) and a small
+/// VDB standing in for the cloud.
 fn write_companions(scratch: &Path) {
     write_vol(
         &scratch.join("grid.vol"),
@@ -593,6 +840,18 @@ fn write_companions(scratch: &Path) {
     let wide: Vec<Rgb> = (0..128).map(|i| Rgb::from(<[f32; 3]>::from(texel(i % 16, i / 16)))).collect();
     write_exr(scratch.join("env.exr"), 16, 8, &wide).unwrap();
     std::fs::write(scratch.join("env.hdr"), &hdr_seeds()[0]).unwrap();
+    let meshes = scratch.join("meshes");
+    std::fs::create_dir_all(&meshes).unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for (from, to) in [
+        ("tests/data/meshes/cube.obj", "cube.obj"),
+        ("tests/data/meshes/dodecahedron_le.ply", "dodecahedron.ply"),
+        ("scenes/meshes/tumbler.ply", "tumbler.ply"),
+        ("scenes/meshes/milk.ply", "milk.ply"),
+    ] {
+        std::fs::copy(root.join(from), meshes.join(to)).unwrap_or_else(|e| panic!("{from}: {e}"));
+    }
+    std::fs::copy(data_file("vdb/map_translation.vdb"), scratch.join("cloud.vdb")).unwrap();
 }
 
 #[test]

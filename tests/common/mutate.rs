@@ -106,6 +106,8 @@ const TOML_VALUES: &[&str] = &[
     "\"no-such-thing\"",
     "\"missing.vol\"",
     "\"missing.exr\"",
+    "\"missing.ply\"",
+    "\"meshes/cube.obj\"",
     "[]",
     "[0, 0, 0]",
     "[1, 2]",
@@ -154,6 +156,23 @@ const TOML_WORDS: &[&str] = &[
     "orthographic",
     "isotropic",
     "hg",
+    // The world's: shapes, materials, lights, and the seeds' medium names.
+    "sphere",
+    "rectangle",
+    "disk",
+    "box",
+    "mesh",
+    "diffuse",
+    "dielectric",
+    "roughdielectric",
+    "roughconductor",
+    "interface",
+    "point",
+    "spot",
+    "directional",
+    "air",
+    "fog",
+    "milk",
 ];
 
 /// The deterministic generator of input `index` of the target named `target`.
