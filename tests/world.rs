@@ -320,3 +320,85 @@ fn a_floor_under_an_absorbing_slab_is_seen_through_it_both_ways() {
     }
     family.finish();
 }
+
+/// Flights that start on a surface, through the world's own walk (`trace::next_event`): a
+/// diffuse disk inside a box of heterogeneous medium, flights leaving it upwards in fixed
+/// directions, for every law and convention. The distance to the collision must follow the
+/// convention's first-flight law aged from the surface (reciprocal: the mean-free-path-weighted
+/// law; entry and origin: the correlated law from age 0, since the flight's ray starts on the
+/// surface), against the optical depth integrated along the ray; flights that leave the box
+/// are placed uniformly in the CDF's remaining mass. One-sample KS, Šidák-corrected at 1%.
+#[test]
+fn flights_from_surfaces_follow_the_first_flight_law_aged_from_the_surface() {
+    use kiri::free_path::FirstFlight;
+    use kiri::geometry::{Ray, Vec3};
+    use kiri::integrator::trace::{Event, RayState, next_event};
+    use kiri::sampler::Sampler;
+    use kiri::stats::ks_test;
+    use kiri::tracking::{FlightStart, TrackStats};
+
+    let models = [
+        ("exponential", "type = \"exponential\""),
+        ("gamma2", "type = \"gamma2\""),
+        ("davis", "type = \"davis\"\na = 2.5"),
+    ];
+    let conventions = [FirstFlight::Reciprocal, FirstFlight::Entry, FirstFlight::Origin];
+    let directions = [Vec3::new(0.2, 1.0, -0.3), Vec3::new(-0.7, 0.4, 0.5)];
+    let n = 20_000u64;
+    let mut family = TestFamily::new(0.01, models.len() * conventions.len() * directions.len());
+    for (name, model) in models {
+        for ff in conventions {
+            let text = format!(
+                "[camera]\ntype = \"perspective\"\norigin = [0.0, 0.0, 5.0]\ntarget = [0.0, 0.0, 0.0]\nfov = 40.0\nwidth = 4\nheight = 4\n\
+                 [[light]]\ntype = \"constant\"\nradiance = 1.0\n\
+                 [[material]]\nname = \"floor\"\ntype = \"diffuse\"\nreflectance = 0.5\n\
+                 [[medium]]\nname = \"fog\"\nalbedo = 0.8\nfirst_flight = \"{ff}\"\n\
+                 [medium.density]\ntype = \"noise\"\nK = 4.0\nE = 2.0\nres = 12\n[medium.model]\n{model}\n\
+                 [[shape]]\ntype = \"box\"\ninterior = \"fog\"\n\
+                 [[shape]]\ntype = \"disk\"\nmaterial = \"floor\"\ninterior = \"fog\"\nexterior = \"fog\"\n\
+                 transform = {{ translate = [0.0, -0.4, 0.0], rotate = {{ axis = [1.0, 0.0, 0.0], degrees = -90.0 }}, scale = 0.8 }}\n"
+            );
+            let loaded = load(&text).unwrap_or_else(|e| panic!("{name} {ff}: {e}"));
+            let scene = &loaded.scene;
+            let fog = &scene.media[0].tracked.flights;
+            // The surface point: straight down onto the disk.
+            let down = Ray::new(Vec3::new(0.1, 0.5, 0.05), Vec3::NEG_Y);
+            let hit = scene.shapes.intersect(&down, 0.0, f32::INFINITY).expect("the disk is below");
+            assert!(!scene.surface(&hit).pass_through, "{name} {ff}: found the disk, not the box");
+            for (k, d) in directions.into_iter().enumerate() {
+                let ray = hit.spawn_ray(d.normalize());
+                let medium = scene.surface(&hit).medium_beyond(hit.n, ray.d);
+                assert_eq!(medium, Some(0), "the disk's upper side is in the fog");
+                let (_, t1) = fog.field().bounds().intersect(&ray, 0.0, f32::INFINITY).unwrap();
+                let model = fog.model();
+                let law = match ff {
+                    FirstFlight::Reciprocal => model.first_flight_law(FirstFlight::Reciprocal),
+                    _ => model.scatter_law(),
+                };
+                let od = crate::common::reference::OpticalDepth::new(fog.field(), law, ray, 0.0, t1, 0.0);
+                let escape_cdf = od.cdf(t1 as f64);
+                let mut u: Vec<f64> = (0..n)
+                    .map(|i| {
+                        let mut sampler = Sampler::new(17 + k as u64, i, 0);
+                        let mut stats = TrackStats::default();
+                        let mut state = RayState::new(ray, medium, FlightStart::Uncorrelated { s0: 0.0 });
+                        match next_event(scene, &mut state, &mut sampler, &mut stats, || {}) {
+                            Event::Collision(t) => {
+                                assert_eq!(state.ray.o, ray.o, "collides on the ray it started on");
+                                od.cdf(t as f64)
+                            }
+                            Event::Escape => {
+                                let v = Sampler::new(99, i, k as u64).next_f32() as f64;
+                                escape_cdf + v * (1.0 - escape_cdf)
+                            }
+                            Event::Surface(_) => panic!("no surface above the disk but the box"),
+                        }
+                    })
+                    .collect();
+                let p = ks_test(&mut u, |x| x.clamp(0.0, 1.0)).p_value;
+                family.check(&format!("{name} {ff} direction {k} (escape mass {:.3})", 1.0 - escape_cdf), p);
+            }
+        }
+    }
+    family.finish();
+}
