@@ -5,7 +5,6 @@
 //! `.npy` of float32 rows `ox oy oz dx dy dz`), so that `tools/rays_vs_mitsuba.py` can trace
 //! exactly the same rays with Embree through Mitsuba 3.
 
-use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
@@ -18,12 +17,13 @@ use rayon::prelude::*;
 use crate::geometry::Ray;
 use crate::sampler::Sampler;
 use crate::sampling::sample_uniform_sphere;
+use crate::shape::icosphere::{Displacement, MAX_SUBDIVISIONS, icosphere};
 use crate::shape::{PlacedShape, Shape, Shapes, Transform, TriangleMesh};
 
 /// Arguments of `kiri bench-rays`.
 #[derive(Debug, Args)]
 pub struct BenchRaysArgs {
-    /// Subdivision levels of the generated icosphere (20·4^L triangles; 8 gives 1.3 M).
+    /// Subdivision levels of the generated icosphere (20·4^L triangles; 8 gives 1.3 M; at most 10).
     #[arg(long, default_value_t = 8)]
     pub levels: u32,
     /// Read the mesh from this binary little-endian PLY instead of generating it.
@@ -50,82 +50,10 @@ pub struct BenchRaysArgs {
     pub write_t: Option<PathBuf>,
 }
 
-/// A subdivided icosphere with shared vertices, displaced radially by smooth noise of relative
-/// amplitude ~0.1 (a sum of seeded random plane waves: reproducible, no dependencies).
+/// The benchmark's mesh: the icosphere subdivided `levels` times and displaced radially by
+/// smooth noise of relative amplitude 0.1 (reproducible from `seed`).
 pub fn displaced_icosphere(levels: u32, seed: u64) -> TriangleMesh {
-    let g = (1.0 + 5f32.sqrt()) / 2.0;
-    let mut positions: Vec<Vec3> = [
-        [-1.0, g, 0.0],
-        [1.0, g, 0.0],
-        [-1.0, -g, 0.0],
-        [1.0, -g, 0.0],
-        [0.0, -1.0, g],
-        [0.0, 1.0, g],
-        [0.0, -1.0, -g],
-        [0.0, 1.0, -g],
-        [g, 0.0, -1.0],
-        [g, 0.0, 1.0],
-        [-g, 0.0, -1.0],
-        [-g, 0.0, 1.0],
-    ]
-    .iter()
-    .map(|&p| Vec3::from_array(p).normalize())
-    .collect();
-    let mut triangles: Vec<[u32; 3]> = vec![
-        [0, 11, 5],
-        [0, 5, 1],
-        [0, 1, 7],
-        [0, 7, 10],
-        [0, 10, 11],
-        [1, 5, 9],
-        [5, 11, 4],
-        [11, 10, 2],
-        [10, 7, 6],
-        [7, 1, 8],
-        [3, 9, 4],
-        [3, 4, 2],
-        [3, 2, 6],
-        [3, 6, 8],
-        [3, 8, 9],
-        [4, 9, 5],
-        [2, 4, 11],
-        [6, 2, 10],
-        [8, 6, 7],
-        [9, 8, 1],
-    ];
-    for _ in 0..levels {
-        let mut mid: HashMap<(u32, u32), u32> = HashMap::with_capacity(triangles.len() * 3 / 2);
-        let mut next = Vec::with_capacity(triangles.len() * 4);
-        for [a, b, c] in triangles {
-            let mut m = |i: u32, j: u32| {
-                *mid.entry((i.min(j), i.max(j))).or_insert_with(|| {
-                    positions.push(((positions[i as usize] + positions[j as usize]) * 0.5).normalize());
-                    (positions.len() - 1) as u32
-                })
-            };
-            let (ab, bc, ca) = (m(a, b), m(b, c), m(c, a));
-            next.extend([[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
-        }
-        triangles = next;
-    }
-    // Octaves of plane waves: frequency doubling, amplitude halving.
-    let mut s = Sampler::new(seed, 0x1c05, 0);
-    let waves: Vec<(Vec3, f32, f32)> = (0..24)
-        .map(|k| {
-            let octave = k / 4;
-            let dir = sample_uniform_sphere(s.next_2d());
-            (
-                dir * (3.0 * 2f32.powi(octave)),
-                s.next_f32() * std::f32::consts::TAU,
-                0.05 * 0.5f32.powi(octave),
-            )
-        })
-        .collect();
-    for p in &mut positions {
-        let bump: f32 = waves.iter().map(|&(f, phase, a)| a * (f.dot(*p) + phase).sin()).sum();
-        *p *= 1.0 + bump;
-    }
-    TriangleMesh { positions, normals: None, uvs: None, triangles }
+    icosphere(levels, Some(Displacement { amplitude: 0.1, frequency: 3.0, seed }))
 }
 
 /// `n` rays with origins uniform in the box `[lo, hi]` and uniform directions, from `seed`.
@@ -297,6 +225,9 @@ pub fn trace(shapes: &Shapes, rays: &[Ray], parallel: bool) -> Vec<f32> {
 pub fn run(args: BenchRaysArgs) -> Result<()> {
     if args.repeats == 0 {
         bail!("--repeats must be positive");
+    }
+    if args.mesh.is_none() && args.levels > MAX_SUBDIVISIONS {
+        bail!("--levels must be at most {MAX_SUBDIVISIONS} (20·4^L triangles), not {}", args.levels);
     }
     let mesh = match &args.mesh {
         Some(path) => read_ply(path)?,
