@@ -16,11 +16,11 @@ A second render under the bundled sunset map compares image means only: both fil
 bilinearly, but Mitsuba places texel x at u = x/W (and row y at v = y/(H−1)), Kiri at the
 texel's centre (x + ½)/W, so the two skies are shifted by half a texel.
 """
-import math
 import os
 import subprocess
 import sys
 import tempfile
+from statistics import NormalDist
 
 import mitsuba as mi
 import numpy as np
@@ -117,7 +117,7 @@ def main():
     z = ((k - m) / np.sqrt(2 * var + 1e-12))[mask]
     tests = z.size
     alpha = 1 - (1 - 0.01) ** (1 / tests)
-    z_crit = _normal_quantile(1 - alpha / 2)
+    z_crit = NormalDist().inv_cdf(1 - alpha / 2)
     background = ~mask
     bg_err = float(np.abs(k[background] - m[background]).max()) if background.any() else 0.0
     print(f"constant environment: {mask.sum()} medium pixels, {tests} z-tests; z mean {z.mean():.3f}, "
@@ -136,18 +136,6 @@ def main():
     failed += int(rel > 0.01)
     print(f"mitsuba-crosscheck: {3 - failed} passed, {failed} failed")
     sys.exit(1 if failed else 0)
-
-
-def _normal_quantile(p):
-    """Inverse standard normal CDF by bisection on erf (no scipy needed)."""
-    lo, hi = -40.0, 40.0
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if 0.5 * (1 + math.erf(mid / math.sqrt(2))) < p:
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
 
 
 if __name__ == "__main__":

@@ -71,12 +71,12 @@ lamp; fog-at-lamp checks Kiri where Mitsuba's default cannot.
 On failure the two images and a map of max |z| per pixel are left in the work directory
 (`<scene>-kiri.exr`, `<scene>-mitsuba.exr`, `<scene>-z.exr`).
 """
-import math
 import os
 import subprocess
 import sys
 import tempfile
 import time
+from statistics import NormalDist
 
 import mitsuba as mi
 import numpy as np
@@ -354,7 +354,7 @@ def compare(name, k, var_k, m, var_m, work):
     z_mean = diff_sums[var_sums > 0] / np.sqrt(var_sums[var_sums > 0])
     tests = int(noisy.sum()) + z_mean.size
     alpha = 1 - (1 - FAMILY_ALPHA) ** (1 / tests)
-    z_crit = _normal_quantile(1 - alpha / 2)
+    z_crit = NormalDist().inv_cdf(1 - alpha / 2)
     # Noiseless pixels: the same constant in both, up to f32 rounding of the radiance (a
     # relative 1e-6, and 1e-9 absolute for values that are all but 0).
     rel = np.maximum(np.abs(k - m) - 1e-9, 0) / np.maximum(np.abs(m), 1e-30)
@@ -408,18 +408,6 @@ def main():
     print(f"mitsuba-world-crosscheck: {len(chosen) - len(failed)} passed, {len(failed)} failed"
           + (f" ({', '.join(failed)}; images in {work})" if failed else ""))
     sys.exit(1 if failed else 0)
-
-
-def _normal_quantile(p):
-    """Inverse standard normal CDF by bisection on erf (no scipy needed)."""
-    lo, hi = -40.0, 40.0
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if 0.5 * (1 + math.erf(mid / math.sqrt(2))) < p:
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
 
 
 if __name__ == "__main__":
