@@ -402,3 +402,36 @@ fn flights_from_surfaces_follow_the_first_flight_law_aged_from_the_surface() {
     }
     family.finish();
 }
+
+/// Which media are alone in their box (the shortcut that spares flights a surface search):
+/// a one-medium box world and cornell-fog's fog are; a box with a sphere inside it is not, nor
+/// is a box whose face another shape touches.
+#[test]
+fn media_alone_in_their_box_are_recognized() {
+    let head = "[camera]\ntype = \"perspective\"\norigin = [0.0, 0.0, 4.0]\ntarget = [0.0, 0.0, 0.0]\nfov = 40.0\nwidth = 4\nheight = 4\n\
+                [light]\ntype = \"constant\"\nradiance = 1.0\n";
+    let fog = "[[medium]]\nname = \"fog\"\nalbedo = 0.5\n[medium.density]\ntype = \"constant\"\nvalue = 1.0\n\
+               [[shape]]\ntype = \"box\"\ninterior = \"fog\"\n";
+    let legacy = format!(
+        "{head}[medium]\nbox_min = [-1.0, -1.0, -1.0]\nbox_max = [1.0, 1.0, 1.0]\nalbedo = 0.5\n\
+         [medium.density]\ntype = \"constant\"\nvalue = 1.0\n"
+    );
+    let sphere_inside =
+        format!("{head}{fog}[[shape]]\ntype = \"sphere\"\nradius = 0.5\nexterior = \"fog\"\n");
+    let touching = format!(
+        "{head}{fog}[[material]]\nname = \"w\"\ntype = \"diffuse\"\nreflectance = 0.5\n\
+         [[shape]]\ntype = \"rectangle\"\nmaterial = \"w\"\ntransform = {{ translate = [0.0, 0.0, -1.0] }}\n"
+    );
+    let cornell =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cornell-fog.toml")).unwrap();
+    for (name, text, want) in [
+        ("one medium in a box", legacy, true),
+        ("a box of fog alone", format!("{head}{fog}"), true),
+        ("a sphere inside the box", sphere_inside, false),
+        ("a wall touching the box", touching, false),
+        ("cornell-fog", cornell, true),
+    ] {
+        let loaded = load(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(loaded.scene.alone_in_box, vec![want], "{name}");
+    }
+}

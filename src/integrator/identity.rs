@@ -31,7 +31,7 @@ const INLINE_CHARS: usize = 160;
 
 /// The identity of rendering `scene` with `settings`.
 pub fn identity(scene: &Scene, settings: &RenderSettings) -> Identity {
-    // `lone_box_medium` is derived from the rest (a shortcut, not a part of the world).
+    // `alone_in_box` is derived from the rest (a shortcut, not a part of the world).
     let Scene {
         camera,
         camera_medium,
@@ -41,7 +41,7 @@ pub fn identity(scene: &Scene, settings: &RenderSettings) -> Identity {
         surfaces,
         environment,
         lights,
-        lone_box_medium: _,
+        alone_in_box: _,
     } = scene;
     let mut id = Identity::new();
     id.push("image size", format!("{}x{}", camera.width, camera.height));

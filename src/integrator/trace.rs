@@ -56,9 +56,9 @@ pub fn next_event(
     prefetch: impl Fn(),
 ) -> Event {
     loop {
-        // In the world's lone box medium the flight's own box clip is the surface search;
-        // only a flight that gets out needs the exit's hit record.
-        let lone = state.medium.is_some() && state.medium == scene.lone_box_medium;
+        // In a medium alone in its box the flight's own box clip is the surface search; only
+        // a flight that gets out needs the exit's hit record.
+        let lone = state.medium.is_some_and(|m| scene.alone_in_box[m as usize]);
         let hit = if lone { None } else { state.next_hit(scene, f32::INFINITY) };
         let t_hi = hit.map_or(f32::INFINITY, |h| h.t);
         if let Some(m) = state.medium {
@@ -130,28 +130,47 @@ pub fn transmittance(
     let mut walked = 0.0;
     loop {
         let t_end = t_max - walked;
-        if let Some(m) = state.medium
-            && scene.lone_box_medium == Some(m)
-        {
-            // Nothing but the medium lies ahead (see `Scene::lone_box_medium`): its exit is
-            // not counted as a pass-through.
-            let shadow = &scene.media[m as usize].tracked.shadow;
-            return tr
-                * shadow.transmittance_between(&state.ray, state.t_min, t_end, state.start, sampler, stats);
-        }
-        let hit = state.next_hit(scene, t_end);
-        // A surface that blocks ends the shadow ray whatever the medium before it transmits.
-        if hit.is_some_and(|h| !scene.surface(&h).pass_through) {
-            return 0.0;
-        }
-        let t_hi = hit.map_or(t_end, |h| h.t);
-        if let Some(m) = state.medium {
-            let shadow = &scene.media[m as usize].tracked.shadow;
-            tr *= shadow.transmittance_between(&state.ray, state.t_min, t_hi, state.start, sampler, stats);
-            if tr <= 0.0 {
-                return 0.0;
+        let hit = match state.medium {
+            Some(m) if scene.alone_in_box[m as usize] => {
+                // Alone in its box (see `Scene::alone_in_box`): track up to the box's exit, the
+                // next surface; when the box is the world's only shape, nothing lies beyond it
+                // (and its exit is not counted as a pass-through).
+                let shadow = &scene.media[m as usize].tracked.shadow;
+                tr *=
+                    shadow.transmittance_between(&state.ray, state.t_min, t_end, state.start, sampler, stats);
+                if tr <= 0.0 {
+                    return 0.0;
+                }
+                if scene.shapes.len() == 1 {
+                    return tr;
+                }
+                state.next_hit(scene, t_end)
             }
-        }
+            _ => {
+                let hit = state.next_hit(scene, t_end);
+                // A surface that blocks ends the shadow ray whatever the medium before it
+                // transmits.
+                if hit.is_some_and(|h| !scene.surface(&h).pass_through) {
+                    return 0.0;
+                }
+                if let Some(m) = state.medium {
+                    let t_hi = hit.map_or(t_end, |h| h.t);
+                    let shadow = &scene.media[m as usize].tracked.shadow;
+                    tr *= shadow.transmittance_between(
+                        &state.ray,
+                        state.t_min,
+                        t_hi,
+                        state.start,
+                        sampler,
+                        stats,
+                    );
+                    if tr <= 0.0 {
+                        return 0.0;
+                    }
+                }
+                hit
+            }
+        };
         let Some(h) = hit else { return tr };
         let continued = state.medium.is_none();
         state.pass_through(scene, &h, stats);

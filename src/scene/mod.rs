@@ -84,11 +84,12 @@ pub struct Scene {
     pub environment: Option<Light>,
     /// Every light, the environment and emitting shapes included, with their selection table.
     pub lights: Lights,
-    /// The world's one medium when it fills exactly its density's box, bounded by the world's
-    /// only shape — an index-matched box with vacuum outside (every one-medium-in-a-box
-    /// scene). Its flights and shadow rays need not look for surfaces before they leave: the
-    /// medium's own box clip ends them at the same exit, bit for bit, and nothing lies beyond.
-    pub lone_box_medium: Option<u32>,
+    /// Per medium: it fills exactly its density's box, bounded by one index-matched box shape
+    /// that no other shape reaches into (every one-medium-in-a-box scene, cornell-fog's fog).
+    /// Its flights and shadow rays need not look for a surface before they get out: the
+    /// medium's own box clip ends them at the same exit, bit for bit, and the exit is the
+    /// next surface.
+    pub alone_in_box: Vec<bool>,
 }
 
 /// What makes a world inconsistent.
@@ -157,9 +158,9 @@ impl Scene {
             surfaces,
             environment,
             lights,
-            lone_box_medium: None,
+            alone_in_box: Vec::new(),
         };
-        scene.lone_box_medium = scene.find_lone_box_medium();
+        scene.alone_in_box = scene.find_alone_in_box();
         scene.camera_medium = match camera_medium {
             Some(m) => m,
             None => scene.medium_at(scene.camera.position()),
@@ -167,19 +168,26 @@ impl Scene {
         scene
     }
 
-    /// See [`Scene::lone_box_medium`].
-    fn find_lone_box_medium(&self) -> Option<u32> {
-        let [surface] = self.surfaces.as_slice() else { return None };
-        let m = surface.interior?;
-        if !surface.pass_through || surface.exterior.is_some() {
-            return None;
+    /// See [`Scene::alone_in_box`].
+    fn find_alone_in_box(&self) -> Vec<bool> {
+        let bounding =
+            |m: u32| self.surfaces.iter().filter(|s| s.interior == Some(m) || s.exterior == Some(m)).count();
+        let mut alone = vec![false; self.media.len()];
+        for (i, surface) in self.surfaces.iter().enumerate() {
+            let (Some(m), true) = (surface.interior, surface.pass_through) else { continue };
+            let Some(b) = self.shapes.get(i).axis_aligned_box() else { continue };
+            let tracked = &self.media[m as usize].tracked;
+            let fills = [&tracked.flights, &tracked.shadow]
+                .iter()
+                .all(|medium| medium.frame().is_none() && medium.field().bounds() == b);
+            // Touching counts as reaching in: a face shared with the box could be hit first.
+            let others_outside = self.shapes.iter().enumerate().all(|(j, other)| {
+                let o = placed_bounds(other);
+                j == i || o.min.cmpgt(b.max).any() || o.max.cmplt(b.min).any()
+            });
+            alone[m as usize] = fills && others_outside && bounding(m) == 1;
         }
-        let b = self.shapes.get(0).axis_aligned_box()?;
-        let tracked = &self.media[m as usize].tracked;
-        [&tracked.flights, &tracked.shadow]
-            .iter()
-            .all(|medium| medium.frame().is_none() && medium.field().bounds() == b)
-            .then_some(m)
+        alone
     }
 
     /// One medium in its own box under `environment`: the world every scene was before
@@ -320,7 +328,7 @@ impl Scene {
             .map(|m| Ok(SceneMedium { tracked: f(&m.tracked)?, ..m.clone() }))
             .collect::<Result<_, E>>()?;
         let mut scene = Scene { media, ..self.clone() };
-        scene.lone_box_medium = scene.find_lone_box_medium();
+        scene.alone_in_box = scene.find_alone_in_box();
         Ok(scene)
     }
 }
