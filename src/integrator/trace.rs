@@ -11,6 +11,11 @@
 //! **Shadow rays** are split at every pass-through; each piece is ratio-tracked through the
 //! medium it crosses with fresh memory (uncorrelated), except the first piece from a
 //! scattering vertex in a medium, which is correlated with it. Any other surface blocks.
+//!
+//! **Surface searches spared.** A medium alone in its box (see `Scene::alone_in_box`) ends its
+//! flights and shadow rays by its own box clip and looks for the exit's surface only when they
+//! get out; a ray that left the world's only convex shape outwards looks for nothing more
+//! (`RayState::clear`). Both give the same answers as the search, bit for bit.
 
 use crate::geometry::Ray;
 use crate::sampler::Sampler;
