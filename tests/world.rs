@@ -405,7 +405,8 @@ fn flights_from_surfaces_follow_the_first_flight_law_aged_from_the_surface() {
 
 /// Which media are alone in their box (the shortcut that spares flights a surface search):
 /// a one-medium box world and cornell-fog's fog are; a box with a sphere inside it is not, nor
-/// is a box whose face another shape touches.
+/// is a box whose face another shape touches. Only the one-box worlds are their box alone
+/// (vacuum rays clipped against it, flights out of it escaped).
 #[test]
 fn media_alone_in_their_box_are_recognized() {
     let head = "[camera]\ntype = \"perspective\"\norigin = [0.0, 0.0, 4.0]\ntarget = [0.0, 0.0, 0.0]\nfov = 40.0\nwidth = 4\nheight = 4\n\
@@ -424,14 +425,16 @@ fn media_alone_in_their_box_are_recognized() {
     );
     let cornell =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cornell-fog.toml")).unwrap();
-    for (name, text, want) in [
-        ("one medium in a box", legacy, true),
-        ("a box of fog alone", format!("{head}{fog}"), true),
-        ("a sphere inside the box", sphere_inside, false),
-        ("a wall touching the box", touching, false),
-        ("cornell-fog", cornell, true),
+    // (name, text, alone in its box, the box is the whole world)
+    for (name, text, want, sole) in [
+        ("one medium in a box", legacy, true, true),
+        ("a box of fog alone", format!("{head}{fog}"), true, true),
+        ("a sphere inside the box", sphere_inside, false, false),
+        ("a wall touching the box", touching, false, false),
+        ("cornell-fog", cornell, true, false),
     ] {
         let loaded = load(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_eq!(loaded.scene.alone_in_box, vec![want], "{name}");
+        assert_eq!(loaded.scene.sole_box_medium, sole.then_some(0), "{name}");
     }
 }

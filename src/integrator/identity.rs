@@ -31,7 +31,8 @@ const INLINE_CHARS: usize = 160;
 
 /// The identity of rendering `scene` with `settings`.
 pub fn identity(scene: &Scene, settings: &RenderSettings) -> Identity {
-    // `alone_in_box` is derived from the rest (a shortcut, not a part of the world).
+    // `alone_in_box` and `sole_box_medium` are derived from the rest (shortcuts, not parts of
+    // the world).
     let Scene {
         camera,
         camera_medium,
@@ -42,6 +43,7 @@ pub fn identity(scene: &Scene, settings: &RenderSettings) -> Identity {
         environment,
         lights,
         alone_in_box: _,
+        sole_box_medium: _,
     } = scene;
     let mut id = Identity::new();
     id.push("image size", format!("{}x{}", camera.width, camera.height));

@@ -15,7 +15,9 @@
 //! **Surface searches spared.** A medium alone in its box (see `Scene::alone_in_box`) ends its
 //! flights and shadow rays by its own box clip and looks for the exit's surface only when they
 //! get out; a ray that left the world's only convex shape outwards looks for nothing more
-//! (`RayState::clear`). Both give the same answers as the search, bit for bit.
+//! (`RayState::clear`). Where that box is the whole world (`Scene::sole_box_medium`), a ray in
+//! vacuum is clipped against it instead of searched, and a flight out of it has escaped. All
+//! give the same answers as the search, bit for bit.
 
 use crate::geometry::Ray;
 use crate::sampler::Sampler;
@@ -61,8 +63,21 @@ pub fn next_event(
     prefetch: impl Fn(),
 ) -> Event {
     loop {
+        if state.medium.is_none()
+            && let Some(m) = scene.sole_box_medium
+            && !state.clear
+        {
+            // The world is one medium's box: the box clip is the surface search.
+            let bounds = scene.media[m as usize].tracked.flights.field().bounds();
+            match bounds.intersect(&state.ray, state.t_min, f32::INFINITY) {
+                None => return Event::Escape,
+                Some((t0, _)) if t0 > state.t_min => state.enter_sole_box(m, t0, stats),
+                // From on or inside the box, in vacuum: the general search decides.
+                Some(_) => {}
+            }
+        }
         // In a medium alone in its box the flight's own box clip is the surface search; only
-        // a flight that gets out needs the exit's hit record.
+        // a flight that gets out needs the exit's hit record, and none if the box is the world.
         let lone = state.medium.is_some_and(|m| scene.alone_in_box[m as usize]);
         let hit = if lone { None } else { state.next_hit(scene, f32::INFINITY) };
         let t_hi = hit.map_or(f32::INFINITY, |h| h.t);
@@ -80,6 +95,11 @@ pub fn next_event(
             if let FlightEvent::Collision { t, .. } = event {
                 return Event::Collision(t);
             }
+        }
+        if lone && scene.sole_box_medium == state.medium {
+            // Out of the box the world is: the exit, a pass-through, leads nowhere.
+            stats.pass_throughs += 1;
+            return Event::Escape;
         }
         let hit = if lone { state.next_hit(scene, f32::INFINITY) } else { hit };
         let Some(h) = hit else { return Event::Escape };
@@ -100,6 +120,16 @@ impl RayState {
     #[inline]
     pub fn next_hit(&self, scene: &Scene, t_max: f32) -> Option<SurfaceHit> {
         if self.clear { None } else { scene.shapes.intersect(&self.ray, self.t_min, t_max) }
+    }
+
+    /// Enters, from vacuum, the box of `medium` that is the world's only shape, at `t` on the
+    /// ray: what [`pass_through`](Self::pass_through) does with the box's hit there (its
+    /// `t_error` is 0, so the walk resumes at `t` exactly; the ray points inwards).
+    #[inline]
+    fn enter_sole_box(&mut self, medium: u32, t: f32, stats: &mut TrackStats) {
+        stats.pass_throughs += 1;
+        self.medium = Some(medium);
+        self.t_min = t;
     }
 
     /// Crosses the index-matched surface `hit` (see the module doc).

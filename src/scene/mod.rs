@@ -90,6 +90,11 @@ pub struct Scene {
     /// medium's own box clip ends them at the same exit, bit for bit, and the exit is the
     /// next surface.
     pub alone_in_box: Vec<bool>,
+    /// The medium whose box is the world's only shape, if one is (every one-medium-in-a-box
+    /// scene). A ray in vacuum then meets that box or nothing, so its surface search is the
+    /// medium's box clip; a flight that leaves the box leaves the world, since the box is
+    /// convex and nothing lies outside it.
+    pub sole_box_medium: Option<u32>,
 }
 
 /// What makes a world inconsistent.
@@ -159,13 +164,23 @@ impl Scene {
             environment,
             lights,
             alone_in_box: Vec::new(),
+            sole_box_medium: None,
         };
-        scene.alone_in_box = scene.find_alone_in_box();
+        scene.find_shortcuts();
         scene.camera_medium = match camera_medium {
             Some(m) => m,
             None => scene.medium_at(scene.camera.position()),
         };
         scene
+    }
+
+    /// Derives [`Scene::alone_in_box`] and [`Scene::sole_box_medium`] from the world.
+    fn find_shortcuts(&mut self) {
+        self.alone_in_box = self.find_alone_in_box();
+        self.sole_box_medium = match self.surfaces.as_slice() {
+            [only] if self.shapes.len() == 1 => only.interior.filter(|&m| self.alone_in_box[m as usize]),
+            _ => None,
+        };
     }
 
     /// See [`Scene::alone_in_box`].
@@ -328,7 +343,7 @@ impl Scene {
             .map(|m| Ok(SceneMedium { tracked: f(&m.tracked)?, ..m.clone() }))
             .collect::<Result<_, E>>()?;
         let mut scene = Scene { media, ..self.clone() };
-        scene.alone_in_box = scene.find_alone_in_box();
+        scene.find_shortcuts();
         Ok(scene)
     }
 }
