@@ -65,6 +65,7 @@ def parse_args():
                    help="Mitsuba configurations, comma-separated: nee (default NEE), phase (no NEE from the medium)")
     p.add_argument("--variant", default="auto", help="Mitsuba variant: auto (llvm_ad_rgb, else scalar_rgb) or a name")
     p.add_argument("--work", help="work folder (default: a new temporary one)")
+    p.add_argument("--kiri-majorant", help="Kiri's majorant structure (default: the scene's, auto)")
     a = p.parse_args()
     if a.seeds < 2:
         p.error("--seeds must be at least 2: the variance comes from the spread across seeds")
@@ -218,11 +219,13 @@ def mitsuba_dict(mi, scene, density, vol, res, spp):
 
 # ---------------------------------------------------------------------------------------------
 
-def kiri_render(kiri, scene_path, seed, out):
-    """Renders; returns Kiri's own render time (its summary's `wall=`, loading excluded, as
-    Mitsuba's `mi.render` excludes `load_dict`) and the whole process's."""
+def kiri_render(kiri, scene_path, seed, out, majorant=None):
+    """Renders (with the majorant structure `majorant`, None: the scene's); returns Kiri's own
+    render time (its summary's `wall=`, loading excluded, as Mitsuba's `mi.render` excludes
+    `load_dict`) and the whole process's."""
     t = time.perf_counter()
-    run = subprocess.run([kiri, "render", scene_path, "--seed", str(seed), "-o", out, "--quiet"],
+    extra = ["--majorant", majorant] if majorant else []
+    run = subprocess.run([kiri, "render", scene_path, "--seed", str(seed), "-o", out, "--quiet", *extra],
                          capture_output=True, text=True)
     process = time.perf_counter() - t
     if run.returncode != 0:
@@ -308,7 +311,7 @@ def main():
     # Interleaved, so that a change in the machine's load falls on every renderer alike.
     for i in range(a.seeds):
         out = os.path.join(work, f"kiri-{i}.exr")
-        render_s, process_s = kiri_render(kiri, scene_path, 1 + i, out)
+        render_s, process_s = kiri_render(kiri, scene_path, 1 + i, out, a.kiri_majorant)
         wall["kiri"] += render_s
         kiri_process += process_s
         imgs["kiri"].append(read(out))
