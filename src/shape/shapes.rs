@@ -336,12 +336,14 @@ impl Shapes {
         let n_obj = (v1 - v0).cross(v2 - v0);
         let n = tr.normal_to_world(n_obj).normalize().as_vec3();
         let [b0, b1, b2] = hit.b;
-        let corners = mesh.triangles[tri as usize];
+        // Read only by the shading attributes a mesh has: on a large mesh the index load is a
+        // cache miss, which a mesh without normals and uvs need not take.
+        let corners = || mesh.triangles[tri as usize];
         let ns = mesh
             .normals
             .as_ref()
             .map(|normals| {
-                let [a, b, c] = corners.map(|i| normals[i as usize].as_dvec3());
+                let [a, b, c] = corners().map(|i| normals[i as usize].as_dvec3());
                 let s =
                     tr.normal_to_world(a * b0 as f64 + b * b1 as f64 + c * b2 as f64).normalize().as_vec3();
                 if !s.is_finite() {
@@ -357,7 +359,7 @@ impl Shapes {
             .uvs
             .as_ref()
             .map(|uvs| {
-                let [a, b, c] = corners.map(|i| uvs[i as usize]);
+                let [a, b, c] = corners().map(|i| uvs[i as usize]);
                 a * b0 + b * b1 + c * b2
             })
             .unwrap_or(Vec2::new(b1, b2));
