@@ -6,7 +6,7 @@
 //! The layers, bottom up. A module may use its own layer and those below it, never one above;
 //! `tests/architecture.rs` reads this list and holds every `use crate::…` to it.
 //!
-//! 1. [`geometry`], [`shape`], [`camera`], [`color`], [`sampler`], [`sampling`], [`stats`], [`image_io`]: foundations
+//! 1. [`geometry`], [`shape`], [`camera`], [`color`], [`sampler`], [`sampling`], [`stats`], [`image_io`], [`memory`]: foundations
 //! 2. [`free_path`]: what σ(τ, s) is
 //! 3. [`density`]: where τ(x) comes from
 //! 4. [`majorant`]: piecewise bounds along rays (the seed's global, method A and method B)
@@ -47,8 +47,9 @@
 //! }
 //! assert_eq!(stats.majorant_violations, 0);
 //! ```
-// One audited exception: `light::prefetch` issues a cache-prefetch hint (which cannot fault
-// or touch memory semantics); everything else is safe Rust.
+// One audited exception: `memory` issues cache-prefetch hints (which cannot fault or touch
+// memory semantics) and huge-page advice (which changes how pages are backed, not what they
+// hold); everything else is safe Rust.
 #![deny(unsafe_code)]
 #![deny(missing_docs)]
 
@@ -80,6 +81,7 @@ pub mod integrator;
 pub mod light;
 pub mod majorant;
 pub mod material;
+pub mod memory;
 pub mod phase;
 pub mod sampler;
 pub mod sampling;

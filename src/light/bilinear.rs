@@ -280,8 +280,8 @@ impl FilteredImage {
         // The corners of that cell (the draw's own unless its alias redirects it): two rows.
         let w = self.s_axis.n;
         let ((x0, _), (y0, y1)) = (self.s_axis.vertices(cx), self.t_axis.vertices(cy));
-        super::prefetch::prefetch(&self.texels[y0 * w + x0]);
-        super::prefetch::prefetch(&self.texels[y1 * w + x0]);
+        crate::memory::prefetch(&self.texels[y0 * w + x0]);
+        crate::memory::prefetch(&self.texels[y1 * w + x0]);
     }
 
     /// The unfiltered colour of texel `(x, y)`.

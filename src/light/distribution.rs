@@ -220,7 +220,7 @@ impl Distribution2D {
     pub fn prefetch(&self, u: [f32; 2]) -> [usize; 2] {
         let (row, _) = draw_by(self.ny, u[1], |j| (self.rows[j].threshold, self.rows[j].alias));
         let col = ((f64::from(u[0]).clamp(0.0, 1.0) * self.nx as f64) as usize).min(self.nx - 1);
-        super::prefetch::prefetch(&self.cells[row * self.nx + col]);
+        crate::memory::prefetch(&self.cells[row * self.nx + col]);
         [col, row]
     }
 

@@ -30,7 +30,6 @@ mod envmap_sampling_tests;
 pub mod li;
 pub mod mapping;
 pub mod point;
-mod prefetch;
 pub mod selector;
 pub mod spot;
 

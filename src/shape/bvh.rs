@@ -17,8 +17,9 @@ use crate::geometry::Aabb;
 const BINS: usize = 16;
 /// Cost of a node visit relative to one primitive test, in the SAH. A wide node visit is a
 /// cache miss or two on large meshes, a triangle test a few dozen flops: measured on 1.3 M
-/// triangles, 3 gives leaves of ~3 triangles and twice the rays/s of 0.5 (leaves of one).
-const TRAVERSAL_COST: f32 = 3.0;
+/// triangles, 3 gives leaves of ~3 triangles and twice the rays/s of 0.5 (leaves of one); with
+/// leaves of up to 8, 6 gives leaves of ~6 and a third fewer nodes than 3 at the same speed.
+const TRAVERSAL_COST: f32 = 6.0;
 /// Subtrees with more primitives than this are built in parallel.
 const PARALLEL_THRESHOLD: usize = 16 * 1024;
 
@@ -148,6 +149,9 @@ impl Bvh {
             BuildNode::Inner { .. } => {
                 bvh.nodes.push(empty_node());
                 bvh.collapse(&root, 0);
+                // Incoherent rays read the nodes in random order: huge pages spare a page walk
+                // per node visit (`memory`).
+                bvh.nodes = crate::memory::huge_page_copy(&bvh.nodes);
             }
         }
         bvh
@@ -224,6 +228,21 @@ impl Bvh {
         ray: &BoxRay,
         t_min: f32,
         t_max: &mut f32,
+        leaf: impl FnMut(usize, usize, &mut f32),
+    ) {
+        self.traverse_prefetching(ray, t_min, t_max, |_, _| {}, leaf)
+    }
+
+    /// [`traverse`](Self::traverse), calling `prefetch(first, count)` for every leaf the ray
+    /// will visit as soon as it is found, before the nearer ones are intersected, so that the
+    /// caller can start loading the leaf's primitives.
+    #[inline]
+    pub(crate) fn traverse_prefetching(
+        &self,
+        ray: &BoxRay,
+        t_min: f32,
+        t_max: &mut f32,
+        prefetch: impl Fn(usize, usize),
         mut leaf: impl FnMut(usize, usize, &mut f32),
     ) {
         if let Some((first, count)) = self.root_leaf {
@@ -275,6 +294,14 @@ impl Bvh {
                 let k = hit.trailing_zeros() as usize;
                 hit &= hit - 1;
                 if node.child[k] != EMPTY {
+                    // Start loading what every child the ray crosses holds: a node visit is a
+                    // cache miss on a large mesh, and the siblings' misses then overlap instead
+                    // of following one another.
+                    if node.child[k] & LEAF_BIT == 0 {
+                        crate::memory::prefetch_all(&self.nodes[node.child[k] as usize]);
+                    } else {
+                        prefetch((node.child[k] & !LEAF_BIT) as usize, node.count[k] as usize);
+                    }
                     let entry = (node.child[k], node.count[k], near[k / 4][k % 4]);
                     // Insertion sort by distance, descending.
                     let mut j = n;
