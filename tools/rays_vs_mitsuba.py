@@ -8,14 +8,16 @@ both made here with numpy, then
 
 * runs `kiri bench-rays --mesh FILE.ply --rays FILE.npy` (single thread and all cores),
 * loads the PLY into Mitsuba 3 and traces the rays with `scene.ray_intersect_preliminary`
-  (closest hit: t and primitive) and `scene.ray_intersect` (plus the surface interaction),
+  (closest hit: t and primitive) and `scene.ray_intersect` (plus the surface interaction) on
+  the same number of threads (`dr.set_thread_count`; the cores Embree kept busy are printed),
 
-and prints rays/s of both, and how well the hit distances agree. Mitsuba is built with
+alternating the two in several rounds, and prints the median rays/s of both, their ratio per
+round, and how well the hit distances agree. Mitsuba is built with
 Embree (`mi.MI_ENABLE_EMBREE`): its CPU variants, `scalar_rgb` (one ray per call) and
 `llvm_ad_rgb` (wavefronts of rays, traced in packets on Dr.Jit's thread pool), both trace with
 Embree; `llvm_ad_rgb` is the one that measures Embree rather than Python's call overhead.
 
-Usage: python3 tools/rays_vs_mitsuba.py [--levels 8] [--rays 1000000] [--kiri PATH]
+Usage: python3 tools/rays_vs_mitsuba.py [--levels 8] [--rays 1000000] [--rounds 3] [--kiri PATH]
 Needs: pip install numpy mitsuba==3.9.1, and for llvm_ad_rgb an LLVM >= 16 shared library
 (Debian: apt-get install libllvm19; found automatically, or set DRJIT_LIBLLVM_PATH).
 """
@@ -125,30 +127,38 @@ def pick_llvm():
         os.environ["DRJIT_LIBLLVM_PATH"] = max(found)[1]
 
 
-def mitsuba_llvm(ply, rays, threads, preliminary, repeats=3):
+def load_llvm_scene(ply):
+    """The PLY in a Mitsuba 3 scene of the `llvm_ad_rgb` variant, and its load + Embree build time."""
     pick_llvm()
-    import drjit as dr
     import mitsuba as mi
     mi.set_variant("llvm_ad_rgb")
-    dr.set_thread_count(threads)
     t0 = time.perf_counter()
     scene = mi.load_dict({"type": "scene", "mesh": {"type": "ply", "filename": ply}})
-    build = time.perf_counter() - t0
-    best, t = float("inf"), None
-    for _ in range(repeats + 1):  # the first pass also compiles the kernel
+    return scene, time.perf_counter() - t0
+
+
+def mitsuba_llvm(scene, rays, threads, preliminary, repeats=3):
+    """Rays/s of the fastest of `repeats` passes on `threads` of Dr.Jit's pool (which runs the
+    Embree calls), the process CPU time per wall second of that pass (how many cores Embree kept
+    busy: at most `threads`), and the hit distances."""
+    import drjit as dr
+    import mitsuba as mi
+    dr.set_thread_count(threads)
+    best, cores, t = float("inf"), 0.0, None
+    for i in range(repeats + 1):  # the first pass also compiles the kernel
         ray = mi.Ray3f(mi.Point3f(rays[:, 0], rays[:, 1], rays[:, 2]),
                        mi.Vector3f(rays[:, 3], rays[:, 4], rays[:, 5]))
         dr.eval(ray)
         dr.sync_thread()
-        start = time.perf_counter()
+        cpu0, start = time.process_time(), time.perf_counter()
         si = scene.ray_intersect_preliminary(ray) if preliminary else scene.ray_intersect(ray)
         dr.eval(si.t)
         dr.sync_thread()
         elapsed = time.perf_counter() - start
-        if t is not None:
-            best = min(best, elapsed)
+        if i > 0 and elapsed < best:
+            best, cores = elapsed, (time.process_time() - cpu0) / elapsed
         t = np.array(si.t)
-    return len(rays) / best, build, t
+    return len(rays) / best, cores, t
 
 
 def mitsuba_scalar(ply, rays, n):
@@ -169,6 +179,7 @@ def main():
     ap.add_argument("--kiri", default=os.environ.get("KIRI", "target/release/kiri"))
     ap.add_argument("--dir", default=None, help="where to write the mesh and rays (default: a temp dir)")
     ap.add_argument("--variant", choices=["llvm", "scalar", "both"], default="both")
+    ap.add_argument("--rounds", type=int, default=3, help="alternating rounds of Kiri and Embree")
     args = ap.parse_args()
 
     work = args.dir or tempfile.mkdtemp(prefix="kiri-rays-")
@@ -182,22 +193,30 @@ def main():
     cores = os.cpu_count() or 1
     print(f"mesh {len(f)} triangles, {args.rays} rays, {cores} cores; files in {work}")
 
+    # Rounds alternate the two renderers at each thread count, so that a change in the machine's
+    # load hits both alike; medians are reported.
     results = {}
-    for threads in [1, cores]:
-        print(f"kiri, {threads} thread(s):")
-        t_out = os.path.join(work, f"kiri_t_{threads}.npy")
-        results[("kiri", threads)] = run_kiri(args.kiri, ply, npy, threads, t_out)
-    kiri_t = np.load(os.path.join(work, "kiri_t_1.npy"))
-
+    kiri_t = None
+    scene = None
     if args.variant in ("llvm", "both"):
+        scene, build = load_llvm_scene(ply)
+        print(f"mitsuba llvm_ad_rgb: scene load + Embree build {build:.2f} s")
+    for r in range(args.rounds):
         for threads in [1, cores]:
-            for prelim in [True, False]:
-                rate, build, t = mitsuba_llvm(ply, rays, threads, prelim)
+            print(f"round {r + 1}, kiri, {threads} thread(s):")
+            t_out = os.path.join(work, f"kiri_t_{threads}.npy")
+            results.setdefault(("kiri", threads), []).append(run_kiri(args.kiri, ply, npy, threads, t_out))
+            if kiri_t is None:
+                kiri_t = np.load(t_out)
+            if scene is None:
+                continue
+            for prelim in [True, False] if r == 0 else [True]:
+                rate, busy, t = mitsuba_llvm(scene, rays, threads, prelim)
                 name = "ray_intersect_preliminary" if prelim else "ray_intersect"
-                results[("embree " + name, threads)] = rate
-                print(f"mitsuba llvm_ad_rgb {name}, {threads} thread(s): {rate / 1e6:.3f} Mrays/s"
-                      f" (scene load + Embree build {build:.2f} s)")
-                if prelim and threads == 1:
+                results.setdefault(("embree " + name, threads), []).append(rate)
+                print(f"round {r + 1}, mitsuba llvm_ad_rgb {name}, {threads} thread(s): {rate / 1e6:.3f} Mrays/s"
+                      f" ({busy:.2f} cores busy)")
+                if prelim and threads == 1 and r == 0:
                     t[~np.isfinite(t)] = np.inf
                     both = np.isfinite(t) & np.isfinite(kiri_t)
                     agree = np.abs(t[both] - kiri_t[both]) <= 1e-4 * np.maximum(1.0, t[both])
@@ -209,14 +228,17 @@ def main():
         print(f"mitsuba scalar_rgb ray_intersect_preliminary, one Python call per ray ({n} rays):"
               f" {rate / 1e6:.4f} Mrays/s (dominated by the Python call)")
 
-    print("\nsummary (Mrays/s):")
-    for (name, threads), rate in results.items():
-        print(f"  {name:34s} {threads} thread(s): {rate / 1e6:8.3f}")
+    print(f"\nsummary (Mrays/s, median of {args.rounds} rounds):")
+    for (name, threads), rates in results.items():
+        print(f"  {name:34s} {threads} thread(s): {np.median(rates) / 1e6:8.3f}"
+              f"  (rounds: {', '.join(f'{x / 1e6:.3f}' for x in rates)})")
     for threads in [1, cores]:
         e = results.get(("embree ray_intersect_preliminary", threads))
         if e:
-            print(f"  kiri / embree, {threads} thread(s): {results[('kiri', threads)] / e:.2f}")
-
+            k = results[("kiri", threads)]
+            ratios = [a / b for a, b in zip(k, e)]
+            print(f"  kiri / embree, {threads} thread(s): {np.median(ratios):.2f}"
+                  f" (per round: {', '.join(f'{x:.2f}' for x in ratios)})")
 
 if __name__ == "__main__":
     sys.exit(main())

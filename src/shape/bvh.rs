@@ -18,7 +18,7 @@ const BINS: usize = 16;
 /// Cost of a node visit relative to one primitive test, in the SAH. A wide node visit is a
 /// cache miss or two on large meshes, a triangle test a few dozen flops: measured on 1.3 M
 /// triangles, 3 gives leaves of ~3 triangles and twice the rays/s of 0.5 (leaves of one); with
-/// leaves of up to 8, 6 gives leaves of ~6 and a third fewer nodes than 3 at the same speed.
+/// leaves of up to 8, 6 gives leaves of ~6 and 40 % fewer nodes than 3 at the same speed.
 const TRAVERSAL_COST: f32 = 6.0;
 /// Subtrees with more primitives than this are built in parallel.
 const PARALLEL_THRESHOLD: usize = 16 * 1024;
