@@ -71,7 +71,8 @@ impl MeshBvh {
         let boxes = BoxRay::new(o, d);
         let mut best: Option<(usize, TriangleHit)> = None;
         let mut t_far = t_max;
-        let prefetch = |first: usize, count: usize| crate::memory::prefetch_all(&self.tris[first..first + count]);
+        let prefetch =
+            |first: usize, count: usize| crate::memory::prefetch_all(&self.tris[first..first + count]);
         self.bvh.traverse_prefetching(&boxes, t_min, &mut t_far, prefetch, |first, count, t_far| {
             for (k, tri) in self.tris[first..first + count].iter().enumerate() {
                 if let Some(h) = sheared.intersect(&tri.v, *t_far)
