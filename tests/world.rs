@@ -435,3 +435,109 @@ fn media_alone_in_their_box_are_recognized() {
         assert_eq!(loaded.scene.alone_in_box, vec![want], "{name}");
     }
 }
+
+/// A box of fog with a diffuse sphere inside, seen by a camera on +z; a diffuse wall between
+/// them hides the fog's x < 0 half; a point light above.
+fn pilot_world(structure: &str) -> String {
+    format!(
+        "[render]\nmax_depth = 16\n\
+         [camera]\ntype = \"perspective\"\norigin = [0.0, 0.0, 4.0]\ntarget = [0.0, 0.0, 0.0]\nfov = 40.0\nwidth = 32\nheight = 32\n\
+         [light]\ntype = \"point\"\nposition = [0.0, 3.0, 0.0]\nintensity = 10.0\n\
+         [[material]]\nname = \"white\"\ntype = \"diffuse\"\nreflectance = 0.8\n\
+         [[medium]]\nname = \"fog\"\nalbedo = 0.9\n[medium.density]\ntype = \"noise\"\nK = 2.0\nE = 2.0\nres = 8\n\
+         [medium.model]\ntype = \"gamma2\"\n[medium.majorant]\nstructure = \"{structure}\"\n\
+         [[shape]]\ntype = \"box\"\ninterior = \"fog\"\n\
+         [[shape]]\ntype = \"sphere\"\nradius = 0.3\nmaterial = \"white\"\nexterior = \"fog\"\n\
+         [[shape]]\ntype = \"rectangle\"\nmaterial = \"white\"\ntransform = {{ translate = [-1.0, 0.0, 2.0], scale = [1.0, 2.0, 1.0] }}\n"
+    )
+}
+
+/// `auto`'s world pilots are the rays a render tracks through the medium: camera flights only
+/// where the camera sees the medium (never behind the wall), flights from surfaces starting on
+/// the sphere or the wall and heading into the fog, every flight and shadow piece ending at the
+/// next surface, shadow rays from collisions towards the light; the same on every run, and
+/// what `auto` priced.
+#[test]
+fn world_pilots_are_the_rays_a_render_tracks() {
+    use kiri::geometry::Vec3;
+    use kiri::integrator::IntegratorKind;
+    use kiri::integrator::pilots::world_pilots;
+    use kiri::tracking::{FlightStart, PilotRayKind};
+
+    // Tracked through the global majorant, the structure `auto`'s world pilots are recorded
+    // through for this field: the same rays as `auto` records.
+    let loaded = load(&pilot_world("global")).unwrap();
+    let scene = &loaded.scene;
+    let opts = loaded.settings.path;
+    let pilots = world_pilots(scene, &opts, IntegratorKind::VolPath, &[true]);
+    assert_eq!(pilots, world_pilots(scene, &opts, IntegratorKind::VolPath, &[true]), "seeded");
+    let pilots = &pilots[0];
+    let camera = Vec3::new(0.0, 0.0, 4.0);
+    let light = Vec3::new(0.0, 3.0, 0.0);
+    let inside = |p: Vec3| p.abs().max_element() <= 1.0 + 1e-4;
+    let (mut from_camera, mut from_sphere, mut from_wall, mut scattered, mut shadow) = (0, 0, 0, 0, 0);
+    for r in &pilots.rays {
+        // Every stretch ends at the next surface along its ray: the sphere or the box's face
+        // (a shadow ray's last piece ends at the light, before it).
+        let next = scene.shapes.intersect(&r.ray, r.t_min, f32::INFINITY).map_or(f32::INFINITY, |h| h.t);
+        if r.kind == PilotRayKind::Flight {
+            assert_eq!(r.t_max, next, "{r:?}");
+        } else {
+            assert!(r.t_max <= next, "{r:?}");
+        }
+        // ... and crosses the fog.
+        let fog = kiri::geometry::Aabb::new(Vec3::splat(-1.0), Vec3::ONE);
+        assert!(fog.intersect(&r.ray, r.t_min, r.t_max).is_some(), "{r:?} misses the fog");
+        let o = r.ray.o;
+        match (r.kind, r.start) {
+            (PilotRayKind::Flight, FlightStart::Uncorrelated { .. }) if o == camera => {
+                // The wall covers x <= 0 at z = 2, so a visible entry point has x >= 0.
+                assert!(r.ray.d.x >= 0.0, "a camera flight behind the wall: {r:?}");
+                from_camera += 1;
+            }
+            (PilotRayKind::Flight, FlightStart::Uncorrelated { .. }) => {
+                if (o.length() - 0.3).abs() < 1e-3 {
+                    assert!(r.ray.d.dot(o) > 0.0, "a flight into the sphere: {r:?}");
+                    from_sphere += 1;
+                } else {
+                    assert!((o.z - 2.0).abs() < 1e-3 && o.x <= 0.0, "not on a surface: {r:?}");
+                    from_wall += 1;
+                }
+            }
+            (PilotRayKind::Flight, FlightStart::Scattered { .. }) => {
+                assert!(inside(o), "{r:?}");
+                scattered += 1;
+            }
+            (PilotRayKind::Shadow, start) => {
+                let towards = (light - o).normalize();
+                assert!(r.ray.d.normalize().dot(towards) > 0.9999, "not towards the light: {r:?}");
+                assert!(r.t_max <= (light - o).length() / r.ray.d.length() + 1e-4, "{r:?}");
+                if matches!(start, FlightStart::Scattered { .. }) {
+                    assert!(inside(o), "{r:?}");
+                }
+                shadow += 1;
+            }
+        }
+    }
+    println!(
+        "{} paths: camera {from_camera}, sphere {from_sphere}, wall {from_wall}, scattered {scattered}, shadow {shadow}",
+        pilots.paths
+    );
+    for (what, n) in [("camera", from_camera), ("sphere", from_sphere), ("scattered", scattered), ("shadow", shadow)] {
+        assert!(n > 20, "{what}: {n}");
+    }
+
+    // `auto` prices the same rays, less the camera flights its frustum structure takes, and
+    // chooses the same on every load.
+    let a = load(&pilot_world("auto")).unwrap();
+    let b = load(&pilot_world("auto")).unwrap();
+    let choice = a.scene.media[0].tracked.auto_choice().expect("auto");
+    assert_eq!(Some(choice), b.scene.media[0].tracked.auto_choice());
+    let priced = pilots.rays.len() - from_camera;
+    match choice.pilots {
+        kiri::tracking::auto::PilotSummary::World { paths, flights, shadow: s } => {
+            assert_eq!((paths, flights + s), (pilots.paths, priced), "{choice}");
+        }
+        other => panic!("priced on {other:?}"),
+    }
+}

@@ -12,7 +12,7 @@ use crate::scene::{Scene, SceneLight};
 use crate::tracking::{FlightStart, TrackStats};
 
 use super::PathOptions;
-use super::trace::{Event, RayState, next_event};
+use super::trace::{Event, RayState, Watch, next_event_watched};
 
 /// Radiance arriving at the camera along `ray`.
 pub fn radiance(
@@ -22,12 +22,24 @@ pub fn radiance(
     sampler: &mut Sampler,
     stats: &mut TrackStats,
 ) -> Rgb {
+    radiance_watched(scene, ray, opts, sampler, stats, &mut ())
+}
+
+/// [`radiance`], showing `watch` every flight the walk tracks.
+pub fn radiance_watched(
+    scene: &Scene,
+    ray: Ray,
+    opts: &PathOptions,
+    sampler: &mut Sampler,
+    stats: &mut TrackStats,
+    watch: &mut impl Watch,
+) -> Rgb {
     let mut beta = Rgb::ONE;
     let mut l = Rgb::ZERO;
     let mut state = RayState::new(ray, scene.camera_medium, FlightStart::Uncorrelated { s0: 0.0 });
     let mut depth = 0;
     while depth <= opts.max_depth {
-        let h = match next_event(scene, &mut state, sampler, stats, || {}) {
+        let h = match next_event_watched(scene, &mut state, sampler, stats, || {}, watch) {
             Event::Collision(t) => {
                 // Handle real scattering in the medium.
                 depth += 1;

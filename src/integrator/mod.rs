@@ -5,6 +5,7 @@
 
 pub mod analog;
 pub mod identity;
+pub mod pilots;
 pub mod render;
 #[cfg(test)]
 mod test_scene;

@@ -50,6 +50,23 @@ pub enum Event {
     Escape,
 }
 
+/// Sees every stretch of ray a walk hands to a medium, just before it is tracked: what `auto`'s
+/// world pilots record ([`super::pilots`]). `()` sees nothing, and costs nothing.
+pub trait Watch {
+    /// A free flight along `ray` over `[t_min, t_max]` in medium `medium`, starting as `start`.
+    #[inline(always)]
+    fn flight(&mut self, medium: u32, ray: &Ray, t_min: f32, t_max: f32, start: FlightStart) {
+        let _ = (medium, ray, t_min, t_max, start);
+    }
+    /// A shadow ray's piece, likewise.
+    #[inline(always)]
+    fn shadow(&mut self, medium: u32, ray: &Ray, t_min: f32, t_max: f32, start: FlightStart) {
+        let _ = (medium, ray, t_min, t_max, start);
+    }
+}
+
+impl Watch for () {}
+
 /// Walks `state` through pass-throughs to the next collision, surface or escape; `prefetch`
 /// runs once, when a flight enters a medium.
 #[inline]
@@ -60,6 +77,19 @@ pub fn next_event(
     stats: &mut TrackStats,
     prefetch: impl Fn(),
 ) -> Event {
+    next_event_watched(scene, state, sampler, stats, prefetch, &mut ())
+}
+
+/// [`next_event`], showing `watch` every flight before it is tracked.
+#[inline]
+pub fn next_event_watched(
+    scene: &Scene,
+    state: &mut RayState,
+    sampler: &mut Sampler,
+    stats: &mut TrackStats,
+    prefetch: impl Fn(),
+    watch: &mut impl Watch,
+) -> Event {
     loop {
         // In a medium alone in its box the flight's own box clip is the surface search; only
         // a flight that gets out needs the exit's hit record.
@@ -68,6 +98,7 @@ pub fn next_event(
         let t_hi = hit.map_or(f32::INFINITY, |h| h.t);
         if let Some(m) = state.medium {
             let flights = &scene.media[m as usize].tracked.flights;
+            watch.flight(m, &state.ray, state.t_min, t_hi, state.start);
             let event = flights.sample_flight_between(
                 &state.ray,
                 state.t_min,
@@ -123,12 +154,25 @@ impl RayState {
 
 /// The transmittance from `state`'s ray origin to `t_max` along it, through every medium and
 /// pass-through on the way; 0 if any other surface is in between.
+#[inline]
 pub fn transmittance(
+    scene: &Scene,
+    state: RayState,
+    t_max: f32,
+    sampler: &mut Sampler,
+    stats: &mut TrackStats,
+) -> f32 {
+    transmittance_watched(scene, state, t_max, sampler, stats, &mut ())
+}
+
+/// [`transmittance`], showing `watch` every piece before it is tracked.
+pub fn transmittance_watched(
     scene: &Scene,
     mut state: RayState,
     t_max: f32,
     sampler: &mut Sampler,
     stats: &mut TrackStats,
+    watch: &mut impl Watch,
 ) -> f32 {
     let mut tr = 1.0;
     // Distance already walked on earlier rays (a pass-through out of a medium starts a new one).
@@ -141,6 +185,7 @@ pub fn transmittance(
                 // next surface; when the box is the world's only shape, nothing lies beyond it
                 // (and its exit is not counted as a pass-through).
                 let shadow = &scene.media[m as usize].tracked.shadow;
+                watch.shadow(m, &state.ray, state.t_min, t_end, state.start);
                 tr *=
                     shadow.transmittance_between(&state.ray, state.t_min, t_end, state.start, sampler, stats);
                 if tr <= 0.0 {
@@ -161,6 +206,7 @@ pub fn transmittance(
                 if let Some(m) = state.medium {
                     let t_hi = hit.map_or(t_end, |h| h.t);
                     let shadow = &scene.media[m as usize].tracked.shadow;
+                    watch.shadow(m, &state.ray, state.t_min, t_hi, state.start);
                     tr *= shadow.transmittance_between(
                         &state.ray,
                         state.t_min,

@@ -20,7 +20,7 @@ use crate::scene::{LightSampleAt, Scene, SceneLight};
 use crate::shape::SurfaceHit;
 use crate::tracking::{FlightStart, TrackStats};
 
-use super::trace::{self, Event, RayState, next_event};
+use super::trace::{self, Event, RayState, Watch, next_event_watched};
 use super::{PathOptions, power_heuristic};
 
 /// Bounces before Russian roulette may end a path.
@@ -38,6 +38,7 @@ struct Sampled {
 /// The shadow ray of a light sample from `p` (a medium point, or a surface hit's offset
 /// origin) with `medium` and `start` on its first piece.
 #[inline]
+#[allow(clippy::too_many_arguments)]
 fn light_transmittance(
     scene: &Scene,
     ls: &LightSampleAt,
@@ -46,6 +47,7 @@ fn light_transmittance(
     start: FlightStart,
     sampler: &mut Sampler,
     stats: &mut TrackStats,
+    watch: &mut impl Watch,
 ) -> f32 {
     let (ray, t_max) = match (from, ls.point) {
         (Ok(p), None) => (Ray { o: p, d: ls.wi }, ls.dist),
@@ -53,7 +55,7 @@ fn light_transmittance(
         (Err(h), Some(q)) => h.spawn_ray_to(q),
         (Err(h), None) => (h.spawn_ray(ls.wi), ls.dist),
     };
-    trace::transmittance(scene, RayState::new(ray, medium, start), t_max, sampler, stats)
+    trace::transmittance_watched(scene, RayState::new(ray, medium, start), t_max, sampler, stats, watch)
 }
 
 /// Radiance arriving at the camera along `ray`.
@@ -63,6 +65,19 @@ pub fn radiance(
     opts: &PathOptions,
     sampler: &mut Sampler,
     stats: &mut TrackStats,
+) -> Rgb {
+    radiance_watched(scene, ray, opts, sampler, stats, &mut ())
+}
+
+/// [`radiance`], showing `watch` every flight and shadow-ray piece the path tracks.
+#[inline]
+pub fn radiance_watched(
+    scene: &Scene,
+    ray: Ray,
+    opts: &PathOptions,
+    sampler: &mut Sampler,
+    stats: &mut TrackStats,
+    watch: &mut impl Watch,
 ) -> Rgb {
     let mut l = Rgb::ZERO;
     let mut beta = Rgb::ONE;
@@ -81,7 +96,7 @@ pub fn radiance(
                 env.prefetch(u_light)
             }
         };
-        match next_event(scene, &mut state, sampler, stats, prefetch) {
+        match next_event_watched(scene, &mut state, sampler, stats, prefetch, watch) {
             Event::Escape => {
                 add_escaped(&mut l, beta, scene, &state.ray, sampled);
                 break;
@@ -102,7 +117,7 @@ pub fn radiance(
                     let f = m.phase.eval(wo, ls.wi);
                     if f > 0.0 && ls.radiance.max_element() > 0.0 {
                         let start = FlightStart::Scattered { s0: 0.0 };
-                        let tr = light_transmittance(scene, &ls, Ok(x), state.medium, start, sampler, stats);
+                        let tr = light_transmittance(scene, &ls, Ok(x), state.medium, start, sampler, stats, watch);
                         let w = if ls.delta { 1.0 } else { power_heuristic(ls.pdf, m.phase.pdf(wo, ls.wi)) };
                         l += beta * ls.radiance * (f * tr * w / ls.pdf);
                     }
@@ -156,7 +171,7 @@ pub fn radiance(
                     if f.max_element() > 0.0 && ls.radiance.max_element() > 0.0 {
                         let medium = surface.medium_beyond(h.n, ls.wi);
                         let start = FlightStart::Uncorrelated { s0: 0.0 };
-                        let tr = light_transmittance(scene, &ls, Err(&h), medium, start, sampler, stats);
+                        let tr = light_transmittance(scene, &ls, Err(&h), medium, start, sampler, stats, watch);
                         let w = if ls.delta {
                             1.0
                         } else {

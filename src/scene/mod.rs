@@ -321,6 +321,13 @@ impl Scene {
         .expect("a point bound cannot fail")
     }
 
+    /// The same scene with medium `i` tracked as `tracked` (the same density in the same box).
+    pub fn with_tracked_medium(mut self, i: usize, tracked: TrackedMedium) -> Scene {
+        self.media[i].tracked = tracked;
+        self.alone_in_box = self.find_alone_in_box();
+        self
+    }
+
     fn map_media<E>(&self, f: impl Fn(&TrackedMedium) -> Result<TrackedMedium, E>) -> Result<Scene, E> {
         let media = self
             .media

@@ -18,7 +18,7 @@ use crate::integrator::{PathOptions, RenderSettings, StopCondition};
 use crate::light::{AnalyticLight, DirectionalLight, Envmap, Light, PointLight, SpotLight};
 use crate::majorant::MajorantSpec;
 use crate::scene::Scene;
-use crate::tracking::{Medium, MediumPlan, TrackedMedium, TrackingOptions, resolve};
+use crate::tracking::{Medium, MediumPlan, Pilots, TrackedMedium, TrackingOptions, resolve};
 
 use super::default_scene::bundled_probe;
 use super::error::{AtKey, KeyError, range};
@@ -52,8 +52,8 @@ impl SceneFile {
     pub fn build(&self, dir: &Path) -> Result<LoadedScene, KeyError> {
         let mut warnings = Vec::new();
         let camera = self.camera.build().at("[camera]")?;
-        let world = super::world_build::World::build(self, dir, &camera, &mut warnings)?;
         let settings = self.render.settings()?;
+        let world = super::world_build::World::build(self, dir, &camera, &settings, &mut warnings)?;
         Ok(LoadedScene {
             scene: world,
             settings,
@@ -267,10 +267,12 @@ impl MediumSection {
     }
 
     /// The medium, resolved for flights, shadow rays and the primary rays of `camera` (a
-    /// pinhole, if the scene's camera is one).
+    /// pinhole, if the scene's camera is one); `auto` priced on synthetic pilot paths (a scene's
+    /// media are priced on the world's, see `World::build`).
     pub fn build(&self, dir: &Path, camera: Option<Pinhole>) -> Result<TrackedMedium, KeyError> {
         let (field, frame) = self.placed_field(dir)?;
-        resolve(field, frame, self.model, self.first_flight, &self.plan(), camera).at("[medium]")
+        resolve(field, frame, self.model, self.first_flight, &self.plan(), camera, Pilots::Synthetic)
+            .at("[medium]")
     }
 
     /// The flights' medium alone (no camera, no shadow structure): for the free-path sampler

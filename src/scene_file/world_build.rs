@@ -10,6 +10,10 @@ use std::sync::Arc;
 use glam::{DAffine3, DMat4, DQuat, DVec3};
 
 use crate::camera::Camera;
+use crate::integrator::RenderSettings;
+use crate::integrator::pilots::world_pilots;
+use crate::majorant::MajorantKind;
+use crate::tracking::{MediumPlan, Pilots, auto, resolve};
 use crate::color::Rgb;
 use crate::geometry::{Aabb, Vec3};
 use crate::light::Light;
@@ -29,6 +33,7 @@ impl World {
         file: &SceneFile,
         dir: &Path,
         camera: &Camera,
+        settings: &RenderSettings,
         warnings: &mut Vec<String>,
     ) -> Result<Scene, KeyError> {
         // Materials, by name.
@@ -124,9 +129,12 @@ impl World {
             placed.push(shape);
         }
 
-        // Media, each over its box: its own, or the box of the shapes that bound it.
+        // Media, each over its box: its own, or the box of the shapes that bound it. A medium
+        // with `auto` is first tracked through a reference structure: its choice is priced on
+        // the world's own paths, recorded once the world stands (below).
         let pinhole = camera.pinhole();
         let mut media = Vec::new();
+        let mut sections = Vec::new();
         for (i, m) in file.medium.iter().enumerate() {
             let name = &names[i];
             let holders: Vec<&PlacedShape> = placed
@@ -148,7 +156,14 @@ impl World {
             let phase_key =
                 if file.medium.single { "[medium.phase]".to_string() } else { format!("{key} phase") };
             section.phase.validate().at(phase_key)?;
-            let tracked = section.build(dir, pinhole)?;
+            let tracked = if section.plan().spec.kind == MajorantKind::Auto {
+                let (field, frame) = section.placed_field(dir)?;
+                let plan = MediumPlan::new(auto::reference_spec(&field));
+                resolve(field, frame, section.model, section.first_flight, &plan, None, Pilots::Synthetic)
+                    .at(key.clone())?
+            } else {
+                section.build(dir, pinhole)?
+            };
             if holders.is_empty() {
                 // Bounded by its own box: an index-matched boundary with vacuum outside.
                 placed.push(box_shape(&tracked).at(key.clone())?);
@@ -161,6 +176,7 @@ impl World {
                 });
             }
             media.push(SceneMedium { name: name.clone(), tracked, albedo, phase: section.phase });
+            sections.push((section, key));
         }
 
         // Lights: at most one environment, any number of the others, and the emitters.
@@ -205,6 +221,27 @@ impl World {
             lights,
         );
         scene.check_media().at("[[shape]] interior/exterior")?;
+
+        // `auto`'s choices, priced on the rays a render of this world tracks through each medium.
+        let wanted: Vec<bool> =
+            sections.iter().map(|(s, _)| s.plan().spec.kind == MajorantKind::Auto).collect();
+        if !wanted.contains(&true) {
+            return Ok(scene);
+        }
+        let pilots = world_pilots(&scene, &settings.path, settings.integrator, &wanted);
+        let mut scene = scene;
+        for (i, (section, key)) in sections.iter().enumerate() {
+            if !wanted[i] {
+                continue;
+            }
+            let reference = &scene.media[i].tracked.flights;
+            let (field, frame) = (reference.field().clone(), reference.frame());
+            let plan = section.plan();
+            let pilots = Pilots::World(&pilots[i]);
+            let tracked = resolve(field, frame, section.model, section.first_flight, &plan, pinhole, pilots)
+                .at(key.clone())?;
+            scene = scene.with_tracked_medium(i, tracked);
+        }
         Ok(scene)
     }
 }

@@ -14,10 +14,11 @@ use crate::free_path::{FirstFlight, FreePathModel};
 use crate::majorant::{MajorantGrid, MajorantKind, MajorantSpec, TrackingCosts};
 use crate::sampler::Sampler;
 
-use crate::geometry::Ray;
+use crate::camera::Pinhole;
+use crate::geometry::{LocalFrame, Ray};
 use crate::sampling::sample_uniform_sphere;
 
-use super::pilot::flight_workload;
+use super::pilot::{PilotRay, PilotRayKind, Pilots, flight_workload};
 use super::{FlightEvent, FlightStart, Medium, MediumError, TrackStats, TrackingOptions};
 
 /// Pilot paths per candidate: enough that the predicted costs of close candidates are
@@ -41,6 +42,24 @@ pub struct AutoChoice {
     pub global_ns: f64,
     /// Candidates priced.
     pub candidates: usize,
+    /// What they were priced on.
+    pub pilots: PilotSummary,
+}
+
+/// The pilot paths a choice was priced on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PilotSummary {
+    /// [`Pilots::Synthetic`].
+    Synthetic,
+    /// A render's own rays ([`Pilots::World`]), as many as were priced.
+    World {
+        /// Paths that reached the medium.
+        paths: usize,
+        /// Free flights priced.
+        flights: usize,
+        /// Shadow-ray pieces priced.
+        shadow: usize,
+    },
 }
 
 impl std::fmt::Display for AutoChoice {
@@ -50,13 +69,20 @@ impl std::fmt::Display for AutoChoice {
             if res[0] == res[1] && res[1] == res[2] { format!("{}", res[0]) } else { format!("{res:?}") };
         write!(f, "auto: {}@{res} of {} candidates, ", self.spec.kind, self.candidates)?;
         if self.global_ns.is_nan() {
-            write!(f, "uniform grids only (extreme voxels: the global majorant would explode)")
+            write!(f, "uniform grids only (extreme voxels: the global majorant would explode)")?;
         } else {
             write!(
                 f,
                 "predicted {:.2}x the global majorant's tracking speed",
                 self.global_ns / self.predicted_ns
-            )
+            )?;
+        }
+        match self.pilots {
+            PilotSummary::Synthetic => Ok(()),
+            PilotSummary::World { paths, flights, shadow } => write!(
+                f,
+                " on the world's pilot paths ({paths} paths: {flights} flights, {shadow} shadow rays)"
+            ),
         }
     }
 }
@@ -99,6 +125,17 @@ fn all_candidates(field: &DensityField) -> Vec<MajorantSpec> {
     v
 }
 
+/// The structure pilot paths are found through before any candidate is priced. Any structure
+/// samples the same collisions; the global majorant is the simplest, unless extreme voxels
+/// would make its flights explode.
+pub fn reference_spec(field: &DensityField) -> MajorantSpec {
+    if has_extreme_voxels(field) {
+        MajorantSpec::new(MajorantKind::GridBDirect)
+    } else {
+        MajorantSpec::new(MajorantKind::Global)
+    }
+}
+
 /// One pilot path: the camera-like ray, and if it scattered, the flight and the shadow ray from
 /// the scattering point.
 struct PilotPath {
@@ -114,14 +151,7 @@ fn pilot_paths(
     model: FreePathModel,
     first_flight: FirstFlight,
 ) -> Result<Vec<PilotPath>, MediumError> {
-    // Any structure samples the same collisions; the global majorant is the simplest, unless
-    // extreme voxels would make its flights explode.
-    let reference = if has_extreme_voxels(field) {
-        MajorantSpec::new(MajorantKind::GridBDirect)
-    } else {
-        MajorantSpec::new(MajorantKind::Global)
-    };
-    let global = Medium::new(field.clone(), model, first_flight, reference)?;
+    let global = Medium::new(field.clone(), model, first_flight, reference_spec(field))?;
     let work = flight_workload(field.bounds(), 2 * PILOT_FLIGHTS, PILOT_SEED);
     let mut stats = TrackStats::default();
     Ok(work
@@ -144,14 +174,59 @@ fn pilot_paths(
         .collect())
 }
 
-/// Chooses the structure for a medium over `field` under `model` and `first_flight`.
+/// Chooses the structure for a medium over `field` under `model` and `first_flight`, priced on
+/// synthetic pilot paths ([`Pilots::Synthetic`]).
 pub fn choose(
     field: &DensityField,
     model: FreePathModel,
     first_flight: FirstFlight,
     costs: &TrackingCosts,
 ) -> Result<AutoChoice, MediumError> {
-    let paths = pilot_paths(field, model, first_flight)?;
+    choose_from(field, None, model, first_flight, costs, Pilots::Synthetic, None)
+}
+
+/// World pilots with fewer priced rays than this are too few to rank the candidates; the
+/// synthetic paths are used instead (a medium that the camera's paths barely reach costs the
+/// render little whatever its structure).
+pub const MIN_WORLD_PILOT_RAYS: usize = 256;
+
+/// Chooses the structure for a medium over `field` (placed in `frame`) under `model` and
+/// `first_flight`, priced on `pilots`. With world pilots, the flights from the apex of `camera`
+/// are left out when the medium will track them down the camera's frustum structure (any
+/// pinhole camera, unless the field has extreme voxels): their cost does not depend on the
+/// candidate.
+pub fn choose_from(
+    field: &DensityField,
+    frame: Option<LocalFrame>,
+    model: FreePathModel,
+    first_flight: FirstFlight,
+    costs: &TrackingCosts,
+    pilots: Pilots<'_>,
+    camera: Option<Pinhole>,
+) -> Result<AutoChoice, MediumError> {
+    let world = match pilots {
+        Pilots::Synthetic => None,
+        Pilots::World(w) => {
+            let apex = camera.filter(|_| !has_extreme_voxels(field)).map(|p| p.apex);
+            let rays: Vec<PilotRay> = w
+                .rays
+                .iter()
+                .filter(|r| !(r.kind == PilotRayKind::Flight && Some(r.ray.o) == apex))
+                .copied()
+                .collect();
+            (rays.len() >= MIN_WORLD_PILOT_RAYS).then_some((rays, w.paths))
+        }
+    };
+    // The priced rays, and how many paths they stand for (costs are per path).
+    let synthetic = if world.is_none() { pilot_paths(field, model, first_flight)? } else { Vec::new() };
+    let (summary, paths) = match &world {
+        Some((rays, paths)) => {
+            let flights = rays.iter().filter(|r| r.kind == PilotRayKind::Flight).count();
+            let shadow = rays.len() - flights;
+            (PilotSummary::World { paths: *paths, flights, shadow }, (*paths).max(1))
+        }
+        None => (PilotSummary::Synthetic, synthetic.len()),
+    };
     let budget = (MAX_MEMORY_SHARE * field.bytes() as f64).max(64.0 * 1024.0);
     let mut best: Option<(f64, MajorantSpec)> = None;
     let (mut global_ns, mut priced) = (f64::NAN, 0);
@@ -164,26 +239,15 @@ pub fn choose(
             continue;
         }
         let mut stats = TrackStats::default();
-        for (i, p) in paths.iter().enumerate() {
-            let mut s = Sampler::new(PILOT_SEED, i as u64, 1);
-            medium.sample_flight(
-                &p.camera,
-                f32::INFINITY,
-                FlightStart::Uncorrelated { s0: 0.0 },
-                &mut s,
-                &mut stats,
-            );
-            if let Some((flight, shadow)) = &p.scattered {
-                let start = FlightStart::Scattered { s0: 0.0 };
-                medium.sample_flight(flight, f32::INFINITY, start, &mut s, &mut stats);
-                medium.transmittance(shadow, f32::INFINITY, start, &mut s, &mut stats);
-            }
+        match &world {
+            Some((rays, _)) => track_world(&medium.placed(frame), rays, &mut stats),
+            None => track_synthetic(&medium, &synthetic, &mut stats),
         }
         // Price per pilot path: a flight's fixed cost for each flight and shadow ray.
         let calls = stats.flights + stats.transmittance_calls;
         let ns = costs.per_flight(calls, stats.segments, stats.tentative_collisions, spec.kind)
             * calls as f64
-            / paths.len() as f64;
+            / paths as f64;
         priced += 1;
         if spec.kind == MajorantKind::Global {
             global_ns = ns;
@@ -193,7 +257,37 @@ pub fn choose(
         }
     }
     let (predicted_ns, spec) = best.expect("the global majorant or a uniform grid is always a candidate");
-    Ok(AutoChoice { spec, predicted_ns, global_ns, candidates: priced })
+    Ok(AutoChoice { spec, predicted_ns, global_ns, candidates: priced, pilots: summary })
+}
+
+/// The synthetic pilot paths through `medium`: the camera-like flight, and from its collision
+/// the flight and the shadow ray.
+fn track_synthetic(medium: &Medium, paths: &[PilotPath], stats: &mut TrackStats) {
+    for (i, p) in paths.iter().enumerate() {
+        let mut s = Sampler::new(PILOT_SEED, i as u64, 1);
+        medium.sample_flight(&p.camera, f32::INFINITY, FlightStart::Uncorrelated { s0: 0.0 }, &mut s, stats);
+        if let Some((flight, shadow)) = &p.scattered {
+            let start = FlightStart::Scattered { s0: 0.0 };
+            medium.sample_flight(flight, f32::INFINITY, start, &mut s, stats);
+            medium.transmittance(shadow, f32::INFINITY, start, &mut s, stats);
+        }
+    }
+}
+
+/// The world's pilot rays through `medium` (placed as the medium is), each over its stretch
+/// and from its own start, with its own random stream.
+fn track_world(medium: &Medium, rays: &[PilotRay], stats: &mut TrackStats) {
+    for (i, r) in rays.iter().enumerate() {
+        let mut s = Sampler::new(PILOT_SEED, i as u64, 2);
+        match r.kind {
+            PilotRayKind::Flight => {
+                medium.sample_flight_between(&r.ray, r.t_min, r.t_max, r.start, &mut s, stats, || {});
+            }
+            PilotRayKind::Shadow => {
+                medium.transmittance_between(&r.ray, r.t_min, r.t_max, r.start, &mut s, stats);
+            }
+        }
+    }
 }
 
 #[cfg(test)]

@@ -7,11 +7,12 @@ use crate::free_path::{FirstFlight, FreePathModel, Law, ModelError};
 use crate::geometry::{LocalFrame, Ray};
 use std::sync::Arc;
 
-use crate::majorant::{FrustumMajorant, Majorant, MajorantError, MajorantSpec, TrackingCosts};
+use crate::majorant::{FrustumMajorant, Majorant, MajorantError, MajorantKind, MajorantSpec, TrackingCosts};
 use crate::sampler::Sampler;
 use crate::{dispatch_field, dispatch_law, dispatch_majorant};
 
 use super::auto::{self, AutoChoice};
+use super::pilot::Pilots;
 use super::ratio::residual_ratio_track;
 use super::traverse::FlightSpan;
 use super::{FlightEvent, TrackStats, delta_track, ratio_track};
@@ -105,8 +106,23 @@ impl Medium {
         spec: MajorantSpec,
     ) -> Result<Self, MediumError> {
         model.validate(first_flight)?;
-        let tracking = TrackingOptions::default_for(spec.kind);
-        let (spec, auto) = super::resolve::choose_structure(&field, model, first_flight, spec)?;
+        let chosen =
+            super::resolve::choose_structure(&field, None, model, first_flight, spec, Pilots::Synthetic, None)?;
+        Self::build_chosen(field, model, first_flight, spec.kind, chosen)
+    }
+
+    /// The medium over the structure `chosen` (with `auto`'s choice, if it was asked for),
+    /// tracked with the defaults of the structure asked for, `asked`. The model and convention
+    /// are valid.
+    pub(super) fn build_chosen(
+        field: DensityField,
+        model: FreePathModel,
+        first_flight: FirstFlight,
+        asked: MajorantKind,
+        chosen: (MajorantSpec, Option<AutoChoice>),
+    ) -> Result<Self, MediumError> {
+        let (spec, auto) = chosen;
+        let tracking = TrackingOptions::default_for(asked);
         let laws = [model.scatter_law(), model.first_flight_law(first_flight)];
         let majorant = Majorant::build(spec, &field, &laws)?;
         let majorant = if tracking.residual { majorant.with_minorants(&field) } else { majorant };

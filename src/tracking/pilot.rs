@@ -44,3 +44,56 @@ pub fn flight_workload(bounds: Aabb, n: usize, seed: u64) -> Vec<WorkloadFlight>
         })
         .collect()
 }
+
+/// What a world pilot ray is to the medium it crosses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PilotRayKind {
+    /// A free flight, delta-tracked to its first real collision.
+    Flight,
+    /// A shadow ray's piece, whose transmittance is ratio-tracked.
+    Shadow,
+}
+
+/// One stretch of a ray that a render tracks through a medium: a free flight or a shadow ray's
+/// piece, as the integrator hands it to the medium — world-space ray, the stretch
+/// `[t_min, t_max]` (`t_max` the next surface along it, ∞ where the medium's own box exit is that
+/// surface), and how it starts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PilotRay {
+    /// The ray, in the world.
+    pub ray: Ray,
+    /// Where the stretch starts along it (past an index-matched surface a camera ray crossed).
+    pub t_min: f32,
+    /// The next surface hit.
+    pub t_max: f32,
+    /// How a flight starts there (its law and age reference).
+    pub start: FlightStart,
+    /// A flight or a shadow ray.
+    pub kind: PilotRayKind,
+}
+
+/// The rays a few seeded paths of a render tracked through one medium.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct WorldPilots {
+    /// The flights and shadow-ray pieces, path by path.
+    pub rays: Vec<PilotRay>,
+    /// The paths they came from (those that reached the medium).
+    pub paths: usize,
+}
+
+impl WorldPilots {
+    /// How many of the rays are free flights.
+    pub fn flights(&self) -> usize {
+        self.rays.iter().filter(|r| r.kind == PilotRayKind::Flight).count()
+    }
+}
+
+/// Where `auto`'s pilot paths come from.
+#[derive(Clone, Copy, Debug)]
+pub enum Pilots<'a> {
+    /// [`flight_workload`]'s camera-like rays around the medium's box and one scattering each
+    /// (no surfaces: for a medium studied alone, and any caller without a world).
+    Synthetic,
+    /// The rays a render of the world tracks through this medium.
+    World(&'a WorldPilots),
+}

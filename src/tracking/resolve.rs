@@ -12,6 +12,7 @@ use crate::geometry::LocalFrame;
 use crate::majorant::{MajorantKind, MajorantSpec, TrackingCosts};
 
 use super::auto::{self, AutoChoice};
+use super::pilot::Pilots;
 use super::shadow::shadow_medium;
 use super::{DEFAULT_TWO_STAGE, Medium, MediumError, TrackingOptions};
 
@@ -78,10 +79,11 @@ impl TrackedMedium {
         self.flights.auto_choice()
     }
 
-    /// The same medium re-resolved under `plan` (for sweeps that differ only in the structure).
+    /// The same medium re-resolved under `plan` (for sweeps that differ only in the structure;
+    /// `auto` priced on synthetic pilots).
     pub fn with_plan(&self, plan: &MediumPlan, camera: Option<Pinhole>) -> Result<Self, MediumError> {
         let m = &self.flights;
-        resolve(m.field().clone(), m.frame(), m.model(), m.first_flight(), plan, camera)
+        resolve(m.field().clone(), m.frame(), m.model(), m.first_flight(), plan, camera, Pilots::Synthetic)
     }
 
     /// The same structures tracked with `tracking`; the shadow rays' structure is re-derived.
@@ -96,24 +98,30 @@ impl TrackedMedium {
     }
 }
 
-/// The structure and tracking options a medium over `field` gets under `spec` (`auto` chosen
-/// here by its cost model) with `tracking` as its options before `auto` is applied.
+/// The structure a medium over `field` (placed in `frame`) gets under `spec`, and `auto`'s
+/// choice if `spec` asks for it: chosen here by its cost model, priced on `pilots` (see
+/// [`auto::choose_from`] for the flights from `camera`'s apex it leaves out).
 pub(super) fn choose_structure(
     field: &DensityField,
+    frame: Option<LocalFrame>,
     model: FreePathModel,
     first_flight: FirstFlight,
     spec: MajorantSpec,
+    pilots: Pilots<'_>,
+    camera: Option<Pinhole>,
 ) -> Result<(MajorantSpec, Option<AutoChoice>), MediumError> {
     if spec.kind != MajorantKind::Auto {
         return Ok((spec, None));
     }
-    let choice = auto::choose(field, model, first_flight, &TrackingCosts::default())?;
+    let choice =
+        auto::choose_from(field, frame, model, first_flight, &TrackingCosts::default(), pilots, camera)?;
     Ok((choice.spec, Some(choice)))
 }
 
 /// Resolves `plan` for a medium over `field` (placed in `frame`, None: the world's) under
-/// `model` and `first_flight`: the flights' structure and options, the camera structure for
-/// `camera`'s primary rays when `auto` is asked for, and the shadow rays' structure.
+/// `model` and `first_flight`: the flights' structure and options (`auto` priced on `pilots`),
+/// the camera structure for `camera`'s primary rays when `auto` is asked for, and the shadow
+/// rays' structure.
 pub fn resolve(
     field: DensityField,
     frame: Option<LocalFrame>,
@@ -121,9 +129,13 @@ pub fn resolve(
     first_flight: FirstFlight,
     plan: &MediumPlan,
     camera: Option<Pinhole>,
+    pilots: Pilots<'_>,
 ) -> Result<TrackedMedium, MediumError> {
-    let flights =
-        Medium::new(field, model, first_flight, plan.spec)?.with_tracking(plan.tracking()).placed(frame);
+    model.validate(first_flight)?;
+    let chosen = choose_structure(&field, frame, model, first_flight, plan.spec, pilots, camera)?;
+    let flights = Medium::build_chosen(field, model, first_flight, plan.spec.kind, chosen)?
+        .with_tracking(plan.tracking())
+        .placed(frame);
     // `auto` also bounds the primary rays along the camera's frustum.
     let flights = if flights.auto_choice().is_some() { flights.with_camera(camera) } else { flights };
     Ok(TrackedMedium::around(flights))
