@@ -18,7 +18,8 @@
 //! - `checkpoint`: checkpoints, SIGKILL/SIGTERM/SIGINT and resume, pass ranges and `kiri merge`,
 //!   each final EXR byte for byte against one uninterrupted render.
 //! - `world`: media bounded by shapes, surfaces and lights: closed forms at index-matched
-//!   surfaces for every law and convention, white furnaces with surfaces, bad worlds.
+//!   surfaces for every law and convention, white furnaces with surfaces, bad worlds, and
+//!   `auto`'s pilot rays from the world.
 //! - `architecture`: modules use only their own and lower layers of `src/lib.rs`'s list.
 
 mod architecture;

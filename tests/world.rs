@@ -1,7 +1,7 @@
 //! The world: media bounded by shapes, surfaces and lights, through the scene format. Closed
 //! forms for the non-exponential statistics at surfaces (a slab between index-matched planes,
 //! for every law and convention, and the same slab split in two), white furnaces with surfaces,
-//! and the scene format's errors for bad worlds.
+//! the scene format's errors for bad worlds, and the pilot rays `auto` records from a world.
 
 use kiri::integrator::{RenderSettings, StopCondition, render};
 use kiri::scene_file::{self, SceneDoc};
@@ -523,7 +523,9 @@ fn world_pilots_are_the_rays_a_render_tracks() {
         "{} paths: camera {from_camera}, sphere {from_sphere}, wall {from_wall}, scattered {scattered}, shadow {shadow}",
         pilots.paths
     );
-    for (what, n) in [("camera", from_camera), ("sphere", from_sphere), ("scattered", scattered), ("shadow", shadow)] {
+    for (what, n) in
+        [("camera", from_camera), ("sphere", from_sphere), ("scattered", scattered), ("shadow", shadow)]
+    {
         assert!(n > 20, "{what}: {n}");
     }
 

@@ -117,7 +117,16 @@ pub fn radiance_watched(
                     let f = m.phase.eval(wo, ls.wi);
                     if f > 0.0 && ls.radiance.max_element() > 0.0 {
                         let start = FlightStart::Scattered { s0: 0.0 };
-                        let tr = light_transmittance(scene, &ls, Ok(x), state.medium, start, sampler, stats, watch);
+                        let tr = light_transmittance(
+                            scene,
+                            &ls,
+                            Ok(x),
+                            state.medium,
+                            start,
+                            sampler,
+                            stats,
+                            watch,
+                        );
                         let w = if ls.delta { 1.0 } else { power_heuristic(ls.pdf, m.phase.pdf(wo, ls.wi)) };
                         l += beta * ls.radiance * (f * tr * w / ls.pdf);
                     }
@@ -171,7 +180,8 @@ pub fn radiance_watched(
                     if f.max_element() > 0.0 && ls.radiance.max_element() > 0.0 {
                         let medium = surface.medium_beyond(h.n, ls.wi);
                         let start = FlightStart::Uncorrelated { s0: 0.0 };
-                        let tr = light_transmittance(scene, &ls, Err(&h), medium, start, sampler, stats, watch);
+                        let tr =
+                            light_transmittance(scene, &ls, Err(&h), medium, start, sampler, stats, watch);
                         let w = if ls.delta {
                             1.0
                         } else {

@@ -10,16 +10,16 @@ use std::sync::Arc;
 use glam::{DAffine3, DMat4, DQuat, DVec3};
 
 use crate::camera::Camera;
-use crate::integrator::RenderSettings;
-use crate::integrator::pilots::world_pilots;
-use crate::majorant::MajorantKind;
-use crate::tracking::{MediumPlan, Pilots, auto, resolve};
 use crate::color::Rgb;
 use crate::geometry::{Aabb, Vec3};
+use crate::integrator::RenderSettings;
+use crate::integrator::pilots::world_pilots;
 use crate::light::Light;
+use crate::majorant::MajorantKind;
 use crate::material::Material;
 use crate::scene::{Scene, SceneLight, SceneMedium, Surface, box_shape, placed_bounds};
 use crate::shape::{MeshReport, PlacedShape, Shape, Shapes, Transform, TriangleMesh, read_mesh};
+use crate::tracking::{MediumPlan, Pilots, auto, resolve};
 
 use super::error::{AtKey, KeyError, range};
 use super::format::{MediumSection, SceneFile};

@@ -1,13 +1,21 @@
 //! `auto`: the structure chosen for the medium at build time by the cost model. Every candidate
-//! (partitions × bounds × resolutions) is built and tracks the same pilot paths, shaped like a
-//! render's: a camera-like first flight from outside the box; where it collides (found once,
-//! by plain delta tracking), a flight from that scattering point and a shadow ray's
-//! transmittance, each in a fixed random direction — estimated as an `auto` medium estimates
-//! it, by residual ratio tracking through the candidate ([`TrackingOptions::default_for`]).
-//! Scattering happens where the medium is dense, so these flights start where a render's do. The counters of each candidate
-//! (segments, tentative collisions, and whether its bounds are age-exact) are priced with the
-//! machine's measured [`TrackingCosts`], and the cheapest predicted structure wins. The choice depends on counters only, never on a clock, so it is the same on
-//! every run and a render stays reproducible bit for bit.
+//! (partitions × bounds × resolutions) is built and tracks the same pilot rays, and the
+//! counters of each (segments, tentative collisions, and whether its bounds are age-exact) are
+//! priced with the machine's measured [`TrackingCosts`]; the cheapest predicted structure wins.
+//! The choice depends on counters only, never on a clock, so it is the same on every run and a
+//! render stays reproducible bit for bit.
+//!
+//! The pilot rays ([`Pilots`]) are a scene's own where there is a world: the flights and
+//! shadow-ray pieces that a few seeded paths of the render hand to this medium, each over its
+//! stretch up to the next surface and started as the integrator starts it (recorded by
+//! `integrator::pilots`; flights from a pinhole camera's apex are left out, since the camera's
+//! frustum structure tracks them whatever the medium's). Without one (a medium studied alone:
+//! experiments, benchmarks, tests) they are synthetic paths shaped like a render's: a
+//! camera-like first flight from outside the box; where it collides (found once, by plain delta
+//! tracking), a flight from that scattering point and a shadow ray, each in a fixed random
+//! direction. Scattering happens where the medium is dense, so these flights start where a
+//! render's do. Shadow rays are estimated as an `auto` medium estimates them, by residual ratio
+//! tracking through the candidate ([`TrackingOptions::default_for`]).
 
 use crate::density::DensityField;
 use crate::free_path::{FirstFlight, FreePathModel};
@@ -350,5 +358,59 @@ mod tests {
             let plain = m.clone().with_tracking(TrackingOptions::default());
             assert_eq!(plain.majorant().bytes(), named.majorant().bytes());
         }
+    }
+
+    /// World pilots: priced as given, the camera's flights left out where its frustum structure
+    /// will take them, and the synthetic paths when too few rays are left.
+    #[test]
+    fn world_pilots_are_priced_without_the_camera_flights_or_not_at_all() {
+        use crate::camera::{Camera, Projection};
+        use crate::tracking::{PilotRay, WorldPilots};
+        let f = noise(5.0, 10.0);
+        let camera = Camera::look_at(
+            Vec3::new(0.0, 0.0, 4.0),
+            Vec3::ZERO,
+            Vec3::Y,
+            Projection::Perspective { fov_deg: 40.0 },
+            8,
+            8,
+        )
+        .unwrap();
+        let apex = camera.position();
+        let mut s = Sampler::new(9, 0, 0);
+        let mut rays = Vec::new();
+        for i in 0..2 * MIN_WORLD_PILOT_RAYS {
+            let inside = Vec3::new(s.next_f32(), s.next_f32(), s.next_f32()) * 2.0 - Vec3::ONE;
+            let d = sample_uniform_sphere(s.next_2d());
+            let (ray, start, kind) = match i % 3 {
+                0 => (
+                    Ray::new(apex, inside - apex),
+                    FlightStart::Uncorrelated { s0: 0.0 },
+                    PilotRayKind::Flight,
+                ),
+                1 => (Ray::new(inside, d), FlightStart::Scattered { s0: 0.0 }, PilotRayKind::Flight),
+                _ => (Ray::new(inside, d), FlightStart::Scattered { s0: 0.0 }, PilotRayKind::Shadow),
+            };
+            rays.push(PilotRay { ray, t_min: 0.0, t_max: 0.5 + s.next_f32(), start, kind });
+        }
+        let (model, ff, costs) = (FreePathModel::Gamma2, FirstFlight::Reciprocal, TrackingCosts::default());
+        let world = WorldPilots { rays: rays.clone(), paths: 100 };
+        let choose_on = |w: &WorldPilots, camera: Option<Pinhole>| {
+            choose_from(&f, None, model, ff, &costs, Pilots::World(w), camera).unwrap()
+        };
+        let a = choose_on(&world, camera.pinhole());
+        assert_eq!(a, choose_on(&world, camera.pinhole()), "reproducible");
+        let camera_flights = rays.iter().filter(|r| r.ray.o == apex).count();
+        let shadow = rays.iter().filter(|r| r.kind == PilotRayKind::Shadow).count();
+        let flights = rays.len() - camera_flights - shadow;
+        assert_eq!(a.pilots, PilotSummary::World { paths: 100, flights, shadow }, "{a}");
+        // Without a pinhole camera (an orthographic one) every flight is priced.
+        let all = choose_on(&world, None);
+        assert_eq!(all.pilots, PilotSummary::World { paths: 100, flights: flights + camera_flights, shadow });
+        // Too few rays: the synthetic paths, as for a medium outside a world.
+        let few = WorldPilots { rays: rays[..MIN_WORLD_PILOT_RAYS / 2].to_vec(), paths: 5 };
+        let synthetic = choose(&f, model, ff, &costs).unwrap();
+        assert_eq!(choose_on(&few, camera.pinhole()), synthetic);
+        assert_eq!(synthetic.pilots, PilotSummary::Synthetic);
     }
 }

@@ -106,8 +106,15 @@ impl Medium {
         spec: MajorantSpec,
     ) -> Result<Self, MediumError> {
         model.validate(first_flight)?;
-        let chosen =
-            super::resolve::choose_structure(&field, None, model, first_flight, spec, Pilots::Synthetic, None)?;
+        let chosen = super::resolve::choose_structure(
+            &field,
+            None,
+            model,
+            first_flight,
+            spec,
+            Pilots::Synthetic,
+            None,
+        )?;
         Self::build_chosen(field, model, first_flight, spec.kind, chosen)
     }
 

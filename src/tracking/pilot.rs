@@ -1,8 +1,11 @@
-//! A reproducible set of pilot flights — for `auto`'s choice of structure, `kiri bench-flights`
-//! and the criterion bench: half are
+//! Pilot rays. [`flight_workload`]: a reproducible synthetic set of flights — for `auto`'s
+//! choice where there is no world, `kiri bench-flights` and the criterion bench: half are
 //! flights after a scattering event (s₀ = 0) between two uniformly random points of the
 //! medium's box, half are camera-like first flights from a uniformly random point of a sphere
 //! around the box (radius 1.5 diagonals) towards a uniformly random point inside it.
+//! [`WorldPilots`]: the rays a render of a world tracks through one medium, as plain data
+//! (recorded by the integrator layer, `integrator::pilots`), for `auto` to price its
+//! candidates on ([`Pilots`]).
 
 use super::FlightStart;
 use crate::geometry::{Aabb, Ray, Vec3};
