@@ -464,9 +464,9 @@ fn world_pilots_are_the_rays_a_render_tracks() {
     use kiri::integrator::pilots::world_pilots;
     use kiri::tracking::{FlightStart, PilotRayKind};
 
-    // Tracked through the global majorant, the structure `auto`'s world pilots are recorded
-    // through for this field: the same rays as `auto` records.
-    let loaded = load(&pilot_world("global")).unwrap();
+    // Tracked through the structure `auto`'s world pilots are recorded through (a 16³ grid of
+    // method B's direct bound): the same rays as `auto` records.
+    let loaded = load(&pilot_world("grid-b-direct")).unwrap();
     let scene = &loaded.scene;
     let opts = loaded.settings.path;
     let pilots = world_pilots(scene, &opts, IntegratorKind::VolPath, &[true]);

@@ -12,8 +12,7 @@
 //! often as a render starts it, and the mix needs no weights of its own.
 //!
 //! The media are tracked through any structure while recording (the recorded rays' law does
-//! not depend on it; `scene_file` uses the one `auto`'s synthetic pilots use, see
-//! [`auto::reference_spec`](crate::tracking::auto::reference_spec)). The recording is
+//! not depend on it; `scene_file` uses a 16³ grid of method B's direct bound). The recording is
 //! sequential and seeded, so the same world gives the same pilots on every run.
 
 use crate::geometry::Ray;

@@ -15,11 +15,11 @@ use crate::geometry::{Aabb, Vec3};
 use crate::integrator::RenderSettings;
 use crate::integrator::pilots::world_pilots;
 use crate::light::Light;
-use crate::majorant::MajorantKind;
+use crate::majorant::{MajorantKind, MajorantSpec};
 use crate::material::Material;
 use crate::scene::{Scene, SceneLight, SceneMedium, Surface, box_shape, placed_bounds};
 use crate::shape::{MeshReport, PlacedShape, Shape, Shapes, Transform, TriangleMesh, read_mesh};
-use crate::tracking::{MediumPlan, Pilots, auto, resolve};
+use crate::tracking::{MediumPlan, Pilots, resolve};
 
 use super::error::{AtKey, KeyError, range};
 use super::format::{MediumSection, SceneFile};
@@ -158,7 +158,9 @@ impl World {
             section.phase.validate().at(phase_key)?;
             let tracked = if section.plan().spec.kind == MajorantKind::Auto {
                 let (field, frame) = section.placed_field(dir)?;
-                let plan = MediumPlan::new(auto::reference_spec(&field));
+                // Any structure records the same rays' law; a 16³ grid of method B's direct
+                // bound keeps the walk cheap in sparse and contrasted media alike.
+                let plan = MediumPlan::new(MajorantSpec::new(MajorantKind::GridBDirect));
                 resolve(field, frame, section.model, section.first_flight, &plan, None, Pilots::Synthetic)
                     .at(key.clone())?
             } else {

@@ -136,7 +136,7 @@ fn all_candidates(field: &DensityField) -> Vec<MajorantSpec> {
 /// The structure pilot paths are found through before any candidate is priced. Any structure
 /// samples the same collisions; the global majorant is the simplest, unless extreme voxels
 /// would make its flights explode.
-pub fn reference_spec(field: &DensityField) -> MajorantSpec {
+fn reference_spec(field: &DensityField) -> MajorantSpec {
     if has_extreme_voxels(field) {
         MajorantSpec::new(MajorantKind::GridBDirect)
     } else {
