@@ -339,7 +339,7 @@ impl Scene {
     /// The same scene with medium `i` tracked as `tracked` (the same density in the same box).
     pub fn with_tracked_medium(mut self, i: usize, tracked: TrackedMedium) -> Scene {
         self.media[i].tracked = tracked;
-        self.alone_in_box = self.find_alone_in_box();
+        self.find_shortcuts();
         self
     }
 
