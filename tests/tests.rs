@@ -10,6 +10,8 @@
 //! - `hot_path`: the tracking hot path allocates nothing (counting allocator).
 //! - `extreme_voxels`: a speck of τ up to 10³⁸ renders in bounded time, exactly.
 //! - `memory`: structure storage against the density grid's, and large grids.
+//! - `chromatic`: hero-channel flights and per-channel transmittances against each channel's
+//!   reference, and chromatic renders against one grey render per channel.
 //! - `render`: white furnace, integrator and structure agreement per pixel, determinism.
 //! - `cli`: the real `kiri` binary, on good and bad input.
 //! - `fuzz`: a fixed-seed campaign of mutated inputs of every file parser (no panic, hang or
@@ -24,6 +26,7 @@
 
 mod architecture;
 mod checkpoint;
+mod chromatic;
 mod cli;
 mod common;
 mod extreme_voxels;

@@ -152,7 +152,7 @@ impl MediumArgs {
             box_min: Some(self.box_min.into()),
             box_max: Some(self.box_max.into()),
             density,
-            scale: self.scale,
+            scale: ScalarOrRgb::Scalar(self.scale),
             lookup: self.lookup,
             albedo: ScalarOrRgb::Scalar(1.0),
             phase: Default::default(),

@@ -12,7 +12,7 @@ use crate::scene::{Scene, SceneLight};
 use crate::tracking::{FlightStart, TrackStats};
 
 use super::PathOptions;
-use super::trace::{Event, RayState, Watch, next_event_watched};
+use super::trace::{Chromatic, Event, Grey, PathChannels, RayState, Watch, next_event_in};
 
 /// Radiance arriving at the camera along `ray`.
 pub fn radiance(
@@ -25,7 +25,8 @@ pub fn radiance(
     radiance_watched(scene, ray, opts, sampler, stats, &mut ())
 }
 
-/// [`radiance`], showing `watch` every flight the walk tracks.
+/// [`radiance`], showing `watch` every flight the walk tracks; hero-channel flights in a world
+/// with a chromatic medium (see [`crate::tracking::spectral`]).
 pub fn radiance_watched(
     scene: &Scene,
     ray: Ray,
@@ -34,12 +35,32 @@ pub fn radiance_watched(
     stats: &mut TrackStats,
     watch: &mut impl Watch,
 ) -> Rgb {
+    if scene.is_chromatic() {
+        let mut channels = Chromatic::new(sampler.next_f32());
+        radiance_in(scene, ray, opts, sampler, stats, watch, &mut channels)
+    } else {
+        radiance_in(scene, ray, opts, sampler, stats, watch, &mut Grey)
+    }
+}
+
+/// [`radiance_watched`], its flights tracked through `channels`.
+fn radiance_in<P: PathChannels>(
+    scene: &Scene,
+    ray: Ray,
+    opts: &PathOptions,
+    sampler: &mut Sampler,
+    stats: &mut TrackStats,
+    watch: &mut impl Watch,
+    channels: &mut P,
+) -> Rgb {
     let mut beta = Rgb::ONE;
     let mut l = Rgb::ZERO;
     let mut state = RayState::new(ray, scene.camera_medium, FlightStart::Uncorrelated { s0: 0.0 });
     let mut depth = 0;
     while depth <= opts.max_depth {
-        let h = match next_event_watched(scene, &mut state, sampler, stats, || {}, watch) {
+        let event = next_event_in(scene, &mut state, sampler, stats, || {}, watch, channels);
+        channels.settle(&mut beta);
+        let h = match event {
             Event::Collision(t) => {
                 // Handle real scattering in the medium.
                 depth += 1;

@@ -19,11 +19,12 @@
 //! vacuum is clipped against it instead of searched, and a flight out of it has escaped. All
 //! give the same answers as the search, bit for bit.
 
+use crate::color::Rgb;
 use crate::geometry::Ray;
 use crate::sampler::Sampler;
 use crate::scene::Scene;
 use crate::shape::SurfaceHit;
-use crate::tracking::{FlightEvent, FlightStart, TrackStats};
+use crate::tracking::{FlightEvent, FlightStart, HeroPath, Medium, TrackStats};
 
 /// Where a ray is in the world: the ray, the stretch of it still to walk, the medium it is in
 /// and how a flight through that medium starts.
@@ -69,6 +70,203 @@ pub trait Watch {
 
 impl Watch for () {}
 
+/// How a path's flights are tracked: grey ([`Grey`]), or chromatic with a hero channel
+/// ([`Chromatic`], see [`crate::tracking::spectral`]). The grey walk is the one every grey
+/// scene takes, so its images do not depend on chromatic media existing.
+pub trait PathChannels {
+    /// A shadow ray's transmittance: one number, or one per channel.
+    type Tr: Transmittance;
+
+    /// Samples a flight through `medium` over `[t_min, t_max]` of `ray`.
+    #[allow(clippy::too_many_arguments)]
+    fn flight(
+        &mut self,
+        medium: &Medium,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        start: FlightStart,
+        sampler: &mut Sampler,
+        stats: &mut TrackStats,
+        on_entry: impl FnOnce(),
+    ) -> FlightEvent;
+
+    /// Multiplies the path's throughput `beta` by what the flights since the last call make of
+    /// each channel's MIS weight (nothing, when grey).
+    fn settle(&mut self, beta: &mut Rgb);
+}
+
+/// Grey flights: every medium's one σ.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Grey;
+
+impl PathChannels for Grey {
+    type Tr = f32;
+
+    #[inline(always)]
+    fn flight(
+        &mut self,
+        medium: &Medium,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        start: FlightStart,
+        sampler: &mut Sampler,
+        stats: &mut TrackStats,
+        on_entry: impl FnOnce(),
+    ) -> FlightEvent {
+        medium.sample_flight_between(ray, t_min, t_max, start, sampler, stats, on_entry)
+    }
+
+    #[inline(always)]
+    fn settle(&mut self, _beta: &mut Rgb) {}
+}
+
+/// Chromatic flights: a hero channel decides collisions, the channels' densities of the
+/// events so far wait in `pdfs` for [`settle`](PathChannels::settle).
+#[derive(Clone, Copy, Debug)]
+pub struct Chromatic {
+    /// The hero and the channels' density ratios.
+    pub path: HeroPath,
+    /// The channels' densities of the flights not yet settled.
+    pub pdfs: Rgb,
+}
+
+impl Chromatic {
+    /// A path whose hero comes from the uniform number `u`.
+    pub fn new(u: f32) -> Self {
+        Self { path: HeroPath::new(u), pdfs: Rgb::ONE }
+    }
+}
+
+impl PathChannels for Chromatic {
+    type Tr = Rgb;
+
+    #[inline(always)]
+    fn flight(
+        &mut self,
+        medium: &Medium,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        start: FlightStart,
+        sampler: &mut Sampler,
+        stats: &mut TrackStats,
+        on_entry: impl FnOnce(),
+    ) -> FlightEvent {
+        medium.sample_flight_hero_between(ray, t_min, t_max, start, &self.path, &mut self.pdfs, sampler, stats, on_entry)
+    }
+
+    #[inline]
+    fn settle(&mut self, beta: &mut Rgb) {
+        self.path.apply(self.pdfs, beta);
+        self.pdfs = Rgb::ONE;
+    }
+}
+
+/// A shadow ray's transmittance estimate, grey (`f32`) or per channel (`Rgb`).
+pub trait Transmittance: Copy {
+    /// Nothing in the way.
+    const ONE: Self;
+    /// Nothing gets through.
+    const ZERO: Self;
+    /// The estimate through `medium` over `[t_min, t_max]` of `ray`.
+    fn track(
+        medium: &Medium,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        start: FlightStart,
+        sampler: &mut Sampler,
+        stats: &mut TrackStats,
+    ) -> Self;
+    /// Through two pieces.
+    fn then(self, next: Self) -> Self;
+    /// No channel gets through.
+    fn is_black(self) -> bool;
+    /// `a · f · T · w / pdf`: a light sample's contribution at a medium vertex (`a` the
+    /// throughput times the light's radiance, `f` the phase function's value).
+    fn weigh(self, a: Rgb, f: f32, w: f32, pdf: f32) -> Rgb;
+    /// The same at a surface vertex, `f` the BSDF's (coloured) value.
+    fn weigh_rgb(self, a: Rgb, f: Rgb, w: f32, pdf: f32) -> Rgb;
+}
+
+impl Transmittance for f32 {
+    const ONE: Self = 1.0;
+    const ZERO: Self = 0.0;
+
+    #[inline(always)]
+    fn track(
+        medium: &Medium,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        start: FlightStart,
+        sampler: &mut Sampler,
+        stats: &mut TrackStats,
+    ) -> Self {
+        medium.transmittance_between(ray, t_min, t_max, start, sampler, stats)
+    }
+
+    #[inline(always)]
+    fn then(self, next: Self) -> Self {
+        self * next
+    }
+
+    #[inline(always)]
+    fn is_black(self) -> bool {
+        self <= 0.0
+    }
+
+    #[inline(always)]
+    fn weigh(self, a: Rgb, f: f32, w: f32, pdf: f32) -> Rgb {
+        a * (f * self * w / pdf)
+    }
+
+    #[inline(always)]
+    fn weigh_rgb(self, a: Rgb, f: Rgb, w: f32, pdf: f32) -> Rgb {
+        a * f * (self * w / pdf)
+    }
+}
+
+impl Transmittance for Rgb {
+    const ONE: Self = Rgb::ONE;
+    const ZERO: Self = Rgb::ZERO;
+
+    #[inline(always)]
+    fn track(
+        medium: &Medium,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        start: FlightStart,
+        sampler: &mut Sampler,
+        stats: &mut TrackStats,
+    ) -> Self {
+        medium.transmittance_rgb_between(ray, t_min, t_max, start, sampler, stats)
+    }
+
+    #[inline(always)]
+    fn then(self, next: Self) -> Self {
+        self * next
+    }
+
+    #[inline(always)]
+    fn is_black(self) -> bool {
+        self.max_element() <= 0.0
+    }
+
+    #[inline(always)]
+    fn weigh(self, a: Rgb, f: f32, w: f32, pdf: f32) -> Rgb {
+        a * self * (f * w / pdf)
+    }
+
+    #[inline(always)]
+    fn weigh_rgb(self, a: Rgb, f: Rgb, w: f32, pdf: f32) -> Rgb {
+        a * f * self * (w / pdf)
+    }
+}
+
 /// Walks `state` through pass-throughs to the next collision, surface or escape; `prefetch`
 /// runs once, when a flight enters a medium.
 #[inline]
@@ -92,6 +290,20 @@ pub fn next_event_watched(
     prefetch: impl Fn(),
     watch: &mut impl Watch,
 ) -> Event {
+    next_event_in(scene, state, sampler, stats, prefetch, watch, &mut Grey)
+}
+
+/// [`next_event_watched`], tracking flights through `channels`.
+#[inline]
+pub fn next_event_in(
+    scene: &Scene,
+    state: &mut RayState,
+    sampler: &mut Sampler,
+    stats: &mut TrackStats,
+    prefetch: impl Fn(),
+    watch: &mut impl Watch,
+    channels: &mut impl PathChannels,
+) -> Event {
     loop {
         if state.medium.is_none()
             && let Some(m) = scene.sole_box_medium
@@ -114,7 +326,8 @@ pub fn next_event_watched(
         if let Some(m) = state.medium {
             let flights = &scene.media[m as usize].tracked.flights;
             watch.flight(m, &state.ray, state.t_min, t_hi, state.start);
-            let event = flights.sample_flight_between(
+            let event = channels.flight(
+                flights,
                 &state.ray,
                 state.t_min,
                 t_hi,
@@ -195,16 +408,17 @@ pub fn transmittance(
     transmittance_watched(scene, state, t_max, sampler, stats, &mut ())
 }
 
-/// [`transmittance`], showing `watch` every piece before it is tracked.
-pub fn transmittance_watched(
+/// [`transmittance`], showing `watch` every piece before it is tracked, grey or per channel
+/// (`T`).
+pub fn transmittance_watched<T: Transmittance>(
     scene: &Scene,
     mut state: RayState,
     t_max: f32,
     sampler: &mut Sampler,
     stats: &mut TrackStats,
     watch: &mut impl Watch,
-) -> f32 {
-    let mut tr = 1.0;
+) -> T {
+    let mut tr = T::ONE;
     // Distance already walked on earlier rays (a pass-through out of a medium starts a new one).
     let mut walked = 0.0;
     loop {
@@ -216,10 +430,9 @@ pub fn transmittance_watched(
                 // (and its exit is not counted as a pass-through).
                 let shadow = &scene.media[m as usize].tracked.shadow;
                 watch.shadow(m, &state.ray, state.t_min, t_end, state.start);
-                tr *=
-                    shadow.transmittance_between(&state.ray, state.t_min, t_end, state.start, sampler, stats);
-                if tr <= 0.0 {
-                    return 0.0;
+                tr = tr.then(T::track(shadow, &state.ray, state.t_min, t_end, state.start, sampler, stats));
+                if tr.is_black() {
+                    return T::ZERO;
                 }
                 if scene.shapes.len() == 1 {
                     return tr;
@@ -231,22 +444,15 @@ pub fn transmittance_watched(
                 // A surface that blocks ends the shadow ray whatever the medium before it
                 // transmits.
                 if hit.is_some_and(|h| !scene.surface(&h).pass_through) {
-                    return 0.0;
+                    return T::ZERO;
                 }
                 if let Some(m) = state.medium {
                     let t_hi = hit.map_or(t_end, |h| h.t);
                     let shadow = &scene.media[m as usize].tracked.shadow;
                     watch.shadow(m, &state.ray, state.t_min, t_hi, state.start);
-                    tr *= shadow.transmittance_between(
-                        &state.ray,
-                        state.t_min,
-                        t_hi,
-                        state.start,
-                        sampler,
-                        stats,
-                    );
-                    if tr <= 0.0 {
-                        return 0.0;
+                    tr = tr.then(T::track(shadow, &state.ray, state.t_min, t_hi, state.start, sampler, stats));
+                    if tr.is_black() {
+                        return T::ZERO;
                     }
                 }
                 hit

@@ -20,7 +20,7 @@ use crate::scene::{LightSampleAt, Scene, SceneLight};
 use crate::shape::SurfaceHit;
 use crate::tracking::{FlightStart, TrackStats};
 
-use super::trace::{self, Event, RayState, Watch, next_event_watched};
+use super::trace::{self, Chromatic, Event, Grey, PathChannels, RayState, Transmittance, Watch, next_event_in};
 use super::{PathOptions, power_heuristic};
 
 /// Bounces before Russian roulette may end a path.
@@ -39,7 +39,7 @@ struct Sampled {
 /// origin) with `medium` and `start` on its first piece.
 #[inline]
 #[allow(clippy::too_many_arguments)]
-fn light_transmittance(
+fn light_transmittance<T: Transmittance>(
     scene: &Scene,
     ls: &LightSampleAt,
     from: Result<Vec3, &SurfaceHit>,
@@ -48,7 +48,7 @@ fn light_transmittance(
     sampler: &mut Sampler,
     stats: &mut TrackStats,
     watch: &mut impl Watch,
-) -> f32 {
+) -> T {
     let (ray, t_max) = match (from, ls.point) {
         (Ok(p), None) => (Ray { o: p, d: ls.wi }, ls.dist),
         (Ok(p), Some(q)) => (Ray { o: p, d: ls.wi }, (q - p).length() * (1.0 - crate::shape::SHADOW_EPSILON)),
@@ -69,7 +69,9 @@ pub fn radiance(
     radiance_watched(scene, ray, opts, sampler, stats, &mut ())
 }
 
-/// [`radiance`], showing `watch` every flight and shadow-ray piece the path tracks.
+/// [`radiance`], showing `watch` every flight and shadow-ray piece the path tracks. In a world
+/// with a chromatic medium the path draws its hero channel first (see
+/// [`crate::tracking::spectral`]); a grey world's paths are tracked grey.
 #[inline]
 pub fn radiance_watched(
     scene: &Scene,
@@ -78,6 +80,25 @@ pub fn radiance_watched(
     sampler: &mut Sampler,
     stats: &mut TrackStats,
     watch: &mut impl Watch,
+) -> Rgb {
+    if scene.is_chromatic() {
+        let mut channels = Chromatic::new(sampler.next_f32());
+        radiance_in(scene, ray, opts, sampler, stats, watch, &mut channels)
+    } else {
+        radiance_in(scene, ray, opts, sampler, stats, watch, &mut Grey)
+    }
+}
+
+/// [`radiance_watched`], its flights tracked through `channels`.
+#[inline]
+fn radiance_in<P: PathChannels>(
+    scene: &Scene,
+    ray: Ray,
+    opts: &PathOptions,
+    sampler: &mut Sampler,
+    stats: &mut TrackStats,
+    watch: &mut impl Watch,
+    channels: &mut P,
 ) -> Rgb {
     let mut l = Rgb::ZERO;
     let mut beta = Rgb::ONE;
@@ -96,7 +117,9 @@ pub fn radiance_watched(
                 env.prefetch(u_light)
             }
         };
-        match next_event_watched(scene, &mut state, sampler, stats, prefetch, watch) {
+        let event = next_event_in(scene, &mut state, sampler, stats, prefetch, watch, channels);
+        channels.settle(&mut beta);
+        match event {
             Event::Escape => {
                 add_escaped(&mut l, beta, scene, &state.ray, sampled);
                 break;
@@ -117,7 +140,7 @@ pub fn radiance_watched(
                     let f = m.phase.eval(wo, ls.wi);
                     if f > 0.0 && ls.radiance.max_element() > 0.0 {
                         let start = FlightStart::Scattered { s0: 0.0 };
-                        let tr = light_transmittance(
+                        let tr: P::Tr = light_transmittance(
                             scene,
                             &ls,
                             Ok(x),
@@ -128,7 +151,7 @@ pub fn radiance_watched(
                             watch,
                         );
                         let w = if ls.delta { 1.0 } else { power_heuristic(ls.pdf, m.phase.pdf(wo, ls.wi)) };
-                        l += beta * ls.radiance * (f * tr * w / ls.pdf);
+                        l += tr.weigh(beta * ls.radiance, f, w, ls.pdf);
                     }
                 }
 
@@ -180,14 +203,14 @@ pub fn radiance_watched(
                     if f.max_element() > 0.0 && ls.radiance.max_element() > 0.0 {
                         let medium = surface.medium_beyond(h.n, ls.wi);
                         let start = FlightStart::Uncorrelated { s0: 0.0 };
-                        let tr =
+                        let tr: P::Tr =
                             light_transmittance(scene, &ls, Err(&h), medium, start, sampler, stats, watch);
                         let w = if ls.delta {
                             1.0
                         } else {
                             power_heuristic(ls.pdf, material.pdf(wo_local, wi_local))
                         };
-                        l += beta * ls.radiance * f * (tr * w / ls.pdf);
+                        l += tr.weigh_rgb(beta * ls.radiance, f, w, ls.pdf);
                     }
                 }
 

@@ -119,6 +119,12 @@ pub enum WorldError {
 }
 
 impl Scene {
+    /// Whether any medium's extinction is chromatic: then paths draw a hero channel.
+    #[inline]
+    pub fn is_chromatic(&self) -> bool {
+        self.media.iter().any(|m| m.tracked.flights.channels().is_some())
+    }
+
     /// A world of `shapes` (with their `surfaces`), `media`, `materials` and `lights`: the
     /// selection table is built from the lights' powers, and the camera's medium is the one
     /// its surroundings are ([`medium_at`](Self::medium_at)) unless `camera_medium` states it.

@@ -18,12 +18,13 @@ use crate::integrator::{PathOptions, RenderSettings, StopCondition};
 use crate::light::{AnalyticLight, DirectionalLight, Envmap, Light, PointLight, SpotLight};
 use crate::majorant::MajorantSpec;
 use crate::scene::Scene;
-use crate::tracking::{Medium, MediumPlan, Pilots, TrackedMedium, TrackingOptions, resolve};
+use crate::tracking::{Medium, MediumError, MediumPlan, Pilots, TrackedMedium, TrackingOptions, resolve};
 
 use super::default_scene::bundled_probe;
 use super::error::{AtKey, KeyError, range};
 use super::format::{
-    CameraSection, DensitySection, LightSection, MediumSection, RenderSection, SceneFile, TransformSection,
+    CameraSection, DensitySection, LightSection, MediumSection, RenderSection, ScalarOrRgb, SceneFile,
+    TransformSection,
 };
 
 /// A scene and the render settings its file asks for.
@@ -190,7 +191,7 @@ impl MediumSection {
             }
         };
         // `scale` multiplies every source; the noise medium's own K is applied first.
-        let field = DensityField::new(field.bounds(), field.scale() * self.scale, field.source().clone())
+        let field = DensityField::new(field.bounds(), field.scale() * self.density_scale()?, field.source().clone())
             .at("[medium] scale")?;
         Ok((field, None))
     }
@@ -234,7 +235,7 @@ impl MediumSection {
             None => DAffine3::IDENTITY,
         };
         let sparse = Arc::new(SparseGrid::from_tree(tree).at("[medium.density]")?);
-        let (field, frame) = DensityField::placed_sparse(sparse.clone(), to_world, self.scale, self.lookup)
+        let (field, frame) = DensityField::placed_sparse(sparse.clone(), to_world, self.density_scale()?, self.lookup)
             .at("[medium] scale")?;
         if !dense {
             return Ok((field, frame));
@@ -242,7 +243,7 @@ impl MediumSection {
         let grid =
             sparse.to_dense().map_err(crate::density::FieldError::from).at("[medium.density] dense")?;
         Ok((
-            DensityField::grid(field.bounds(), self.scale, grid, self.lookup).at("[medium.density] dense")?,
+            DensityField::grid(field.bounds(), self.density_scale()?, grid, self.lookup).at("[medium.density] dense")?,
             frame,
         ))
     }
@@ -271,8 +272,44 @@ impl MediumSection {
     /// media are priced on the world's, see `World::build`).
     pub fn build(&self, dir: &Path, camera: Option<Pinhole>) -> Result<TrackedMedium, KeyError> {
         let (field, frame) = self.placed_field(dir)?;
-        resolve(field, frame, self.model, self.first_flight, &self.plan(), camera, Pilots::Synthetic)
-            .at("[medium]")
+        self.resolve(field, frame, &self.plan(), camera, Pilots::Synthetic).at("[medium]")
+    }
+
+    /// This medium's model, convention and channels over `field` (placed in `frame`), resolved
+    /// under `plan` ([`resolve`]).
+    pub fn resolve(
+        &self,
+        field: DensityField,
+        frame: Option<LocalFrame>,
+        plan: &MediumPlan,
+        camera: Option<Pinhole>,
+        pilots: Pilots<'_>,
+    ) -> Result<TrackedMedium, MediumError> {
+        Ok(resolve(field, frame, self.model, self.first_flight, plan, camera, pilots)?
+            .with_channels(self.channel_scales()))
+    }
+
+    /// What multiplies the density: `scale`, or the largest of its channels when it is
+    /// `[r, g, b]` (the others are then [`channel_scales`](Self::channel_scales) of it).
+    pub fn density_scale(&self) -> Result<f32, KeyError> {
+        const KEY: &str = "[medium] scale";
+        let rgb = self.scale.rgb();
+        if !(rgb.is_finite() && rgb.min_element() >= 0.0) {
+            return Err(range(KEY, format!("every channel must be finite and >= 0, got {rgb}")));
+        }
+        if rgb.max_element() <= 0.0 {
+            return Err(range(KEY, format!("at least one channel must be > 0, got {rgb}")));
+        }
+        Ok(rgb.max_element())
+    }
+
+    /// The channels' scales when `scale` is chromatic (`[r, g, b]`, not all equal): what makes
+    /// the medium's extinction chromatic.
+    pub fn channel_scales(&self) -> Option<Rgb> {
+        match self.scale {
+            ScalarOrRgb::Rgb(c) if c[0] != c[1] || c[1] != c[2] => Some(Rgb::from(c)),
+            _ => None,
+        }
     }
 
     /// The flights' medium alone (no camera, no shadow structure): for the free-path sampler

@@ -156,9 +156,11 @@ pub struct MediumSection {
     pub box_max: Option<[f32; 3]>,
     /// `[medium.density]`.
     pub density: DensitySection,
-    /// Multiplier of the density values (1/length per unit value).
-    #[serde(default = "unit")]
-    pub scale: f32,
+    /// Multiplier of the density values (1/length per unit value): one number, or `[r, g, b]`
+    /// for chromatic extinction (each channel's τ is its scale times the density; one age, so
+    /// each channel's σ follows the medium's law at its own τ).
+    #[serde(default = "unit_rgb")]
+    pub scale: ScalarOrRgb,
     /// `nearest` or `trilinear`.
     #[serde(default)]
     pub lookup: Lookup,
@@ -183,6 +185,10 @@ pub struct MediumSection {
 
 fn unit() -> f32 {
     1.0
+}
+
+fn unit_rgb() -> ScalarOrRgb {
+    ScalarOrRgb::Scalar(1.0)
 }
 
 /// One number for all channels, or three.

@@ -19,7 +19,7 @@ use crate::majorant::{MajorantKind, MajorantSpec};
 use crate::material::Material;
 use crate::scene::{Scene, SceneLight, SceneMedium, Surface, box_shape, placed_bounds};
 use crate::shape::{MeshReport, PlacedShape, Shape, Shapes, Transform, TriangleMesh, read_mesh};
-use crate::tracking::{MediumPlan, Pilots, resolve};
+use crate::tracking::{MediumPlan, Pilots};
 
 use super::error::{AtKey, KeyError, range};
 use super::format::{MediumSection, SceneFile};
@@ -161,8 +161,7 @@ impl World {
                 // Any structure records the same rays' law; a 16³ grid of method B's direct
                 // bound keeps the walk cheap in sparse and contrasted media alike.
                 let plan = MediumPlan::new(MajorantSpec::new(MajorantKind::GridBDirect));
-                resolve(field, frame, section.model, section.first_flight, &plan, None, Pilots::Synthetic)
-                    .at(key.clone())?
+                section.resolve(field, frame, &plan, None, Pilots::Synthetic).at(key.clone())?
             } else {
                 section.build(dir, pinhole)?
             };
@@ -240,8 +239,7 @@ impl World {
             let (field, frame) = (reference.field().clone(), reference.frame());
             let plan = section.plan();
             let pilots = Pilots::World(&pilots[i]);
-            let tracked = resolve(field, frame, section.model, section.first_flight, &plan, pinhole, pilots)
-                .at(key.clone())?;
+            let tracked = section.resolve(field, frame, &plan, pinhole, pilots).at(key.clone())?;
             scene = scene.with_tracked_medium(i, tracked);
         }
         Ok(scene)

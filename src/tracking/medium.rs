@@ -2,6 +2,7 @@
 //! built majorant structure.
 
 use crate::camera::Pinhole;
+use crate::color::Rgb;
 use crate::density::DensityField;
 use crate::free_path::{FirstFlight, FreePathModel, Law, ModelError};
 use crate::geometry::{LocalFrame, Ray};
@@ -14,6 +15,7 @@ use crate::{dispatch_field, dispatch_law, dispatch_majorant};
 use super::auto::{self, AutoChoice};
 use super::pilot::Pilots;
 use super::ratio::residual_ratio_track;
+use super::spectral::{HeroPath, delta_track_hero, ratio_track_rgb, residual_ratio_track_rgb};
 use super::traverse::FlightSpan;
 use super::{FlightEvent, TrackStats, delta_track, ratio_track};
 
@@ -92,6 +94,9 @@ pub struct Medium {
     /// Per-tile bounds along one pinhole camera's frustum, for the flights from its apex
     /// ([`with_camera`](Self::with_camera)).
     camera: Option<Arc<FrustumMajorant>>,
+    /// Chromatic extinction: each channel's τ over the field's, all in [0, 1] and the largest 1
+    /// (None: grey). See [`super::spectral`].
+    channels: Option<Rgb>,
 }
 
 impl Medium {
@@ -134,7 +139,7 @@ impl Medium {
         let majorant = Majorant::build(spec, &field, &laws)?;
         let majorant = if tracking.residual { majorant.with_minorants(&field) } else { majorant };
         let majorant = if tracking.two_stage { majorant.with_point_bound(&field, None) } else { majorant };
-        Ok(Self { field, model, first_flight, majorant, tracking, auto, frame: None, camera: None })
+        Ok(Self { field, model, first_flight, majorant, tracking, auto, frame: None, camera: None, channels: None })
     }
 
     /// What `auto` chose, if the medium was built with it.
@@ -171,7 +176,8 @@ impl Medium {
     pub fn with_majorant(&self, spec: MajorantSpec) -> Result<Self, MediumError> {
         Ok(Medium::new(self.field.clone(), self.model, self.first_flight, spec)?
             .with_tracking(self.tracking)
-            .placed(self.frame))
+            .placed(self.frame)
+            .with_channels(self.channels))
     }
 
     /// The same medium with its box in `frame` (None: the world's own). The field, the
@@ -179,6 +185,23 @@ impl Medium {
     /// structure, built for the old placement, is dropped.
     pub fn placed(self, frame: Option<LocalFrame>) -> Self {
         Self { frame, camera: None, ..self }
+    }
+
+    /// The same medium with chromatic extinction: channel k's τ is `ratios[k]` times the
+    /// field's (see [`super::spectral`]). The ratios are normalised to a largest of 1, which the
+    /// field must carry: a caller with per-channel scales puts their maximum into the field and
+    /// passes the scales. Equal ratios, or None, make the medium grey.
+    pub fn with_channels(self, ratios: Option<Rgb>) -> Self {
+        let channels = ratios.and_then(|r| {
+            let max = r.max_element();
+            (max > 0.0 && r.min_element() < max).then(|| r / max)
+        });
+        Self { channels, ..self }
+    }
+
+    /// Each channel's τ over the field's, if the medium is chromatic.
+    pub fn channels(&self) -> Option<Rgb> {
+        self.channels
     }
 
     /// The same medium with bounds along the frustum of `pinhole` for the flights that start at
@@ -363,6 +386,75 @@ impl Medium {
             residual_ratio_track(l, &f, m, &span, sampler, stats)
         } else {
             ratio_track(l, &f, m, &span, sampler, stats)
+        })))
+    }
+
+    /// [`sample_flight_between`](Self::sample_flight_between) for a path with hero channel
+    /// `path.hero`, multiplying `pdfs` by the channels' densities of the flight's events (see
+    /// [`super::spectral`]); a grey medium's flight is the grey one and leaves `pdfs` alone.
+    #[allow(clippy::too_many_arguments)]
+    pub fn sample_flight_hero_between(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        start: FlightStart,
+        path: &HeroPath,
+        pdfs: &mut Rgb,
+        sampler: &mut Sampler,
+        stats: &mut TrackStats,
+        on_entry: impl FnOnce(),
+    ) -> FlightEvent {
+        let Some(ratios) = self.channels else {
+            return self.sample_flight_between(ray, t_min, t_max, start, sampler, stats, on_entry);
+        };
+        let Some((law, span)) = self.span(ray, t_min, t_max, start) else {
+            stats.flights += 1;
+            return FlightEvent::Escaped;
+        };
+        on_entry();
+        let hero = path.hero;
+        if let Some(camera) = &self.camera
+            && ray.o == camera.pinhole().apex
+            && let Some(column) = camera.column(ray.d)
+        {
+            return dispatch_law!(law, l => dispatch_field!(&self.field, f =>
+            if self.tracking.two_stage {
+                delta_track_hero::<true, _, _, _>(l, &f, &column, &span, ratios, hero, sampler, stats, pdfs)
+            } else {
+                delta_track_hero::<false, _, _, _>(l, &f, &column, &span, ratios, hero, sampler, stats, pdfs)
+            }));
+        }
+        dispatch_law!(law, l => dispatch_field!(&self.field, f => dispatch_majorant!(&self.majorant, m =>
+        if self.tracking.two_stage {
+            delta_track_hero::<true, _, _, _>(l, &f, m, &span, ratios, hero, sampler, stats, pdfs)
+        } else {
+            delta_track_hero::<false, _, _, _>(l, &f, m, &span, ratios, hero, sampler, stats, pdfs)
+        })))
+    }
+
+    /// [`transmittance_between`](Self::transmittance_between) of every channel.
+    pub fn transmittance_rgb_between(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        start: FlightStart,
+        sampler: &mut Sampler,
+        stats: &mut TrackStats,
+    ) -> Rgb {
+        let Some(ratios) = self.channels else {
+            return Rgb::splat(self.transmittance_between(ray, t_min, t_max, start, sampler, stats));
+        };
+        let Some((law, span)) = self.span(ray, t_min, t_max, start) else {
+            stats.transmittance_calls += 1;
+            return Rgb::ONE;
+        };
+        dispatch_law!(law, l => dispatch_field!(&self.field, f => dispatch_majorant!(&self.majorant, m =>
+        if self.tracking.residual {
+            residual_ratio_track_rgb(l, &f, m, &span, ratios, sampler, stats)
+        } else {
+            ratio_track_rgb(l, &f, m, &span, ratios, sampler, stats)
         })))
     }
 }

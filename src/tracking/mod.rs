@@ -13,6 +13,7 @@ pub mod pilot;
 pub mod ratio;
 pub mod resolve;
 pub mod shadow;
+pub mod spectral;
 pub mod stats;
 pub mod traverse;
 
@@ -22,5 +23,6 @@ pub use pilot::{PilotRay, PilotRayKind, Pilots, WorldPilots};
 pub use ratio::ratio_track;
 pub use resolve::{MediumPlan, TrackedMedium, resolve};
 pub use shadow::shadow_medium;
+pub use spectral::HeroPath;
 pub use stats::TrackStats;
 pub use traverse::FlightSpan;

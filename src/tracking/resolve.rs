@@ -6,6 +6,7 @@
 //! [`MediumPlan`] into a [`TrackedMedium`]; nothing else in Kiri looks at `auto`.
 
 use crate::camera::Pinhole;
+use crate::color::Rgb;
 use crate::density::DensityField;
 use crate::free_path::{FirstFlight, FreePathModel};
 use crate::geometry::LocalFrame;
@@ -83,7 +84,14 @@ impl TrackedMedium {
     /// `auto` priced on synthetic pilots).
     pub fn with_plan(&self, plan: &MediumPlan, camera: Option<Pinhole>) -> Result<Self, MediumError> {
         let m = &self.flights;
-        resolve(m.field().clone(), m.frame(), m.model(), m.first_flight(), plan, camera, Pilots::Synthetic)
+        Ok(resolve(m.field().clone(), m.frame(), m.model(), m.first_flight(), plan, camera, Pilots::Synthetic)?
+            .with_channels(m.channels()))
+    }
+
+    /// The same medium with chromatic extinction `ratios` on every kind of ray (see
+    /// [`Medium::with_channels`]).
+    pub fn with_channels(self, ratios: Option<Rgb>) -> Self {
+        Self { flights: self.flights.with_channels(ratios), shadow: self.shadow.with_channels(ratios) }
     }
 
     /// The same structures tracked with `tracking`; the shadow rays' structure is re-derived.

@@ -72,6 +72,14 @@ impl<L: ExtinctionLaw, F: TauField, M: MajorantStructure> Probe<'_, L, F, M> {
         sigma
     }
 
+    /// τ(x(t)) at `c`: one density lookup, for trackers that evaluate σ for several channels
+    /// from it (violations are theirs to count).
+    #[inline(always)]
+    pub fn tau(&self, c: &TentativeCollision, stats: &mut TrackStats) -> f32 {
+        stats.lookups += 1;
+        self.field.tau(self.ray.at(c.t))
+    }
+
     /// σ(τ̂, s) at `c` (rounding guard included), never above the segment's σ̄, where τ̂ is
     /// the structure's bound on τ at this very point ([`MajorantStructure::point_tau_max`]: the
     /// segment's τ_max, or a finer grid's cell): a bound on σ here that needs no lookup, since
