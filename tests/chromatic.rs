@@ -34,54 +34,77 @@ fn channel_field(field: &DensityField, ratio: f32) -> DensityField {
 /// through every structure, with and without two-stage thinning.
 #[test]
 fn hero_flights_follow_their_channels_law() {
-    let field = common::noise_field(Lookup::Trilinear);
-    let kinds = [MajorantKind::Global, MajorantKind::GridA, MajorantKind::GridB, MajorantKind::Adaptive];
+    let fields =
+        [DensityField::constant(common::test_box(), 2.0).unwrap(), common::noise_field(Lookup::Trilinear)];
+    let kinds = [
+        MajorantKind::Global,
+        MajorantKind::GridA,
+        MajorantKind::GridB,
+        MajorantKind::AdaptiveBDirect,
+        MajorantKind::GridAge,
+    ];
     let rays = test_rays();
-    let cases = MODELS.len() * kinds.len() * 2 * rays.len() * 3 * 2;
+    let cases = fields.len() * MODELS.len() * kinds.len() * 2 * rays.len() * 3 * 2;
     let mut family = TestFamily::new(0.01, cases);
     let n = 4000u64;
-    for model in MODELS {
-        for kind in kinds {
-            for two_stage in [false, true] {
-                let m = chromatic(&field, model, kind, two_stage);
-                for (r, ray) in rays.iter().enumerate() {
-                    for hero in 0..3 {
-                        for start in [FlightStart::Scattered { s0: 0.0 }, FlightStart::Uncorrelated { s0: 0.0 }] {
-                            let (t0, t1) = field.bounds().intersect(ray, 0.0, f32::INFINITY).unwrap();
-                            let (law, s_offset) = m.flight_law(start, t0);
-                            let od = OpticalDepth::new(&channel_field(&field, RATIOS[hero]), law, *ray, t0, t1, s_offset);
-                            let escape = od.cdf(od.t1);
-                            let mut stats = TrackStats::default();
-                            let path = HeroPath::new((hero as f32 + 0.5) / 3.0);
-                            assert_eq!(path.hero, hero);
-                            let mut u: Vec<f64> = (0..n)
-                                .map(|i| {
-                                    let mut sampler = Sampler::new(17 + r as u64, i, hero as u32);
-                                    let mut pdfs = Rgb::ONE;
-                                    let ev = m.sample_flight_hero_between(
-                                        ray,
-                                        0.0,
-                                        f32::INFINITY,
-                                        start,
-                                        &path,
-                                        &mut pdfs,
-                                        &mut sampler,
-                                        &mut stats,
-                                        || {},
-                                    );
-                                    assert!(pdfs.is_finite() && pdfs.min_element() >= 0.0);
-                                    match ev {
-                                        FlightEvent::Collision { t, .. } => od.cdf(t as f64),
-                                        FlightEvent::Escaped => {
-                                            let v = Sampler::new(99, i, hero as u32).next_f32() as f64;
-                                            escape + v * (1.0 - escape)
+    for field in &fields {
+        for model in MODELS {
+            for kind in kinds {
+                for two_stage in [false, true] {
+                    let m = chromatic(field, model, kind, two_stage);
+                    for (r, ray) in rays.iter().enumerate() {
+                        for hero in 0..3 {
+                            for start in
+                                [FlightStart::Scattered { s0: 0.0 }, FlightStart::Uncorrelated { s0: 0.0 }]
+                            {
+                                let (t0, t1) = field.bounds().intersect(ray, 0.0, f32::INFINITY).unwrap();
+                                let (law, s_offset) = m.flight_law(start, t0);
+                                let od = OpticalDepth::new(
+                                    &channel_field(field, RATIOS[hero]),
+                                    law,
+                                    *ray,
+                                    t0,
+                                    t1,
+                                    s_offset,
+                                );
+                                let escape = od.cdf(od.t1);
+                                let mut stats = TrackStats::default();
+                                let path = HeroPath::new((hero as f32 + 0.5) / 3.0);
+                                assert_eq!(path.hero, hero);
+                                let mut u: Vec<f64> = (0..n)
+                                    .map(|i| {
+                                        let mut sampler = Sampler::new(17 + r as u64, i, hero as u64);
+                                        let mut pdfs = Rgb::ONE;
+                                        let ev = m.sample_flight_hero_between(
+                                            ray,
+                                            0.0,
+                                            f32::INFINITY,
+                                            start,
+                                            &path,
+                                            &mut pdfs,
+                                            &mut sampler,
+                                            &mut stats,
+                                            || {},
+                                        );
+                                        assert!(pdfs.is_finite() && pdfs.min_element() >= 0.0);
+                                        match ev {
+                                            FlightEvent::Collision { t, .. } => od.cdf(t as f64),
+                                            FlightEvent::Escaped => {
+                                                let v = Sampler::new(99, i, hero as u64).next_f32() as f64;
+                                                escape + v * (1.0 - escape)
+                                            }
                                         }
-                                    }
-                                })
-                                .collect();
-                            assert_eq!(stats.majorant_violations, 0);
-                            let p = ks_test(&mut u, |x| x.clamp(0.0, 1.0)).p_value;
-                            family.check(&format!("{model} {kind} two_stage={two_stage} ray{r} hero {hero} {start:?}"), p);
+                                    })
+                                    .collect();
+                                assert_eq!(stats.majorant_violations, 0);
+                                let p = ks_test(&mut u, |x| x.clamp(0.0, 1.0)).p_value;
+                                family.check(
+                                    &format!(
+                                        "{model} {kind} two_stage={two_stage} ray{r} hero {hero} {start:?}"
+                                    ),
+                                    p,
+                                );
+                            }
                         }
                     }
                 }
@@ -119,7 +142,8 @@ fn every_channels_transmittance_is_unbiased() {
                             let mut est = [MeanVar::default(), MeanVar::default(), MeanVar::default()];
                             for j in 0..n {
                                 let mut s = Sampler::new(r as u64, j, 7);
-                                let tr = m.transmittance_rgb_between(ray, 0.0, t_max, start, &mut s, &mut stats);
+                                let tr =
+                                    m.transmittance_rgb_between(ray, 0.0, t_max, start, &mut s, &mut stats);
                                 for k in 0..3 {
                                     est[k].push(tr[k] as f64);
                                 }
@@ -127,7 +151,8 @@ fn every_channels_transmittance_is_unbiased() {
                             assert_eq!(stats.majorant_violations, 0);
                             for (k, e) in est.iter().enumerate() {
                                 let cf = channel_field(field, RATIOS[k]);
-                                let expected = (-OpticalDepth::new(&cf, law, *ray, t0, t_max, s_offset).total()).exp();
+                                let expected =
+                                    (-OpticalDepth::new(&cf, law, *ray, t0, t_max, s_offset).total()).exp();
                                 let p = if e.std_error() == 0.0 {
                                     f64::from((e.mean() - expected).abs() <= 1e-5 * expected.max(1e-12))
                                 } else {
@@ -169,7 +194,7 @@ fn world(scale: &str, model: &str, first_flight: &str, structure: &str) -> Strin
          transform = {{ rotate = {{ axis = [1.0, 0.0, 0.0], degrees = -90.0 }}, scale = 3.0 }}\n\
          [[medium]]\nname = \"fog\"\nbox_min = [-0.7, 0.05, -0.7]\nbox_max = [0.7, 1.2, 0.7]\n\
          albedo = [0.9, 0.8, 0.95]\nscale = {scale}\nfirst_flight = \"{first_flight}\"\n\
-         [medium.density]\ntype = \"noise\"\nk = 4.0\ne = 2.0\nres = 12\n\
+         [medium.density]\ntype = \"noise\"\nK = 4.0\nE = 2.0\nres = 12\n\
          [medium.model]\n{model}\n[medium.majorant]\nstructure = \"{structure}\"\n\
          [[light]]\ntype = \"point\"\nposition = [1.5, 2.5, 1.0]\nintensity = 6.0\n\
          [[light]]\ntype = \"constant\"\nradiance = [0.3, 0.35, 0.4]\n"
@@ -188,7 +213,8 @@ fn a_chromatic_render_equals_three_grey_renders_per_channel() {
     let structures = ["global", "auto"];
     let pixels = 8 * 6;
     let mut family = TestFamily::new(0.01, models.len() * structures.len() * pixels * 3);
-    let settings = |spp, seed| RenderSettings { stop: StopCondition::Spp(spp), seed, ..RenderSettings::default() };
+    let settings =
+        |spp, seed| RenderSettings { stop: StopCondition::Spp(spp), seed, ..RenderSettings::default() };
     for model in models {
         for structure in structures {
             let scene = load(&world(&rgb, model, "reciprocal", structure));
@@ -225,11 +251,14 @@ fn hero_weights_stay_bounded_when_channels_differ_tenfold() {
         for hero in 0..3 {
             for i in 0..2000u64 {
                 let mut path = HeroPath::new((hero as f32 + 0.5) / 3.0);
-                let mut sampler = Sampler::new(5, i, hero);
+                let mut sampler = Sampler::new(5, i, hero as u64);
                 let mut beta = Rgb::ONE;
                 let mut stats = TrackStats::default();
                 // A chain of flights from scattering points, as a path makes them.
-                let mut ray = Ray::new(kiri::geometry::Vec3::new(0.2, 0.6, 0.8), kiri::geometry::Vec3::new(0.3, -0.2, 0.9));
+                let mut ray = Ray::new(
+                    kiri::geometry::Vec3::new(0.2, 0.6, 0.8),
+                    kiri::geometry::Vec3::new(0.3, -0.2, 0.9),
+                );
                 for _ in 0..20 {
                     let mut pdfs = Rgb::ONE;
                     let ev = m.sample_flight_hero_between(

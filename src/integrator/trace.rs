@@ -154,7 +154,17 @@ impl PathChannels for Chromatic {
         stats: &mut TrackStats,
         on_entry: impl FnOnce(),
     ) -> FlightEvent {
-        medium.sample_flight_hero_between(ray, t_min, t_max, start, &self.path, &mut self.pdfs, sampler, stats, on_entry)
+        medium.sample_flight_hero_between(
+            ray,
+            t_min,
+            t_max,
+            start,
+            &self.path,
+            &mut self.pdfs,
+            sampler,
+            stats,
+            on_entry,
+        )
     }
 
     #[inline]
@@ -450,7 +460,8 @@ pub fn transmittance_watched<T: Transmittance>(
                     let t_hi = hit.map_or(t_end, |h| h.t);
                     let shadow = &scene.media[m as usize].tracked.shadow;
                     watch.shadow(m, &state.ray, state.t_min, t_hi, state.start);
-                    tr = tr.then(T::track(shadow, &state.ray, state.t_min, t_hi, state.start, sampler, stats));
+                    tr =
+                        tr.then(T::track(shadow, &state.ray, state.t_min, t_hi, state.start, sampler, stats));
                     if tr.is_black() {
                         return T::ZERO;
                     }

@@ -20,7 +20,9 @@ use crate::scene::{LightSampleAt, Scene, SceneLight};
 use crate::shape::SurfaceHit;
 use crate::tracking::{FlightStart, TrackStats};
 
-use super::trace::{self, Chromatic, Event, Grey, PathChannels, RayState, Transmittance, Watch, next_event_in};
+use super::trace::{
+    self, Chromatic, Event, Grey, PathChannels, RayState, Transmittance, Watch, next_event_in,
+};
 use super::{PathOptions, power_heuristic};
 
 /// Bounces before Russian roulette may end a path.

@@ -191,8 +191,9 @@ impl MediumSection {
             }
         };
         // `scale` multiplies every source; the noise medium's own K is applied first.
-        let field = DensityField::new(field.bounds(), field.scale() * self.density_scale()?, field.source().clone())
-            .at("[medium] scale")?;
+        let field =
+            DensityField::new(field.bounds(), field.scale() * self.density_scale()?, field.source().clone())
+                .at("[medium] scale")?;
         Ok((field, None))
     }
 
@@ -235,15 +236,17 @@ impl MediumSection {
             None => DAffine3::IDENTITY,
         };
         let sparse = Arc::new(SparseGrid::from_tree(tree).at("[medium.density]")?);
-        let (field, frame) = DensityField::placed_sparse(sparse.clone(), to_world, self.density_scale()?, self.lookup)
-            .at("[medium] scale")?;
+        let (field, frame) =
+            DensityField::placed_sparse(sparse.clone(), to_world, self.density_scale()?, self.lookup)
+                .at("[medium] scale")?;
         if !dense {
             return Ok((field, frame));
         }
         let grid =
             sparse.to_dense().map_err(crate::density::FieldError::from).at("[medium.density] dense")?;
         Ok((
-            DensityField::grid(field.bounds(), self.density_scale()?, grid, self.lookup).at("[medium.density] dense")?,
+            DensityField::grid(field.bounds(), self.density_scale()?, grid, self.lookup)
+                .at("[medium.density] dense")?,
             frame,
         ))
     }

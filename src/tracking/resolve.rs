@@ -84,8 +84,16 @@ impl TrackedMedium {
     /// `auto` priced on synthetic pilots).
     pub fn with_plan(&self, plan: &MediumPlan, camera: Option<Pinhole>) -> Result<Self, MediumError> {
         let m = &self.flights;
-        Ok(resolve(m.field().clone(), m.frame(), m.model(), m.first_flight(), plan, camera, Pilots::Synthetic)?
-            .with_channels(m.channels()))
+        Ok(resolve(
+            m.field().clone(),
+            m.frame(),
+            m.model(),
+            m.first_flight(),
+            plan,
+            camera,
+            Pilots::Synthetic,
+        )?
+        .with_channels(m.channels()))
     }
 
     /// The same medium with chromatic extinction `ratios` on every kind of ray (see

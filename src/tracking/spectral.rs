@@ -260,7 +260,12 @@ pub fn residual_ratio_track_rgb<L: ExtinctionLaw, F: TauField, M: MajorantStruct
 
 /// [`roulette_on_depth`] on the largest of three weights (the depth is that of the largest).
 #[inline(always)]
-fn roulette_on_depth_rgb(weight: &mut Rgb, roulette_depth: &mut f32, control: f32, sampler: &mut Sampler) -> bool {
+fn roulette_on_depth_rgb(
+    weight: &mut Rgb,
+    roulette_depth: &mut f32,
+    control: f32,
+    sampler: &mut Sampler,
+) -> bool {
     let largest = weight.abs().max_element();
     let mut scalar = largest;
     if roulette_on_depth(&mut scalar, roulette_depth, control, sampler) {
