@@ -21,6 +21,17 @@ agree within their noise).
     python3 tools/variance_vs_mitsuba.py target/release/kiri --E 2 --K 10
     python3 tools/variance_vs_mitsuba.py target/release/kiri --E 10 --K 10 --kiri-flag=--majorant=global
 
+A chromatic medium (`--chromatic R,G,B`: each channel's τ is that factor times the grid's)
+compares Kiri's hero-channel spectral MIS against Mitsuba's `volpath` (one channel samples each
+path's distances) or, with `--mitsuba-integrator volpathmis`, Mitsuba's spectral MIS. Kiri reads
+the one-channel grid with `scale = [R, G, B]`; Mitsuba reads a three-channel grid. With
+`--chromatic`, Kiri also renders the grey medium at the largest channel's scale (the same
+majorant, so the same tentative collisions) and the cost of colour is reported as the ratio of
+the two renders' samples/s (Kiri's own, over its render loop), measured alternately in this
+process.
+
+    python3 tools/variance_vs_mitsuba.py target/release/kiri --E 2 --K 10 --chromatic 1,0.35,0.1
+
 Mitsuba's renders are cached in the work directory (`--work`, default a folder under the
 system's temporary directory named after the scene parameters), so experiments that change
 only Kiri re-run only Kiri. `--kiri-flag` passes extra flags to `kiri render` (repeatable).
@@ -32,6 +43,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 
 import numpy as np
 
@@ -61,22 +73,25 @@ def noise_grid(n, octaves, seed):
 
 
 def write_vol(path, tau):
-    """A float32 single-channel Mitsuba .vol file; `tau` is indexed [z, y, x] (x fastest)."""
-    nz, ny, nx = tau.shape
-    header = b"VOL" + bytes([3]) + np.array([1, nx, ny, nz, 1], "<i4").tobytes()
+    """A float32 Mitsuba .vol file; `tau` is indexed [z, y, x] (x fastest), with a trailing
+    channel axis for more than one channel."""
+    if tau.ndim == 3:
+        tau = tau[..., np.newaxis]
+    nz, ny, nx, channels = tau.shape
+    header = b"VOL" + bytes([3]) + np.array([1, nx, ny, nz, channels], "<i4").tobytes()
     header += np.array([*BOX_MIN, *BOX_MAX], "<f4").tobytes()
     with open(path, "wb") as f:
         f.write(header + tau.astype("<f4").tobytes())
 
 
-def mitsuba_renders(vol, width, height, spp, seeds):
+def mitsuba_renders(vol, width, height, spp, seeds, integrator):
     import mitsuba as mi
 
     mi.set_variant("scalar_rgb")
     T = mi.ScalarTransform4f
     scene = mi.load_dict({
         "type": "scene",
-        "integrator": {"type": "volpath", "max_depth": 1000, "rr_depth": 1000},
+        "integrator": {"type": integrator, "max_depth": 1000, "rr_depth": 1000},
         "sensor": {
             "type": "perspective", "fov": FOV, "fov_axis": "x",
             "to_world": T().look_at(origin=ORIGIN, target=[0, 0, 0], up=[0, 1, 0]),
@@ -96,13 +111,28 @@ def mitsuba_renders(vol, width, height, spp, seeds):
             },
         },
     })
-    return np.stack([np.array(mi.render(scene, seed=1000 + s, spp=spp))[..., :3] for s in range(seeds)])
+    images = [np.array(mi.render(scene, seed=1000 + s, spp=spp))[..., :3] for s in range(seeds)]
+    return (np.stack(images) if images else None), scene
 
 
-def kiri_renders(kiri, work, vol, width, height, spp, seeds, flags):
-    import mitsuba as mi  # only its EXR reader
+def mitsuba_samples_per_second(scene, width, height, spp):
+    import mitsuba as mi
 
-    scene = f"""
+    start = time.perf_counter()
+    mi.render(scene, seed=7, spp=spp)
+    return width * height * spp / (time.perf_counter() - start)
+
+
+def kiri_samples_per_second(kiri, path, spp, flags):
+    """Kiri's own paths/s over its render loop (scene loading and structure building excluded)."""
+    out = subprocess.run([kiri, "render", path, "--spp", str(spp), "-o", path[:-5] + "-timing.exr", *flags],
+                         check=True, capture_output=True, text=True).stdout
+    return float(out.split("paths/s=")[1].split()[0])
+
+
+def kiri_scene(vol, width, height, spp, scale):
+    return f"""
+
 [render]
 spp = {spp}
 russian_roulette = false
@@ -118,6 +148,7 @@ height = {height}
 box_min = {BOX_MIN.tolist()}
 box_max = {BOX_MAX.tolist()}
 albedo = {ALBEDO}
+scale = {scale}
 [medium.density]
 type = "vol"
 path = "{os.path.basename(vol)}"
@@ -127,16 +158,25 @@ type = "exponential"
 type = "constant"
 radiance = 1.0
 """
-    path = os.path.join(work, "kiri.toml")
-    with open(path, "w") as f:
-        f.write(scene)
+
+
+def kiri_renders(kiri, work, scenes, seeds, flags):
+    """Renders each scene text of `scenes` `seeds` times; returns the images and the scene files."""
+    import mitsuba as mi  # only its EXR reader
+
+    paths = []
+    for i, text in enumerate(scenes):
+        paths.append(os.path.join(work, f"kiri-{i}.toml"))
+        with open(paths[-1], "w") as f:
+            f.write(text)
     out = os.path.join(work, "kiri-seed.exr")
-    images = []
+    images = [[] for _ in scenes]
     for s in range(seeds):
-        subprocess.run([kiri, "render", path, "--quiet", "--seed", str(1000 + s), "-o", out, *flags],
-                       check=True, capture_output=True)
-        images.append(np.array(mi.Bitmap(out))[..., :3])
-    return np.stack(images)
+        for i, path in enumerate(paths):
+            subprocess.run([kiri, "render", path, "--quiet", "--seed", str(1000 + s), "-o", out, *flags],
+                           check=True, capture_output=True)
+            images[i].append(np.array(mi.Bitmap(out))[..., :3])
+    return [np.stack(im) for im in images], paths
 
 
 def variance_with_error(images):
@@ -163,11 +203,18 @@ def main():
     ap.add_argument("--seeds", type=int, default=64, help="independent renders per renderer")
     ap.add_argument("--grid-seed", type=int, default=1, help="seed of the noise grid")
     ap.add_argument("--kiri-flag", action="append", default=[], help="extra flag for kiri render")
+    ap.add_argument("--chromatic", help="R,G,B: each channel's τ is that factor times the grid's")
+    ap.add_argument("--mitsuba-integrator", default="volpath", choices=["volpath", "volpathmis"])
+    ap.add_argument("--time-spp", type=int, default=256, help="spp of each timing render")
+    ap.add_argument("--time-rounds", type=int, default=3, help="alternating timing rounds (median quoted)")
     ap.add_argument("--work", help="work directory (keeps the grid and Mitsuba's renders)")
     args = ap.parse_args()
 
     width, height = map(int, args.res.split("x"))
+    rgb = [float(c) for c in args.chromatic.split(",")] if args.chromatic else None
     key = f"E{args.E:g}-K{args.K:g}-g{args.grid_seed}-{width}x{height}-{args.spp}spp-{args.seeds}seeds"
+    if rgb:
+        key += "-rgb" + "_".join(f"{c:g}" for c in rgb)
     work = os.path.abspath(args.work or os.path.join(tempfile.gettempdir(), "kiri-variance-" + key))
     os.makedirs(work, exist_ok=True)
 
@@ -176,14 +223,31 @@ def main():
     write_vol(vol, tau)
     print(f"grid: 64³, τ = {args.K:g}·p^{args.E:g}, mean τ {tau.mean():.3f}, max {tau.max():.3f}")
 
-    digest = hashlib.sha256(open(vol, "rb").read()).hexdigest()[:16]
-    cache = os.path.join(work, f"mitsuba-{digest}.npy")
+    mitsuba_vol = vol
+    if rgb:
+        mitsuba_vol = os.path.join(work, "grid-rgb.vol")
+        write_vol(mitsuba_vol, tau[..., np.newaxis] * np.array(rgb))
+    digest = hashlib.sha256(open(mitsuba_vol, "rb").read()).hexdigest()[:16]
+    cache = os.path.join(work, f"mitsuba-{args.mitsuba_integrator}-{digest}.npy")
+    m, m_scene = mitsuba_renders(mitsuba_vol, width, height, args.spp, 0 if os.path.exists(cache) else args.seeds,
+                                 args.mitsuba_integrator)
     if os.path.exists(cache):
         m = np.load(cache)
     else:
-        m = mitsuba_renders(vol, width, height, args.spp, args.seeds)
         np.save(cache, m)
-    k = kiri_renders(os.path.abspath(args.kiri), work, vol, width, height, args.spp, args.seeds, args.kiri_flag)
+    scenes = [kiri_scene(vol, width, height, args.spp, rgb if rgb else 1.0)]
+    if rgb:
+        scenes.append(kiri_scene(vol, width, height, args.spp, max(rgb)))
+    kiri = os.path.abspath(args.kiri)
+    images, paths = kiri_renders(kiri, work, scenes, args.seeds, args.kiri_flag)
+    k = images[0]
+    # Speed, measured side by side: the renders alternate round by round; medians are quoted.
+    rates = [[] for _ in range(len(paths) + 1)]
+    for _ in range(args.time_rounds):
+        for i, path in enumerate(paths):
+            rates[i].append(kiri_samples_per_second(kiri, path, args.time_spp, args.kiri_flag))
+        rates[-1].append(mitsuba_samples_per_second(m_scene, width, height, args.time_spp))
+    rate = [float(np.median(r)) for r in rates]
 
     vk, sk = variance_with_error(k)
     vm, sm = variance_with_error(m)
@@ -191,7 +255,8 @@ def main():
     se_log = math.hypot(sk / vk, sm / vm)
     lo, hi = ratio * math.exp(-1.96 * se_log), ratio * math.exp(1.96 * se_log)
     mk, mm = k.mean(), m.mean()
-    pixels = width * height  # the channels are equal (grey medium, grey sky): one value per pixel
+    # Grey: the channels are equal (grey medium, grey sky), one value per pixel.
+    pixels = width * height * (3 if rgb else 1)
     z = (mk - mm) / math.sqrt((vk / k.shape[0] + vm / m.shape[0]) / pixels)
     flags = " ".join(args.kiri_flag) or "(none)"
     print(f"E = {args.E:g}, K = {args.K:g}, {width}x{height}, {args.spp} spp x {args.seeds} seeds; kiri flags {flags}")
@@ -199,6 +264,16 @@ def main():
           f"mitsuba {vm:.4e} ± {sm:.1e}")
     print(f"  ratio kiri/mitsuba {ratio:.3f}  (95% CI {lo:.3f} – {hi:.3f})")
     print(f"  image means: kiri {mk:.5f}, mitsuba {mm:.5f} (z of the difference, pixel-averaged: {z:.2f})")
+    print(f"  samples/s ({args.time_spp} spp, median of {args.time_rounds} alternating rounds): kiri {rate[0]:.0f}, "
+          f"mitsuba {args.mitsuba_integrator} {rate[-1]:.0f} (ratio {rate[0] / rate[-1]:.2f})")
+    print(f"  efficiency 1/(variance·time) kiri/mitsuba: {(vm / vk) * (rate[0] / rate[-1]):.2f}")
+    if rgb:
+        for c in range(3):
+            vc = k[..., c].reshape(k.shape[0], -1).var(axis=0, ddof=1).mean()
+            vmc = m[..., c].reshape(m.shape[0], -1).var(axis=0, ddof=1).mean()
+            print(f"  channel {c} (τ × {rgb[c]:g}): variance kiri/mitsuba {vc / vmc:.3f}")
+        print(f"  colour's cost: grey (at the largest channel's scale) / chromatic samples/s "
+              f"{rate[1] / rate[0]:.3f} ({rate[1]:.0f} vs {rate[0]:.0f})")
 
 
 if __name__ == "__main__":
