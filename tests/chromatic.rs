@@ -53,14 +53,14 @@ fn hero_flights_follow_their_channels_law() {
                 for two_stage in [false, true] {
                     let m = chromatic(field, model, kind, two_stage);
                     for (r, ray) in rays.iter().enumerate() {
-                        for hero in 0..3 {
+                        for (hero, &ratio) in RATIOS.iter().enumerate() {
                             for start in
                                 [FlightStart::Scattered { s0: 0.0 }, FlightStart::Uncorrelated { s0: 0.0 }]
                             {
                                 let (t0, t1) = field.bounds().intersect(ray, 0.0, f32::INFINITY).unwrap();
                                 let (law, s_offset) = m.flight_law(start, t0);
                                 let od = OpticalDepth::new(
-                                    &channel_field(field, RATIOS[hero]),
+                                    &channel_field(field, ratio),
                                     law,
                                     *ray,
                                     t0,

@@ -12,6 +12,7 @@
 //! - `memory`: structure storage against the density grid's, and large grids.
 //! - `chromatic`: hero-channel flights and per-channel transmittances against each channel's
 //!   reference, and chromatic renders against one grey render per channel.
+//! - `emission`: glowing media against closed forms, both sources, every law and convention.
 //! - `render`: white furnace, integrator and structure agreement per pixel, determinism.
 //! - `cli`: the real `kiri` binary, on good and bad input.
 //! - `fuzz`: a fixed-seed campaign of mutated inputs of every file parser (no panic, hang or
@@ -29,6 +30,7 @@ mod checkpoint;
 mod chromatic;
 mod cli;
 mod common;
+mod emission;
 mod extreme_voxels;
 mod formats;
 mod free_paths;

@@ -26,9 +26,9 @@ compares Kiri's hero-channel spectral MIS against Mitsuba's `volpath` (one chann
 path's distances) or, with `--mitsuba-integrator volpathmis`, Mitsuba's spectral MIS. Kiri reads
 the one-channel grid with `scale = [R, G, B]`; Mitsuba reads a three-channel grid. With
 `--chromatic`, Kiri also renders the grey medium at the largest channel's scale (the same
-majorant, so the same tentative collisions) and the cost of colour is reported as the ratio of
-the two renders' samples/s (Kiri's own, over its render loop), measured alternately in this
-process.
+majorant, so the same tentative collisions) and at each channel's scale, and the cost of colour
+is reported as ratios of samples/s (Kiri's own, over its render loop), measured alternately in
+this process.
 
     python3 tools/variance_vs_mitsuba.py target/release/kiri --E 2 --K 10 --chromatic 1,0.35,0.1
 
@@ -236,11 +236,15 @@ def main():
     else:
         np.save(cache, m)
     scenes = [kiri_scene(vol, width, height, args.spp, rgb if rgb else 1.0)]
-    if rgb:
-        scenes.append(kiri_scene(vol, width, height, args.spp, max(rgb)))
     kiri = os.path.abspath(args.kiri)
     images, paths = kiri_renders(kiri, work, scenes, args.seeds, args.kiri_flag)
     k = images[0]
+    if rgb:
+        # For the speed only: grey media at the largest channel's scale and at each channel's.
+        for i, scale in enumerate([max(rgb), *rgb]):
+            paths.append(os.path.join(work, f"kiri-grey-{i}.toml"))
+            with open(paths[-1], "w") as f:
+                f.write(kiri_scene(vol, width, height, args.spp, scale))
     # Speed, measured side by side: the renders alternate round by round; medians are quoted.
     rates = [[] for _ in range(len(paths) + 1)]
     for _ in range(args.time_rounds):
@@ -272,8 +276,11 @@ def main():
             vc = k[..., c].reshape(k.shape[0], -1).var(axis=0, ddof=1).mean()
             vmc = m[..., c].reshape(m.shape[0], -1).var(axis=0, ddof=1).mean()
             print(f"  channel {c} (τ × {rgb[c]:g}): variance kiri/mitsuba {vc / vmc:.3f}")
-        print(f"  colour's cost: grey (at the largest channel's scale) / chromatic samples/s "
-              f"{rate[1] / rate[0]:.3f} ({rate[1]:.0f} vs {rate[0]:.0f})")
+        per_channel = 3 / sum(1 / r for r in rate[2:5])  # three grey renders' samples/s, harmonic mean
+        print(f"  colour's cost in time per sample, chromatic / grey: {rate[1] / rate[0]:.3f} against the grey "
+              f"medium at the largest channel's scale ({rate[0]:.0f} vs {rate[1]:.0f} samples/s), "
+              f"{per_channel / rate[0]:.3f} against the mean of the three grey media, one per channel "
+              f"({', '.join(f'{r:.0f}' for r in rate[2:5])})")
 
 
 if __name__ == "__main__":

@@ -58,8 +58,12 @@ fn radiance_in<P: PathChannels>(
     let mut state = RayState::new(ray, scene.camera_medium, FlightStart::Uncorrelated { s0: 0.0 });
     let mut depth = 0;
     while depth <= opts.max_depth {
-        let event = next_event_in(scene, &mut state, sampler, stats, || {}, watch, channels);
+        let mut emitted = Rgb::ZERO;
+        let event = next_event_in(scene, &mut state, sampler, stats, || {}, watch, channels, &mut emitted);
         channels.settle(&mut beta);
+        if emitted != Rgb::ZERO {
+            l += beta * emitted;
+        }
         let h = match event {
             Event::Collision(t) => {
                 // Handle real scattering in the medium.

@@ -49,7 +49,7 @@ pub fn identity(scene: &Scene, settings: &RenderSettings) -> Identity {
     id.push("image size", format!("{}x{}", camera.width, camera.height));
     id.push("camera", describe(camera));
     for (i, m) in media.iter().enumerate() {
-        let SceneMedium { name, tracked, albedo, phase } = m;
+        let SceneMedium { name, tracked, albedo, phase, emission } = m;
         // The shadow rays' structure is derived from the flights'.
         let TrackedMedium { flights: medium, shadow: _ } = tracked;
         // The first medium's entries keep their names, so one-medium films stay comparable.
@@ -66,6 +66,10 @@ pub fn identity(scene: &Scene, settings: &RenderSettings) -> Identity {
         id.push(key("tracking"), describe(&medium.tracking()));
         id.push(key("albedo"), describe(albedo));
         id.push(key("phase function"), describe(phase));
+        // Only emissive media name their emission, so the films of all others stay comparable.
+        if let Some(e) = emission {
+            id.push(key("emission"), e.summary());
+        }
     }
     match environment {
         Some(env) => id.push("light", describe_light(env)),

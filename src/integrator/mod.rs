@@ -4,6 +4,7 @@
 //! drives either ([`render`](mod@render)).
 
 pub mod analog;
+pub mod emission;
 pub mod identity;
 pub mod pilots;
 pub mod render;

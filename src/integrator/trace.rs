@@ -300,11 +300,15 @@ pub fn next_event_watched(
     prefetch: impl Fn(),
     watch: &mut impl Watch,
 ) -> Event {
-    next_event_in(scene, state, sampler, stats, prefetch, watch, &mut Grey)
+    let mut emitted = Rgb::ZERO;
+    next_event_in(scene, state, sampler, stats, prefetch, watch, &mut Grey, &mut emitted)
 }
 
-/// [`next_event_watched`], tracking flights through `channels`.
+/// [`next_event_watched`], tracking flights through `channels` and adding to `emitted` the
+/// light of glowing media the walk picked up on its way (to be weighed by the throughput; see
+/// [`super::emission`]).
 #[inline]
+#[allow(clippy::too_many_arguments)]
 pub fn next_event_in(
     scene: &Scene,
     state: &mut RayState,
@@ -313,6 +317,7 @@ pub fn next_event_in(
     prefetch: impl Fn(),
     watch: &mut impl Watch,
     channels: &mut impl PathChannels,
+    emitted: &mut Rgb,
 ) -> Event {
     loop {
         if state.medium.is_none()
@@ -346,6 +351,22 @@ pub fn next_event_in(
                 stats,
                 &prefetch,
             );
+            let medium = &scene.media[m as usize];
+            if let Some(e) = &medium.emission {
+                let t_end = match event {
+                    FlightEvent::Collision { t, .. } => t,
+                    FlightEvent::Escaped => t_hi,
+                };
+                *emitted += super::emission::emitted_along(
+                    medium,
+                    e,
+                    &state.ray,
+                    state.t_min,
+                    t_end,
+                    state.start,
+                    sampler,
+                );
+            }
             if let FlightEvent::Collision { t, .. } = event {
                 return Event::Collision(t);
             }

@@ -119,8 +119,13 @@ fn radiance_in<P: PathChannels>(
                 env.prefetch(u_light)
             }
         };
-        let event = next_event_in(scene, &mut state, sampler, stats, prefetch, watch, channels);
+        let mut emitted = Rgb::ZERO;
+        let event = next_event_in(scene, &mut state, sampler, stats, prefetch, watch, channels, &mut emitted);
         channels.settle(&mut beta);
+        if emitted != Rgb::ZERO {
+            // Found by the flight itself: no light sample competes for it (weight 1).
+            l += beta * emitted;
+        }
         match event {
             Event::Escape => {
                 add_escaped(&mut l, beta, scene, &state.ray, sampled);

@@ -24,6 +24,7 @@ pub mod analytic;
 pub mod bilinear;
 pub mod directional;
 pub mod distribution;
+pub mod emission;
 pub mod envmap;
 #[cfg(test)]
 mod envmap_sampling_tests;
@@ -39,6 +40,7 @@ pub use mapping::EnvMapping;
 
 pub use analytic::AnalyticLight;
 pub use directional::DirectionalLight;
+pub use emission::{EmissionRadiance, EmissionSource, MediumEmission};
 pub use li::{LightError, LightLi};
 pub use point::PointLight;
 pub use selector::LightSelector;

@@ -17,7 +17,7 @@ pub mod lights;
 use crate::camera::Camera;
 use crate::color::Rgb;
 use crate::geometry::{Aabb, Ray, Vec3};
-use crate::light::Light;
+use crate::light::{Light, MediumEmission};
 use crate::majorant::MajorantSpec;
 use crate::material::Material;
 use crate::phase::PhaseFunction;
@@ -37,6 +37,8 @@ pub struct SceneMedium {
     pub albedo: Rgb,
     /// The phase function.
     pub phase: PhaseFunction,
+    /// What the medium emits, if it glows.
+    pub emission: Option<MediumEmission>,
 }
 
 /// What a shape is to light: its material (None: an index-matched boundary between media,
@@ -222,7 +224,7 @@ impl Scene {
         environment: Light,
     ) -> Scene {
         let boundary = box_shape(&tracked).expect("a valid medium's box is a valid placement");
-        let medium = SceneMedium { name: "medium".into(), tracked, albedo, phase };
+        let medium = SceneMedium { name: "medium".into(), tracked, albedo, phase, emission: None };
         let surface =
             Surface { material: None, interior: Some(0), exterior: None, emitter: None, pass_through: true };
         Scene::new(

@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::camera::{Camera, Projection};
-use crate::color::Rgb;
+use crate::color::{BlackbodyTable, Rgb};
 use std::sync::Arc;
 
 use glam::{DAffine3, DQuat, DVec3};
@@ -16,6 +16,7 @@ use crate::density::{DensityField, OctaveMedium, OctaveNoise, SparseGrid, VoxelT
 use crate::geometry::{Aabb, LocalFrame, Vec3};
 use crate::integrator::{PathOptions, RenderSettings, StopCondition};
 use crate::light::{AnalyticLight, DirectionalLight, Envmap, Light, PointLight, SpotLight};
+use crate::light::{EmissionRadiance, MediumEmission};
 use crate::majorant::MajorantSpec;
 use crate::scene::Scene;
 use crate::tracking::{Medium, MediumError, MediumPlan, Pilots, TrackedMedium, TrackingOptions, resolve};
@@ -23,8 +24,8 @@ use crate::tracking::{Medium, MediumError, MediumPlan, Pilots, TrackedMedium, Tr
 use super::default_scene::bundled_probe;
 use super::error::{AtKey, KeyError, range};
 use super::format::{
-    CameraSection, DensitySection, LightSection, MediumSection, RenderSection, ScalarOrRgb, SceneFile,
-    TransformSection,
+    CameraSection, DensitySection, EmissionMapping, LightSection, MediumSection, RenderSection, ScalarOrRgb,
+    SceneFile, TransformSection,
 };
 
 /// A scene and the render settings its file asks for.
@@ -249,6 +250,90 @@ impl MediumSection {
                 .at("[medium.density] dense")?,
             frame,
         ))
+    }
+
+    /// `[medium.emission]`, resolved against `dir`: None if the medium does not glow.
+    pub fn emission(&self, dir: &Path) -> Result<Option<MediumEmission>, KeyError> {
+        const KEY: &str = "[medium.emission]";
+        let Some(e) = &self.emission else { return Ok(None) };
+        if self.channel_scales().is_some() {
+            return Err(range(
+                KEY,
+                "an emissive medium's extinction must be grey for now (one number as `scale`): \
+                 emission along hero-channel flights is not implemented"
+                    .into(),
+            ));
+        }
+        let rgb_ok = |c: Rgb| c.is_finite() && c.min_element() >= 0.0;
+        let (radiance, frame) = match (&e.radiance, &e.path) {
+            (Some(r), None) => {
+                let c = r.rgb();
+                if !rgb_ok(c) {
+                    return Err(range(
+                        format!("{KEY} radiance"),
+                        format!("must be finite and >= 0, got {c}"),
+                    ));
+                }
+                (EmissionRadiance::Constant(c), None)
+            }
+            (None, Some(path)) => {
+                let full = dir.join(path);
+                let (field, frame) = if path.ends_with(".vdb") {
+                    let grid = e.grid.as_deref().ok_or_else(|| {
+                        range(format!("{KEY} grid"), "a .vdb emission needs `grid` (its grid's name)".into())
+                    })?;
+                    let to_world = match &self.density {
+                        DensitySection::Vdb { transform: Some(t), .. } => t.affine()?,
+                        _ => DAffine3::IDENTITY,
+                    };
+                    let tree = read_vdb(&full, grid)?;
+                    let sparse = Arc::new(SparseGrid::from_tree(&tree).at(KEY)?);
+                    DensityField::placed_sparse(sparse, to_world, 1.0, self.lookup).at(KEY)?
+                } else {
+                    let grid = read_vol(&full).at(KEY)?;
+                    let bounds = match self.bounds() {
+                        Ok(b) => b,
+                        Err(_) => self.placed_field(dir)?.0.bounds(),
+                    };
+                    (DensityField::grid(bounds, 1.0, grid, self.lookup).at(KEY)?, None)
+                };
+                let scale = e.scale.rgb();
+                if !rgb_ok(scale) {
+                    return Err(range(
+                        format!("{KEY} scale"),
+                        format!("must be finite and >= 0, got {scale}"),
+                    ));
+                }
+                let radiance = match e.mapping {
+                    EmissionMapping::Linear => EmissionRadiance::Grid { field, scale },
+                    EmissionMapping::Blackbody => {
+                        let ScalarOrRgb::Scalar(scale) = e.scale else {
+                            return Err(range(
+                                format!("{KEY} scale"),
+                                "a blackbody's scale is one number (the colour is the temperature's)".into(),
+                            ));
+                        };
+                        if !(e.kelvin_scale.is_finite() && e.kelvin_scale > 0.0) {
+                            return Err(range(
+                                format!("{KEY} kelvin_scale"),
+                                format!("must be finite and > 0, got {}", e.kelvin_scale),
+                            ));
+                        }
+                        let field = DensityField::new(field.bounds(), e.kelvin_scale, field.source().clone())
+                            .at(format!("{KEY} kelvin_scale"))?;
+                        EmissionRadiance::Blackbody { field, scale, table: Arc::new(BlackbodyTable::new()) }
+                    }
+                };
+                (radiance, frame)
+            }
+            _ => {
+                return Err(range(
+                    KEY,
+                    "give either `radiance` (a constant) or `path` (a grid), not both".into(),
+                ));
+            }
+        };
+        Ok(Some(MediumEmission { source: e.source, radiance, frame }))
     }
 
     /// The majorant structure `[medium.majorant]` asks for.

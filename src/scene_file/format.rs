@@ -181,6 +181,50 @@ pub struct MediumSection {
     /// `[medium.tracking]`.
     #[serde(default)]
     pub tracking: TrackingSection,
+    /// `[medium.emission]`: what the medium emits, if it glows.
+    #[serde(default)]
+    pub emission: Option<EmissionSection>,
+}
+
+/// `[medium.emission]`: a constant `radiance`, or a grid (`path`, a `.vol` over the medium's
+/// box or a `.vdb` grid placed by its file like the density) mapped linearly (`scale` radiance
+/// per unit value) or, as temperatures in kelvin (times `kelvin_scale`), through Planck's law.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EmissionSection {
+    /// `particles` (the medium's particles glow, j = (1 − α) σ L_e) or `independent` (a source
+    /// independent of them, j = L_e per unit length).
+    #[serde(default)]
+    pub source: crate::light::EmissionSource,
+    /// A constant radiance (with no `path`).
+    #[serde(default)]
+    pub radiance: Option<ScalarOrRgb>,
+    /// A grid file: `.vol`, or `.vdb` (then `grid` names the grid).
+    #[serde(default)]
+    pub path: Option<String>,
+    /// The `.vdb` grid's name.
+    #[serde(default)]
+    pub grid: Option<String>,
+    /// How grid values become radiance: `linear` (times `scale`) or `blackbody`.
+    #[serde(default)]
+    pub mapping: EmissionMapping,
+    /// Radiance per unit value (`linear`), or of the normalised blackbody's peak (`blackbody`).
+    #[serde(default = "unit_rgb")]
+    pub scale: ScalarOrRgb,
+    /// Kelvin per unit grid value (`blackbody`).
+    #[serde(default = "unit")]
+    pub kelvin_scale: f32,
+}
+
+/// How an emission grid's values become radiance.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EmissionMapping {
+    /// Radiance = `scale` × value.
+    #[default]
+    Linear,
+    /// The value is a temperature: radiance = `scale` × the normalised blackbody colour.
+    Blackbody,
 }
 
 fn unit() -> f32 {

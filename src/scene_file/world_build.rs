@@ -165,6 +165,7 @@ impl World {
             } else {
                 section.build(dir, pinhole)?
             };
+            let emission = section.emission(dir)?;
             if holders.is_empty() {
                 // Bounded by its own box: an index-matched boundary with vacuum outside.
                 placed.push(box_shape(&tracked).at(key.clone())?);
@@ -176,7 +177,7 @@ impl World {
                     pass_through: true,
                 });
             }
-            media.push(SceneMedium { name: name.clone(), tracked, albedo, phase: section.phase });
+            media.push(SceneMedium { name: name.clone(), tracked, albedo, phase: section.phase, emission });
             sections.push((section, key));
         }
 
