@@ -19,8 +19,9 @@ render_all() {
   for scene in "${scenes[@]}"; do
     local name arg=()
     if [ "$scene" = builtin ]; then name=builtin; else name=$(basename "$scene" .toml); arg=("$scene"); fi
-    # The cloud's .vdb is generated (tools/make_cloud.py), not shipped: its scenes are skipped.
-    case "$name" in cloud | cloud-sun) continue ;; esac
+    # The cloud's and the fire's .vdb are generated (tools/make_cloud.py, make_fire.py), not shipped:
+    # their scenes are skipped.
+    case "$name" in cloud | cloud-sun | fire) continue ;; esac
     for variant in global grid-a grid-b grid-b-direct grid-a+two-stage grid-a@8+analog auto; do
       local flags=(--res 24x16 --spp 3 --seed 7 --quiet)
       case "$variant" in

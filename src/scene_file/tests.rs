@@ -83,6 +83,13 @@ fn every_shipped_scene_and_the_default_read_and_build() {
             doc.file.medium[0].box_min = Some(field.bounds().min.into());
             doc.file.medium[0].box_max = Some(field.bounds().max.into());
         }
+        // So is a vdb emission's (tools/make_fire.py): a constant stands in for it.
+        if let Some(e) = &mut doc.file.medium[0].emission
+            && e.path.as_deref().is_some_and(|p| p.ends_with(".vdb"))
+        {
+            e.path = None;
+            e.radiance = Some(super::format::ScalarOrRgb::Scalar(1.0));
+        }
         let loaded = doc.build().unwrap_or_else(|e| panic!("{}: {}", path.display(), error_text(&e)));
         let m = &loaded.scene.media[0].tracked.flights;
         match m.auto_choice() {
