@@ -122,6 +122,15 @@ fn print_medium(m: &SceneMedium, integrator: IntegratorKind) {
         tracking_words(flights),
         flights.majorant().bytes(),
     );
+    if let Some(r) = flights.channels() {
+        eprintln!(
+            "chromatic extinction: channels' τ {:.3} : {:.3} : {:.3} of the largest, hero channel per path with spectral MIS",
+            r.x, r.y, r.z
+        );
+    }
+    if let Some(e) = &m.emission {
+        eprintln!("emission: {}", e.summary());
+    }
     if let Some(choice) = flights.auto_choice() {
         eprintln!("{choice}");
     }

@@ -66,7 +66,10 @@ pub fn identity(scene: &Scene, settings: &RenderSettings) -> Identity {
         id.push(key("tracking"), describe(&medium.tracking()));
         id.push(key("albedo"), describe(albedo));
         id.push(key("phase function"), describe(phase));
-        // Only emissive media name their emission, so the films of all others stay comparable.
+        // Only chromatic media name their channels, and only emissive ones their emission, so the films of all others stay comparable.
+        if let Some(r) = medium.channels() {
+            id.push(key("chromatic channels"), describe(&r));
+        }
         if let Some(e) = emission {
             id.push(key("emission"), e.summary());
         }
