@@ -9,7 +9,7 @@ use crate::experiment::measure::{RatioSpread, median, rotated, timed_slice};
 use crate::majorant::{MajorantKind, MajorantSpec, TrackingCosts};
 use crate::sampler::Sampler;
 use crate::tracking::pilot::flight_workload;
-use crate::tracking::{Medium, TrackStats, TrackingOptions};
+use crate::tracking::{FlightEvent, Medium, RayJob, TrackStats, TrackingOptions, shadow_medium};
 
 use super::args::MediumArgs;
 
@@ -30,6 +30,15 @@ pub struct BenchFlightsArgs {
     /// (ns) by least squares: the constants of `TrackingCosts`.
     #[arg(long)]
     pub calibrate: bool,
+    /// Instead of every structure, time `global` and the medium's own structure (--majorant,
+    /// `auto` unless set) with free flights and, apart, shadow rays kept K at a time in flight
+    /// on the one thread, each density lookup prefetched before the thread moves to the next
+    /// ray, for each K of this list (e.g. 1,2,4,8,16), against today's one-at-a-time loop in
+    /// the same process. Each structure is tracked as the renderer tracks it (its default
+    /// --two-stage and --residual unless set; shadow rays through the structure the renderer
+    /// picks for them).
+    #[arg(long, value_delimiter = ',', conflicts_with = "calibrate")]
+    pub in_flight: Vec<usize>,
 }
 
 /// The structures `--calibrate` measures: one family with constant bounds, one age-exact.
@@ -86,6 +95,9 @@ fn least_squares<const N: usize>(rows: &[([f64; N], f64)]) -> Option<[f64; N]> {
 pub fn run(args: BenchFlightsArgs) -> Result<()> {
     if args.flights == 0 || args.repeats == 0 {
         bail!("--flights and --repeats must be positive");
+    }
+    if !args.in_flight.is_empty() {
+        return run_in_flight(&args);
     }
     let base = args.medium.build()?;
     let specs: Vec<MajorantSpec> = if args.calibrate {
@@ -213,4 +225,151 @@ fn print_calibration(specs: &[MajorantSpec], rates: &[Vec<f64>], stats: &[TrackS
         let predicted = costs.per_flight(st.flights, st.segments, st.tentative_collisions, spec.kind);
         println!("  {}@{}: measured {:.1} ns/flight, fitted {predicted:.1}", spec.kind, spec.res[0], ns(k));
     }
+}
+
+/// How a slice of `--in-flight` tracks its rays: today's loop, one ray after the other, or K
+/// resumable states per thread.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Mode {
+    Loop,
+    InFlight(usize),
+}
+
+impl std::fmt::Display for Mode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Mode::Loop => write!(f, "loop"),
+            Mode::InFlight(k) => write!(f, "K={k}"),
+        }
+    }
+}
+
+/// Today's loop over free flights (not inlined, so profilers see it apart).
+#[inline(never)]
+fn flights_loop(m: &Medium, jobs: &[RayJob], rep: u64, stats: &mut TrackStats, out: &mut [FlightEvent]) {
+    for (i, j) in jobs.iter().enumerate() {
+        let mut s = Sampler::new(rep, i as u64, 0);
+        out[i] = m.sample_flight(&j.ray, j.t_max, j.start, &mut s, stats);
+    }
+}
+
+/// The same flights, `k` in flight at a time.
+#[inline(never)]
+fn flights_in_flight(m: &Medium, jobs: &[RayJob], k: usize, rep: u64, stats: &mut TrackStats, out: &mut [FlightEvent]) {
+    m.sample_flights_interleaved(jobs, k, |i| Sampler::new(rep, i as u64, 0), stats, out);
+}
+
+/// Today's loop over shadow rays.
+#[inline(never)]
+fn shadow_loop(m: &Medium, jobs: &[RayJob], rep: u64, stats: &mut TrackStats, out: &mut [f32]) {
+    for (i, j) in jobs.iter().enumerate() {
+        let mut s = Sampler::new(rep, i as u64, 1);
+        out[i] = m.transmittance(&j.ray, j.t_max, j.start, &mut s, stats);
+    }
+}
+
+/// The same shadow rays, `k` in flight at a time.
+#[inline(never)]
+fn shadow_in_flight(m: &Medium, jobs: &[RayJob], k: usize, rep: u64, stats: &mut TrackStats, out: &mut [f32]) {
+    m.transmittances_interleaved(jobs, k, |i| Sampler::new(rep, i as u64, 1), stats, out);
+}
+
+/// `--in-flight`: flights/s and shadow rays/s per K against today's loop, side by side.
+fn run_in_flight(args: &BenchFlightsArgs) -> Result<()> {
+    if args.in_flight.contains(&0) {
+        bail!("--in-flight takes counts of at least 1");
+    }
+    let base = args.medium.build()?;
+    let mut media = Vec::new();
+    if base.majorant().kind() != MajorantKind::Global {
+        let d = TrackingOptions::default_for(MajorantKind::Global);
+        let tracking = TrackingOptions {
+            two_stage: args.medium.two_stage.unwrap_or(d.two_stage),
+            residual: args.medium.residual.unwrap_or(d.residual),
+        };
+        media.push(base.with_majorant(MajorantSpec::new(MajorantKind::Global))?.with_tracking(tracking));
+    }
+    media.push(base);
+    let shadows: Vec<Medium> = media.iter().map(shadow_medium).collect();
+    let jobs: Vec<RayJob> = flight_workload(media[0].field().bounds(), args.flights, 42)
+        .into_iter()
+        .map(|f| RayJob { ray: f.ray, t_max: f32::INFINITY, start: f.start })
+        .collect();
+    let modes: Vec<Mode> =
+        std::iter::once(Mode::Loop).chain(args.in_flight.iter().map(|&k| Mode::InFlight(k))).collect();
+    let n = media.len() * modes.len();
+    let (mut flight_rates, mut shadow_rates) = (vec![Vec::new(); n], vec![Vec::new(); n]);
+    let (mut flight_stats, mut shadow_stats) = (vec![TrackStats::default(); n], vec![TrackStats::default(); n]);
+    let mut events = vec![FlightEvent::Escaped; jobs.len()];
+    let mut weights = vec![0.0f32; jobs.len()];
+    for rep in 0..args.repeats {
+        for (s, (m, sm)) in media.iter().zip(&shadows).enumerate() {
+            for j in rotated(modes.len(), rep) {
+                let k = s * modes.len() + j;
+                let st = &mut flight_stats[k];
+                let seconds = timed_slice(1, 0.0, || match modes[j] {
+                    Mode::Loop => flights_loop(m, &jobs, rep as u64, st, &mut events),
+                    Mode::InFlight(kf) => flights_in_flight(m, &jobs, kf, rep as u64, st, &mut events),
+                });
+                std::hint::black_box(&events);
+                flight_rates[k].push(jobs.len() as f64 / seconds);
+            }
+            for j in rotated(modes.len(), rep) {
+                let k = s * modes.len() + j;
+                let st = &mut shadow_stats[k];
+                let seconds = timed_slice(1, 0.0, || match modes[j] {
+                    Mode::Loop => shadow_loop(sm, &jobs, rep as u64, st, &mut weights),
+                    Mode::InFlight(kf) => shadow_in_flight(sm, &jobs, kf, rep as u64, st, &mut weights),
+                });
+                std::hint::black_box(&weights);
+                shadow_rates[k].push(jobs.len() as f64 / seconds);
+            }
+        }
+    }
+    println!(
+        "medium: {}; model {}, first flight {}; {} flights and {} shadow rays x {} interleaved slices, one thread",
+        args.medium.describe(),
+        media[0].model(),
+        media[0].first_flight(),
+        jobs.len(),
+        jobs.len(),
+        args.repeats
+    );
+    println!(
+        "{:<30} {:>6} {:>11} {:>20} {:>10} {:>11} {:>20} {:>10}",
+        "structure (flights | shadow)", "mode", "flights/s", "vs loop", "lookups/fl", "shadow/s", "vs loop", "lookups/sh"
+    );
+    let mut same_work = true;
+    for (s, (m, sm)) in media.iter().zip(&shadows).enumerate() {
+        let label = format!(
+            "{}{} | {}{}",
+            m.majorant().label(),
+            if m.tracking().two_stage { " 2st" } else { "" },
+            sm.majorant().label(),
+            if sm.tracking().residual { " res" } else { "" }
+        );
+        for (j, mode) in modes.iter().enumerate() {
+            let (k, k0) = (s * modes.len() + j, s * modes.len());
+            same_work &= flight_stats[k] == flight_stats[k0] && shadow_stats[k] == shadow_stats[k0];
+            let spread = |rates: &[Vec<f64>]| {
+                let r: Vec<f64> = (0..args.repeats).map(|r| rates[k][r] / rates[k0][r]).collect();
+                let sp = RatioSpread::of(&r);
+                format!("{:.3}x [{:.2}-{:.2}]", sp.median, sp.min, sp.max)
+            };
+            let per = |st: &TrackStats, calls: u64| st.lookups as f64 / calls.max(1) as f64;
+            println!(
+                "{:<30} {:>6} {:>11.0} {:>20} {:>10.3} {:>11.0} {:>20} {:>10.3}",
+                if j == 0 { label.as_str() } else { "" },
+                mode.to_string(),
+                median(&flight_rates[k]),
+                spread(&flight_rates),
+                per(&flight_stats[k], flight_stats[k].flights),
+                median(&shadow_rates[k]),
+                spread(&shadow_rates),
+                per(&shadow_stats[k], shadow_stats[k].transmittance_calls)
+            );
+        }
+    }
+    println!("same work counted in every mode: {}", if same_work { "yes" } else { "NO" });
+    Ok(())
 }

@@ -297,6 +297,12 @@ impl DensityField {
 pub trait TauField: Sync {
     /// τ(p) in 1/length.
     fn tau(&self, p: Vec3) -> f32;
+
+    /// Hints the cache to fetch what [`tau`](Self::tau) at `p` will read, so that a caller with
+    /// other work to do meanwhile (another flight) finds it there. Computes nothing; the
+    /// default, for views held in registers or in small tables, does nothing.
+    #[inline(always)]
+    fn prefetch(&self, _p: Vec3) {}
 }
 
 /// Runs `$body` with `$f` bound to the concrete [`TauField`] view of `$field`
@@ -397,6 +403,13 @@ impl TauField for NearestTau<'_> {
         let i = u.x as usize + self.map.nx * (u.y as usize) + self.map.nxy * (u.z as usize);
         self.scale * self.data[i]
     }
+
+    #[inline(always)]
+    fn prefetch(&self, p: Vec3) {
+        let u = ((p - self.map.min) * self.map.to_voxel).clamp(Vec3::ZERO, self.map.last);
+        let i = u.x as usize + self.map.nx * (u.y as usize) + self.map.nxy * (u.z as usize);
+        crate::memory::prefetch(&self.data[i]);
+    }
 }
 
 /// Trilinear lookup between voxel centres, clamped at the faces.
@@ -421,6 +434,23 @@ impl TauField for TrilinearTau<'_> {
         // Voxel centres sit at integer coordinates after the −½ shift; clamping to
         // [0, n − 1] implements Mitsuba's clamp-at-the-faces.
         self.at_voxel(((p - m.min) * m.to_voxel - Vec3::splat(0.5)).clamp(Vec3::ZERO, m.last))
+    }
+
+    /// The four rows of two voxels the interpolation reads (a row's second voxel shares its
+    /// cache line unless the first ends one, when the line after is fetched too).
+    #[inline(always)]
+    fn prefetch(&self, p: Vec3) {
+        let m = &self.map;
+        let u = ((p - m.min) * m.to_voxel - Vec3::splat(0.5)).clamp(Vec3::ZERO, m.last);
+        let (x, y, z) = (u.x as usize, u.y as usize, u.z as usize);
+        let dx = usize::from((x as f32) < m.last.x);
+        let dy = if (y as f32) < m.last.y { m.nx } else { 0 };
+        let dz = if (z as f32) < m.last.z { m.nxy } else { 0 };
+        let base = x + m.nx * y + m.nxy * z;
+        for row in [base, base + dy, base + dz, base + dy + dz] {
+            crate::memory::prefetch(&self.data[row]);
+            crate::memory::prefetch(&self.data[row + dx]);
+        }
     }
 }
 

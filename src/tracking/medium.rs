@@ -12,6 +12,7 @@ use crate::sampler::Sampler;
 use crate::{dispatch_field, dispatch_law, dispatch_majorant};
 
 use super::auto::{self, AutoChoice};
+use super::interleaved::{self, RayJob};
 use super::pilot::Pilots;
 use super::ratio::residual_ratio_track;
 use super::traverse::FlightSpan;
@@ -330,6 +331,87 @@ impl Medium {
         } else {
             delta_track::<false, _, _, _>(l, &f, m, &span, sampler, stats)
         })))
+    }
+
+    /// [`sample_flight`](Self::sample_flight) for every job, `in_flight` flights at a time on
+    /// this thread ([`interleaved`](super::interleaved)): `out[i]` gets the flight of
+    /// `jobs[i]` drawn from `sampler(i)`, bit for bit what `sample_flight` returns with that
+    /// sampler, and `stats` counts the same work. Flights are grouped by their law (a pass per
+    /// law), and those down a camera column are tracked one at a time.
+    pub fn sample_flights_interleaved(
+        &self,
+        jobs: &[RayJob],
+        in_flight: usize,
+        sampler: impl Fn(usize) -> Sampler,
+        stats: &mut TrackStats,
+        out: &mut [FlightEvent],
+    ) {
+        assert_eq!(jobs.len(), out.len(), "one event per job");
+        out.fill(FlightEvent::Escaped);
+        let through_camera = |j: &RayJob| {
+            self.camera.as_ref().is_some_and(|c| j.ray.o == c.pinhole().apex && c.column(j.ray.d).is_some())
+        };
+        if self.camera.is_some() {
+            for (i, j) in jobs.iter().enumerate() {
+                if through_camera(j) && self.span(&j.ray, 0.0, j.t_max, j.start).is_some() {
+                    out[i] = self.sample_flight(&j.ray, j.t_max, j.start, &mut sampler(i), stats);
+                }
+            }
+        }
+        let laws = [self.model.scatter_law(), self.model.first_flight_law(self.first_flight)];
+        for (pass, &law) in laws.iter().enumerate() {
+            if pass == 1 && laws[1] == laws[0] {
+                break;
+            }
+            let mut missed = 0;
+            let flights = jobs.iter().enumerate().filter_map(|(i, j)| {
+                let Some((l, span)) = self.span(&j.ray, 0.0, j.t_max, j.start) else {
+                    missed += u64::from(pass == 0);
+                    return None;
+                };
+                (l == law && !through_camera(j)).then_some((i, span))
+            });
+            dispatch_law!(law, l => dispatch_field!(&self.field, f => dispatch_majorant!(&self.majorant, m =>
+            if self.tracking.two_stage {
+                interleaved::track_flights::<true, _, _, _>(l, &f, m, flights, in_flight, &sampler, stats, out)
+            } else {
+                interleaved::track_flights::<false, _, _, _>(l, &f, m, flights, in_flight, &sampler, stats, out)
+            })));
+            stats.flights += missed;
+        }
+    }
+
+    /// [`transmittance`](Self::transmittance) for every job, `in_flight` shadow rays at a time
+    /// on this thread: `out[i]` gets the estimate along `jobs[i]` drawn from `sampler(i)`, bit
+    /// for bit what `transmittance` returns with that sampler, and `stats` counts the same work.
+    pub fn transmittances_interleaved(
+        &self,
+        jobs: &[RayJob],
+        in_flight: usize,
+        sampler: impl Fn(usize) -> Sampler,
+        stats: &mut TrackStats,
+        out: &mut [f32],
+    ) {
+        assert_eq!(jobs.len(), out.len(), "one estimate per job");
+        out.fill(1.0);
+        let laws = [self.model.scatter_law(), self.model.first_flight_law(self.first_flight)];
+        for (pass, &law) in laws.iter().enumerate() {
+            if pass == 1 && laws[1] == laws[0] {
+                break;
+            }
+            let mut missed = 0;
+            let rays = jobs.iter().enumerate().filter_map(|(i, j)| {
+                let Some((l, span)) = self.span(&j.ray, 0.0, j.t_max, j.start) else {
+                    missed += u64::from(pass == 0);
+                    return None;
+                };
+                (l == law).then_some((i, span))
+            });
+            let residual = self.tracking.residual;
+            dispatch_law!(law, l => dispatch_field!(&self.field, f => dispatch_majorant!(&self.majorant, m =>
+                interleaved::track_shadow_rays(l, &f, m, residual, rays, in_flight, &sampler, stats, out))));
+            stats.transmittance_calls += missed;
+        }
     }
 
     /// Estimates by ratio tracking the transmittance along `ray` up to `t_max`.

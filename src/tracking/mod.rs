@@ -8,6 +8,7 @@
 
 pub mod auto;
 pub mod delta;
+pub mod interleaved;
 pub mod medium;
 pub mod pilot;
 pub mod ratio;
@@ -17,6 +18,7 @@ pub mod stats;
 pub mod traverse;
 
 pub use delta::{FlightEvent, delta_track};
+pub use interleaved::RayJob;
 pub use medium::{DEFAULT_TWO_STAGE, FlightStart, Medium, MediumError, TrackingOptions};
 pub use pilot::{PilotRay, PilotRayKind, Pilots, WorldPilots};
 pub use ratio::ratio_track;

@@ -163,7 +163,7 @@ pub fn residual_ratio_track<L: ExtinctionLaw, F: TauField, M: MajorantStructure>
 /// below [`RR_THRESHOLD`] it ends the estimate with probability [`RR_KILL`] (returns true) and
 /// otherwise divides `weight` by the survival probability, which keeps the estimate unbiased.
 #[inline(always)]
-fn roulette(weight: &mut f32, scale: f32, sampler: &mut Sampler) -> bool {
+pub(super) fn roulette(weight: &mut f32, scale: f32, sampler: &mut Sampler) -> bool {
     if (*weight * scale).abs() >= RR_THRESHOLD {
         return false;
     }
@@ -179,7 +179,7 @@ fn roulette(weight: &mut f32, scale: f32, sampler: &mut Sampler) -> bool {
 /// is below the threshold and plays; each survival multiplies the weight by 1/(1 − [`RR_KILL`])
 /// and raises the depth it may reach by the logarithm of that. True when the estimate ends.
 #[inline(always)]
-fn roulette_on_depth(
+pub(super) fn roulette_on_depth(
     weight: &mut f32,
     roulette_depth: &mut f32,
     control: f32,

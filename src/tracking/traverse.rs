@@ -53,10 +53,10 @@ pub struct TentativeCollision {
 
 /// Evaluates σ at tentative collisions of one flight, on demand.
 pub struct Probe<'a, L, F, M> {
-    law: L,
-    field: &'a F,
-    majorant: &'a M,
-    ray: Ray,
+    pub(super) law: L,
+    pub(super) field: &'a F,
+    pub(super) majorant: &'a M,
+    pub(super) ray: Ray,
 }
 
 impl<L: ExtinctionLaw, F: TauField, M: MajorantStructure> Probe<'_, L, F, M> {
@@ -83,6 +83,13 @@ impl<L: ExtinctionLaw, F: TauField, M: MajorantStructure> Probe<'_, L, F, M> {
     pub fn age_bound(&self, c: &TentativeCollision) -> f32 {
         let tau = self.majorant.point_tau_max(self.ray.at(c.t), c.tau_max);
         self.law.bound(tau, c.s, c.s).min(c.sigma_maj)
+    }
+
+    /// Hints the cache to fetch what [`sigma`](Self::sigma) at `c` will read
+    /// ([`TauField::prefetch`]); no lookup, no count.
+    #[inline(always)]
+    pub fn prefetch(&self, c: &TentativeCollision) {
+        self.field.prefetch(self.ray.at(c.t));
     }
 }
 
@@ -227,7 +234,7 @@ where
 
 /// The majorant optical depth of `seg` between ages `s_a` ≤ `s_b` (f64).
 #[inline(always)]
-fn segment_depth<L: ExtinctionLaw>(law: &L, seg: &MajorantSegment, s_a: f64, s_b: f64) -> f64 {
+pub(super) fn segment_depth<L: ExtinctionLaw>(law: &L, seg: &MajorantSegment, s_a: f64, s_b: f64) -> f64 {
     match seg.bound {
         SegmentBound::Constant => seg.sigma_maj as f64 * (s_b - s_a),
         SegmentBound::AgeLaw => {
@@ -240,7 +247,7 @@ fn segment_depth<L: ExtinctionLaw>(law: &L, seg: &MajorantSegment, s_a: f64, s_b
 /// The age at which the majorant optical depth of `seg` since `s_a` reaches `depth`: the
 /// inverse of [`segment_depth`] in its second age.
 #[inline(always)]
-fn sample_in_segment<L: ExtinctionLaw>(law: &L, seg: &MajorantSegment, s_a: f64, depth: f64) -> f64 {
+pub(super) fn sample_in_segment<L: ExtinctionLaw>(law: &L, seg: &MajorantSegment, s_a: f64, depth: f64) -> f64 {
     match seg.bound {
         SegmentBound::Constant => s_a + depth / seg.sigma_maj as f64,
         SegmentBound::AgeLaw => law.sample_age(seg.tau_max as f64, s_a, depth / ROUNDING_GUARD as f64),
