@@ -5,7 +5,7 @@
 use anyhow::{Result, bail};
 use clap::Args;
 
-use crate::experiment::measure::{RatioSpread, median, rotated, timed_slice};
+use crate::experiment::measure::{RatioSpread, cpu_timed, median, rotated, thread_cpu_seconds, timed_slice};
 use crate::majorant::{MajorantKind, MajorantSpec, TrackingCosts};
 use crate::sampler::Sampler;
 use crate::tracking::pilot::flight_workload;
@@ -36,7 +36,8 @@ pub struct BenchFlightsArgs {
     /// ray, for each K of this list (e.g. 1,2,4,8,16), against today's one-at-a-time loop in
     /// the same process. Each structure is tracked as the renderer tracks it (its default
     /// --two-stage and --residual unless set; shadow rays through the structure the renderer
-    /// picks for them).
+    /// picks for them). Slices are timed in the thread's CPU time where Linux reports it, so
+    /// other processes sharing the core do not count.
     #[arg(long, value_delimiter = ',', conflicts_with = "calibrate")]
     pub in_flight: Vec<usize>,
 }
@@ -307,7 +308,7 @@ fn run_in_flight(args: &BenchFlightsArgs) -> Result<()> {
             for j in rotated(modes.len(), rep) {
                 let k = s * modes.len() + j;
                 let st = &mut flight_stats[k];
-                let seconds = timed_slice(1, 0.0, || match modes[j] {
+                let seconds = cpu_timed(|| match modes[j] {
                     Mode::Loop => flights_loop(m, &jobs, rep as u64, st, &mut events),
                     Mode::InFlight(kf) => flights_in_flight(m, &jobs, kf, rep as u64, st, &mut events),
                 });
@@ -317,7 +318,7 @@ fn run_in_flight(args: &BenchFlightsArgs) -> Result<()> {
             for j in rotated(modes.len(), rep) {
                 let k = s * modes.len() + j;
                 let st = &mut shadow_stats[k];
-                let seconds = timed_slice(1, 0.0, || match modes[j] {
+                let seconds = cpu_timed(|| match modes[j] {
                     Mode::Loop => shadow_loop(sm, &jobs, rep as u64, st, &mut weights),
                     Mode::InFlight(kf) => shadow_in_flight(sm, &jobs, kf, rep as u64, st, &mut weights),
                 });
@@ -327,16 +328,17 @@ fn run_in_flight(args: &BenchFlightsArgs) -> Result<()> {
         }
     }
     println!(
-        "medium: {}; model {}, first flight {}; {} flights and {} shadow rays x {} interleaved slices, one thread",
+        "medium: {}; model {}, first flight {}; {} flights and {} shadow rays x {} interleaved slices, one thread, {} time",
         args.medium.describe(),
         media[0].model(),
         media[0].first_flight(),
         jobs.len(),
         jobs.len(),
-        args.repeats
+        args.repeats,
+        if thread_cpu_seconds().is_some() { "the thread's CPU" } else { "wall" }
     );
     println!(
-        "{:<30} {:>6} {:>11} {:>20} {:>10} {:>11} {:>20} {:>10}",
+        "{:<42} {:>6} {:>11} {:>20} {:>10} {:>11} {:>20} {:>10}",
         "structure (flights | shadow)", "mode", "flights/s", "vs loop", "lookups/fl", "shadow/s", "vs loop", "lookups/sh"
     );
     let mut same_work = true;
@@ -358,7 +360,7 @@ fn run_in_flight(args: &BenchFlightsArgs) -> Result<()> {
             };
             let per = |st: &TrackStats, calls: u64| st.lookups as f64 / calls.max(1) as f64;
             println!(
-                "{:<30} {:>6} {:>11.0} {:>20} {:>10.3} {:>11.0} {:>20} {:>10.3}",
+                "{:<42} {:>6} {:>11.0} {:>20} {:>10.3} {:>11.0} {:>20} {:>10.3}",
                 if j == 0 { label.as_str() } else { "" },
                 mode.to_string(),
                 median(&flight_rates[k]),

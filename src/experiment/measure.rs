@@ -163,6 +163,26 @@ pub fn timed_slice(min_steps: u32, min_seconds: f64, mut step: impl FnMut()) -> 
     start.elapsed().as_secs_f64()
 }
 
+/// Seconds the calling thread has run on a CPU (Linux: the scheduler's count in
+/// `/proc/thread-self/schedstat`, in ns), or None where that is not available. On a shared
+/// machine a slice's wall time includes the time other processes held the core; this does not.
+pub fn thread_cpu_seconds() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: u64 = text.split_whitespace().next()?.parse().ok()?;
+    (ns > 0).then_some(ns as f64 * 1e-9)
+}
+
+/// Runs `step` once and returns the thread's CPU seconds it took ([`thread_cpu_seconds`]), or
+/// its wall seconds where CPU time is not available.
+pub fn cpu_timed(mut step: impl FnMut()) -> f64 {
+    let (start, wall) = (thread_cpu_seconds(), Instant::now());
+    step();
+    match (start, thread_cpu_seconds()) {
+        (Some(a), Some(b)) => b - a,
+        _ => wall.elapsed().as_secs_f64(),
+    }
+}
+
 /// The spread of per-repeat speed-ups: each ratio comes from one interleaved run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RatioSpread {
