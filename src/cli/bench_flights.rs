@@ -5,7 +5,9 @@
 use anyhow::{Result, bail};
 use clap::Args;
 
-use crate::experiment::measure::{RatioSpread, cpu_timed, median, rotated, thread_cpu_seconds, timed_slice};
+use crate::experiment::measure::{
+    RatioSpread, cpu_timed_slice, median, rotated, thread_cpu_seconds, timed_slice,
+};
 use crate::majorant::{MajorantKind, MajorantSpec, TrackingCosts};
 use crate::sampler::Sampler;
 use crate::tracking::pilot::flight_workload;
@@ -36,8 +38,8 @@ pub struct BenchFlightsArgs {
     /// ray, for each K of this list (e.g. 1,2,4,8,16), against today's one-at-a-time loop in
     /// the same process. Each structure is tracked as the renderer tracks it (its default
     /// --two-stage and --residual unless set; shadow rays through the structure the renderer
-    /// picks for them). Slices are timed in the thread's CPU time where Linux reports it, so
-    /// other processes sharing the core do not count.
+    /// picks for them). Slices last at least 0.25 s of the thread's CPU time (where Linux
+    /// reports it; wall time elsewhere), so other processes sharing the core do not count.
     #[arg(long, value_delimiter = ',', conflicts_with = "calibrate")]
     pub in_flight: Vec<usize>,
 }
@@ -256,7 +258,14 @@ fn flights_loop(m: &Medium, jobs: &[RayJob], rep: u64, stats: &mut TrackStats, o
 
 /// The same flights, `k` in flight at a time.
 #[inline(never)]
-fn flights_in_flight(m: &Medium, jobs: &[RayJob], k: usize, rep: u64, stats: &mut TrackStats, out: &mut [FlightEvent]) {
+fn flights_in_flight(
+    m: &Medium,
+    jobs: &[RayJob],
+    k: usize,
+    rep: u64,
+    stats: &mut TrackStats,
+    out: &mut [FlightEvent],
+) {
     m.sample_flights_interleaved(jobs, k, |i| Sampler::new(rep, i as u64, 0), stats, out);
 }
 
@@ -271,9 +280,20 @@ fn shadow_loop(m: &Medium, jobs: &[RayJob], rep: u64, stats: &mut TrackStats, ou
 
 /// The same shadow rays, `k` in flight at a time.
 #[inline(never)]
-fn shadow_in_flight(m: &Medium, jobs: &[RayJob], k: usize, rep: u64, stats: &mut TrackStats, out: &mut [f32]) {
+fn shadow_in_flight(
+    m: &Medium,
+    jobs: &[RayJob],
+    k: usize,
+    rep: u64,
+    stats: &mut TrackStats,
+    out: &mut [f32],
+) {
     m.transmittances_interleaved(jobs, k, |i| Sampler::new(rep, i as u64, 1), stats, out);
 }
+
+/// The least CPU time of one `--in-flight` slice: the passes over the workload are repeated
+/// until it is reached.
+const MIN_SLICE_SECONDS: f64 = 0.25;
 
 /// `--in-flight`: flights/s and shadow rays/s per K against today's loop, side by side.
 fn run_in_flight(args: &BenchFlightsArgs) -> Result<()> {
@@ -300,30 +320,46 @@ fn run_in_flight(args: &BenchFlightsArgs) -> Result<()> {
         std::iter::once(Mode::Loop).chain(args.in_flight.iter().map(|&k| Mode::InFlight(k))).collect();
     let n = media.len() * modes.len();
     let (mut flight_rates, mut shadow_rates) = (vec![Vec::new(); n], vec![Vec::new(); n]);
-    let (mut flight_stats, mut shadow_stats) = (vec![TrackStats::default(); n], vec![TrackStats::default(); n]);
+    let (mut flight_stats, mut shadow_stats) =
+        (vec![TrackStats::default(); n], vec![TrackStats::default(); n]);
     let mut events = vec![FlightEvent::Escaped; jobs.len()];
     let mut weights = vec![0.0f32; jobs.len()];
     for rep in 0..args.repeats {
         for (s, (m, sm)) in media.iter().zip(&shadows).enumerate() {
             for j in rotated(modes.len(), rep) {
                 let k = s * modes.len() + j;
-                let st = &mut flight_stats[k];
-                let seconds = cpu_timed(|| match modes[j] {
-                    Mode::Loop => flights_loop(m, &jobs, rep as u64, st, &mut events),
-                    Mode::InFlight(kf) => flights_in_flight(m, &jobs, kf, rep as u64, st, &mut events),
+                // The first pass of a slice is counted; the passes that fill it repeat it.
+                let (mut st, mut first) = (TrackStats::default(), true);
+                let (seconds, passes) = cpu_timed_slice(MIN_SLICE_SECONDS, || {
+                    match modes[j] {
+                        Mode::Loop => flights_loop(m, &jobs, rep as u64, &mut st, &mut events),
+                        Mode::InFlight(kf) => {
+                            flights_in_flight(m, &jobs, kf, rep as u64, &mut st, &mut events)
+                        }
+                    }
+                    if std::mem::take(&mut first) {
+                        flight_stats[k] += st;
+                    }
+                    std::hint::black_box(&events);
                 });
-                std::hint::black_box(&events);
-                flight_rates[k].push(jobs.len() as f64 / seconds);
+                flight_rates[k].push(passes as f64 * jobs.len() as f64 / seconds);
             }
             for j in rotated(modes.len(), rep) {
                 let k = s * modes.len() + j;
-                let st = &mut shadow_stats[k];
-                let seconds = cpu_timed(|| match modes[j] {
-                    Mode::Loop => shadow_loop(sm, &jobs, rep as u64, st, &mut weights),
-                    Mode::InFlight(kf) => shadow_in_flight(sm, &jobs, kf, rep as u64, st, &mut weights),
+                let (mut st, mut first) = (TrackStats::default(), true);
+                let (seconds, passes) = cpu_timed_slice(MIN_SLICE_SECONDS, || {
+                    match modes[j] {
+                        Mode::Loop => shadow_loop(sm, &jobs, rep as u64, &mut st, &mut weights),
+                        Mode::InFlight(kf) => {
+                            shadow_in_flight(sm, &jobs, kf, rep as u64, &mut st, &mut weights)
+                        }
+                    }
+                    if std::mem::take(&mut first) {
+                        shadow_stats[k] += st;
+                    }
+                    std::hint::black_box(&weights);
                 });
-                std::hint::black_box(&weights);
-                shadow_rates[k].push(jobs.len() as f64 / seconds);
+                shadow_rates[k].push(passes as f64 * jobs.len() as f64 / seconds);
             }
         }
     }
@@ -339,7 +375,14 @@ fn run_in_flight(args: &BenchFlightsArgs) -> Result<()> {
     );
     println!(
         "{:<42} {:>6} {:>11} {:>20} {:>10} {:>11} {:>20} {:>10}",
-        "structure (flights | shadow)", "mode", "flights/s", "vs loop", "lookups/fl", "shadow/s", "vs loop", "lookups/sh"
+        "structure (flights | shadow)",
+        "mode",
+        "flights/s",
+        "vs loop",
+        "lookups/fl",
+        "shadow/s",
+        "vs loop",
+        "lookups/sh"
     );
     let mut same_work = true;
     for (s, (m, sm)) in media.iter().zip(&shadows).enumerate() {

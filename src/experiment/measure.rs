@@ -172,14 +172,25 @@ pub fn thread_cpu_seconds() -> Option<f64> {
     (ns > 0).then_some(ns as f64 * 1e-9)
 }
 
-/// Runs `step` once and returns the thread's CPU seconds it took ([`thread_cpu_seconds`]), or
-/// its wall seconds where CPU time is not available.
-pub fn cpu_timed(mut step: impl FnMut()) -> f64 {
-    let (start, wall) = (thread_cpu_seconds(), Instant::now());
-    step();
-    match (start, thread_cpu_seconds()) {
+/// Runs `step` until it has taken at least `min_seconds` of the thread's CPU time
+/// ([`thread_cpu_seconds`]; wall time where that is not available), at least once; returns the
+/// seconds and the number of steps. Slices that long keep the scheduler's accounting (to a
+/// fraction of a millisecond) out of the ratios.
+pub fn cpu_timed_slice(min_seconds: f64, mut step: impl FnMut()) -> (f64, u32) {
+    let wall = Instant::now();
+    let start = thread_cpu_seconds();
+    let elapsed = || match (start, thread_cpu_seconds()) {
         (Some(a), Some(b)) => b - a,
         _ => wall.elapsed().as_secs_f64(),
+    };
+    let mut steps = 0;
+    loop {
+        step();
+        steps += 1;
+        let seconds = elapsed();
+        if seconds >= min_seconds {
+            return (seconds, steps);
+        }
     }
 }
 

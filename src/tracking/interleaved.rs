@@ -344,7 +344,8 @@ impl<'a, L: ExtinctionLaw + 'a, F: TauField, M: MajorantStructure + 'a> ShadowSt
                 return Step::Done(0.0);
             }
             self.roulette_depth = (self.weight.abs() / RR_THRESHOLD).ln();
-            if roulette_on_depth(&mut self.weight, &mut self.roulette_depth, self.control, &mut self.sampler) {
+            if roulette_on_depth(&mut self.weight, &mut self.roulette_depth, self.control, &mut self.sampler)
+            {
                 return Step::Done(0.0);
             }
             self.cursor.depth = sample_exp1(&mut self.sampler);
@@ -463,7 +464,9 @@ pub fn track_flights<const TWO_STAGE: bool, L: ExtinctionLaw, F: TauField, M: Ma
         flights,
         in_flight,
         stats,
-        |(i, span), stats| (i, FlightState::<TWO_STAGE, _, _, _>::new(law, field, majorant, &span, sampler(i), stats)),
+        |(i, span), stats| {
+            (i, FlightState::<TWO_STAGE, _, _, _>::new(law, field, majorant, &span, sampler(i), stats))
+        },
         |state, stats| state.advance(stats),
         |i, event| out[i] = event,
     );
@@ -531,7 +534,8 @@ mod tests {
             ] {
                 let m = Medium::new(field.clone(), model, first, MajorantSpec::new(kind).with_res([8; 3]))
                     .unwrap();
-                let flipped = TrackingOptions { two_stage: !m.tracking().two_stage, residual: !m.tracking().residual };
+                let flipped =
+                    TrackingOptions { two_stage: !m.tracking().two_stage, residual: !m.tracking().residual };
                 v.push(m.clone().with_tracking(flipped));
                 v.push(m);
             }
@@ -558,7 +562,13 @@ mod tests {
             for k in [1, 3, 8] {
                 let mut stats = TrackStats::default();
                 let mut got = vec![FlightEvent::Escaped; work.len()];
-                m.sample_flights_interleaved(&work, k, |i| Sampler::new(5, i as u64, 0), &mut stats, &mut got);
+                m.sample_flights_interleaved(
+                    &work,
+                    k,
+                    |i| Sampler::new(5, i as u64, 0),
+                    &mut stats,
+                    &mut got,
+                );
                 let bits = |e: &FlightEvent| match *e {
                     FlightEvent::Collision { t, s } => Some((t.to_bits(), s.to_bits())),
                     FlightEvent::Escaped => None,
@@ -590,7 +600,13 @@ mod tests {
             for k in [1, 3, 8] {
                 let mut stats = TrackStats::default();
                 let mut got = vec![f32::NAN; work.len()];
-                m.transmittances_interleaved(&work, k, |i| Sampler::new(9, i as u64, 0), &mut stats, &mut got);
+                m.transmittances_interleaved(
+                    &work,
+                    k,
+                    |i| Sampler::new(9, i as u64, 0),
+                    &mut stats,
+                    &mut got,
+                );
                 let label = format!("{} {:?} K = {k}", m.majorant().label(), m.tracking());
                 for (i, (a, b)) in want.iter().zip(&got).enumerate() {
                     assert_eq!(a.to_bits(), b.to_bits(), "shadow ray {i}, {label}");

@@ -247,7 +247,12 @@ pub(super) fn segment_depth<L: ExtinctionLaw>(law: &L, seg: &MajorantSegment, s_
 /// The age at which the majorant optical depth of `seg` since `s_a` reaches `depth`: the
 /// inverse of [`segment_depth`] in its second age.
 #[inline(always)]
-pub(super) fn sample_in_segment<L: ExtinctionLaw>(law: &L, seg: &MajorantSegment, s_a: f64, depth: f64) -> f64 {
+pub(super) fn sample_in_segment<L: ExtinctionLaw>(
+    law: &L,
+    seg: &MajorantSegment,
+    s_a: f64,
+    depth: f64,
+) -> f64 {
     match seg.bound {
         SegmentBound::Constant => s_a + depth / seg.sigma_maj as f64,
         SegmentBound::AgeLaw => law.sample_age(seg.tau_max as f64, s_a, depth / ROUNDING_GUARD as f64),
