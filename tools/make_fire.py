@@ -67,9 +67,10 @@ def grid(values, name):
     g.name = name
     g.gridClass = vdb.GridClass.FOG_VOLUME
     g.copyFromArray(values, ijk=(0, 0, 0), tolerance=0.0)
-    # The burner's centre at the origin, the plume rising along +y.
+    # The burner's centre at the origin, the plume rising along +y from y = 0: OpenVDB centres
+    # voxel (i, j, k) at index (i, j, k), so the box's faces lie half a voxel beyond the centres.
     g.transform = vdb.createLinearTransform(voxelSize=VOXEL)
-    g.transform.translate((-VOXEL * SHAPE[0] / 2, 0.0, -VOXEL * SHAPE[2] / 2))
+    g.transform.translate((VOXEL * (0.5 - SHAPE[0] / 2), 0.5 * VOXEL, VOXEL * (0.5 - SHAPE[2] / 2)))
     return g
 
 
