@@ -160,6 +160,8 @@ impl MediumArgs {
             first_flight: self.first_flight,
             majorant: MajorantSection { structure: self.majorant, res: Resolution::Axes(self.majorant_res) },
             tracking: TrackingSection { two_stage: self.two_stage, residual: self.residual },
+            framework: Default::default(),
+            transmittance: None,
         }
     }
 

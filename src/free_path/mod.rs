@@ -21,4 +21,4 @@ pub use law::{
     Davis, DavisReciprocal, Exponential, ExtinctionLaw, Gamma2, Gamma2Reciprocal, Law, Monotonicity,
 };
 pub use model::{DEFAULT_DAVIS_A, FirstFlight, FreePathModel, ModelError};
-pub use optical_depth::{Family, FamilyError, FlightEnd};
+pub use optical_depth::{Family, FamilyError, FlightEnd, Framework};

@@ -25,6 +25,8 @@
 //! Scene files write a family as Tungsten's scenes do (`[medium.transmittance]`):
 //!
 //! ```toml
+//! [medium]
+//! framework = "optical-depth"
 //! [medium.transmittance]
 //! type = "double_exponential"
 //! sigma_a = 1.0
@@ -61,6 +63,21 @@
 //! never per collision, and its sampled depths feed an f64 accumulation of optical depth.
 
 use serde::{Deserialize, Serialize};
+
+/// Which framework a medium's free paths follow (`[medium] framework = "…"`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Framework {
+    /// `age` (default): the seed paper's σ(τ(x), s), the law `[medium.model]` names, with its
+    /// `first_flight` convention.
+    #[default]
+    Age,
+    /// `optical-depth`: Bitterli et al. 2018's — the density is σ_t(x), and the family
+    /// `[medium.transmittance]` names says how flights survive its optical depth.
+    OpticalDepth,
+}
+
+crate::display_as_value_name!(Framework);
 
 /// A transmittance family of Bitterli et al. 2018, as `[medium.transmittance]` writes it (the
 /// module doc's table gives each one's parameters and laws).
@@ -591,7 +608,7 @@ fn solve_increasing(target: f64, g: impl Fn(f64) -> f64) -> f64 {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::sampler::Sampler;
     use crate::stats::{TestFamily, ks_test};

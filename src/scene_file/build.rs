@@ -16,7 +16,8 @@ use crate::density::{DensityField, OctaveMedium, OctaveNoise, SparseGrid, VoxelT
 use crate::geometry::{Aabb, LocalFrame, Vec3};
 use crate::integrator::{PathOptions, RenderSettings, StopCondition};
 use crate::light::{AnalyticLight, DirectionalLight, Envmap, Light, PointLight, SpotLight};
-use crate::majorant::MajorantSpec;
+use crate::free_path::{Family, FirstFlight, FreePathModel, Framework};
+use crate::majorant::{MajorantKind, MajorantSpec};
 use crate::scene::Scene;
 use crate::tracking::{Medium, MediumPlan, Pilots, TrackedMedium, TrackingOptions, resolve};
 
@@ -254,6 +255,11 @@ impl MediumSection {
 
     /// What `[medium.majorant]` and `[medium.tracking]` ask of the medium's tracking.
     pub fn plan(&self) -> MediumPlan {
+        if self.framework == Framework::OpticalDepth {
+            // Its flights and shadow rays never read a majorant structure (regular tracking,
+            // see `tracking::optical_depth`): the global one is the cheapest to build.
+            return MediumPlan::new(MajorantSpec::new(MajorantKind::Global));
+        }
         MediumPlan {
             spec: self.majorant_spec(),
             two_stage: self.tracking.two_stage,
@@ -271,8 +277,47 @@ impl MediumSection {
     /// media are priced on the world's, see `World::build`).
     pub fn build(&self, dir: &Path, camera: Option<Pinhole>) -> Result<TrackedMedium, KeyError> {
         let (field, frame) = self.placed_field(dir)?;
-        resolve(field, frame, self.model, self.first_flight, &self.plan(), camera, Pilots::Synthetic)
-            .at("[medium]")
+        let Some(family) = self.optical_depth_family()? else {
+            return resolve(field, frame, self.model, self.first_flight, &self.plan(), camera, Pilots::Synthetic)
+                .at("[medium]");
+        };
+        let model = FreePathModel::Exponential;
+        resolve(field, frame, model, FirstFlight::Reciprocal, &self.plan(), None, Pilots::Synthetic)
+            .and_then(|t| t.with_family(family))
+            .at("[medium.transmittance]")
+    }
+
+    /// The family of the `optical-depth` framework; None under `age`. Checks that the two
+    /// frameworks' keys are not mixed.
+    pub(super) fn optical_depth_family(&self) -> Result<Option<Family>, KeyError> {
+        match (self.framework, &self.transmittance) {
+            (Framework::Age, None) => Ok(None),
+            (Framework::Age, Some(_)) => Err(range(
+                "[medium.transmittance]",
+                "a transmittance family belongs to framework = \"optical-depth\"; add it, or remove the section".into(),
+            )),
+            (Framework::OpticalDepth, None) => Err(range(
+                "[medium.transmittance]",
+                "framework = \"optical-depth\" needs a family, e.g. [medium.transmittance] type = \"erlang\"".into(),
+            )),
+            (Framework::OpticalDepth, Some(family)) => {
+                if self.model != FreePathModel::default() {
+                    return Err(range(
+                        "[medium.model]",
+                        "the age framework's law; under framework = \"optical-depth\" the family decides".into(),
+                    ));
+                }
+                if self.first_flight != FirstFlight::default() {
+                    return Err(range(
+                        "[medium] first_flight",
+                        "the age framework's convention; under framework = \"optical-depth\" flights from \
+                         surfaces follow the family's uncorrelated (surface) law"
+                            .into(),
+                    ));
+                }
+                Ok(Some(family.clone()))
+            }
+        }
     }
 
     /// The flights' medium alone (no camera, no shadow structure): for the free-path sampler

@@ -10,7 +10,7 @@ use serde::{Deserialize, Deserializer, Serialize};
 
 use crate::color::Rgb;
 use crate::density::{Lookup, OctaveNoise};
-use crate::free_path::{FirstFlight, FreePathModel};
+use crate::free_path::{Family, FirstFlight, FreePathModel, Framework};
 use crate::integrator::IntegratorKind;
 use crate::light::EnvMapping;
 use crate::majorant::{DEFAULT_GRID_RES, MajorantKind};
@@ -179,6 +179,15 @@ pub struct MediumSection {
     /// `[medium.tracking]`.
     #[serde(default)]
     pub tracking: TrackingSection,
+    /// `age` (default: σ(x, s) of `[medium.model]`) or `optical-depth` (Bitterli et al. 2018:
+    /// the density is σ_t, `[medium.transmittance]` the family of its optical depth; model,
+    /// `first_flight`, majorant and tracking sections are then not used).
+    #[serde(default)]
+    pub framework: Framework,
+    /// `[medium.transmittance]`: the `optical-depth` framework's family, with Tungsten's type
+    /// names and parameters (see [`Family`]).
+    #[serde(default, deserialize_with = "strict_tagged_option")]
+    pub transmittance: Option<Family>,
 }
 
 fn unit() -> f32 {
@@ -444,6 +453,14 @@ fn cutoff() -> f32 {
 /// take. Serde's derive silently drops extra keys of a variant without fields (`type =
 /// "gamma2"` with `a = 3`), so the section is read as a table, converted, and every key is
 /// checked against what the converted value writes back.
+fn strict_tagged_option<'de, D, T>(deserializer: D) -> Result<Option<T>, D::Error>
+where
+    D: Deserializer<'de>,
+    T: Serialize + for<'a> Deserialize<'a>,
+{
+    strict_tagged(deserializer).map(Some)
+}
+
 fn strict_tagged<'de, D, T>(deserializer: D) -> Result<T, D::Error>
 where
     D: Deserializer<'de>,

@@ -326,3 +326,54 @@ fn resolutions_parse_as_the_command_line_writes_them() {
         assert!(Resolution::parse(bad).is_err(), "{bad}");
     }
 }
+
+#[test]
+fn optical_depth_media_read_their_family_and_refuse_the_other_frameworks_keys() {
+    let od = "[medium.density]";
+    let with = |extra: &str| SMALL.replacen(od, &format!("framework = \"optical-depth\"\n{extra}{od}"), 1);
+    let family = "[light]";
+    let text = with("").replacen(family, "[medium.transmittance]\ntype = \"pulse\"\nnum_pulses = 3\n[light]", 1);
+    let loaded = parse_small(&text).unwrap();
+    let m = &loaded.scene.media[0].tracked;
+    let expected = crate::free_path::Family::Pulse { min: 0.0, max: 1.0, num_pulses: 3 };
+    assert_eq!(m.flights.family(), Some(&expected));
+    assert_eq!(m.shadow.family(), Some(&expected), "shadow rays use the family too");
+    // The default framework keeps the seed's medium, without a family.
+    assert_eq!(parse_small(SMALL).unwrap().scene.media[0].tracked.flights.family(), None);
+
+    let cases = [
+        (with(""), vec!["[medium.transmittance]", "needs a family"]),
+        (
+            SMALL.replacen(family, "[medium.transmittance]\ntype = \"erlang\"\n[light]", 1),
+            vec!["[medium.transmittance]", "optical-depth"],
+        ),
+        (
+            with("").replacen(family, "[medium.transmittance]\ntype = \"erlang\"\nrate = -1\n[light]", 1),
+            vec!["[medium.transmittance]", "rate", "> 0"],
+        ),
+        (
+            with("").replacen(family, "[medium.transmittance]\ntype = \"exponential\"\nrate = 2\n[light]", 1),
+            vec!["unknown key `rate`"],
+        ),
+        (
+            with("first_flight = \"entry\"\n")
+                .replacen(family, "[medium.transmittance]\ntype = \"davis\"\n[light]", 1),
+            vec!["first_flight"],
+        ),
+        (
+            with("lookup = \"trilinear\"\n").replacen(
+                "type = \"constant\"\nvalue = 2.0",
+                "type = \"noise\"\nK = 1.0\nE = 1.0\nres = 4",
+                1,
+            )
+            .replacen(family, "[medium.transmittance]\ntype = \"davis\"\n[light]", 1),
+            vec!["[medium.transmittance]", "nearest"],
+        ),
+    ];
+    for (text, needles) in cases {
+        let err = error_text(&parse_small(&text).expect_err(&text));
+        for n in needles {
+            assert!(err.contains(n), "expected '{n}' in: {err}\n{text}");
+        }
+    }
+}

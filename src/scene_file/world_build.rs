@@ -156,6 +156,8 @@ impl World {
             let phase_key =
                 if file.medium.single { "[medium.phase]".to_string() } else { format!("{key} phase") };
             section.phase.validate().at(phase_key)?;
+            // The frameworks' keys are not mixed (checked here too: `auto` media resolve below).
+            section.optical_depth_family()?;
             let tracked = if section.plan().spec.kind == MajorantKind::Auto {
                 let (field, frame) = section.placed_field(dir)?;
                 // Any structure records the same rays' law; a 16³ grid of method B's direct

@@ -3,7 +3,7 @@
 
 use crate::camera::Pinhole;
 use crate::density::DensityField;
-use crate::free_path::{FirstFlight, FreePathModel, Law, ModelError};
+use crate::free_path::{Family, FirstFlight, FreePathModel, Law, ModelError};
 use crate::geometry::{LocalFrame, Ray};
 use std::sync::Arc;
 
@@ -74,6 +74,9 @@ pub enum MediumError {
     /// The majorant structure.
     #[error(transparent)]
     Majorant(#[from] MajorantError),
+    /// The optical-depth framework: the family, or a field it cannot integrate.
+    #[error(transparent)]
+    OpticalDepth(#[from] super::OpticalDepthError),
 }
 
 /// A non-exponential medium filling its density field's box — in the world, or in the medium's
@@ -92,6 +95,8 @@ pub struct Medium {
     /// Per-tile bounds along one pinhole camera's frustum, for the flights from its apex
     /// ([`with_camera`](Self::with_camera)).
     camera: Option<Arc<FrustumMajorant>>,
+    /// Bitterli et al. 2018's framework instead of the model's laws ([`with_family`](Self::with_family)).
+    family: Option<Arc<Family>>,
 }
 
 impl Medium {
@@ -134,7 +139,7 @@ impl Medium {
         let majorant = Majorant::build(spec, &field, &laws)?;
         let majorant = if tracking.residual { majorant.with_minorants(&field) } else { majorant };
         let majorant = if tracking.two_stage { majorant.with_point_bound(&field, None) } else { majorant };
-        Ok(Self { field, model, first_flight, majorant, tracking, auto, frame: None, camera: None })
+        Ok(Self { field, model, first_flight, majorant, tracking, auto, frame: None, camera: None, family: None })
     }
 
     /// What `auto` chose, if the medium was built with it.
@@ -169,9 +174,23 @@ impl Medium {
     /// The same density, model and convention over a newly built structure `spec` (for
     /// comparisons that must differ only in the structure); tracking options are kept.
     pub fn with_majorant(&self, spec: MajorantSpec) -> Result<Self, MediumError> {
-        Ok(Medium::new(self.field.clone(), self.model, self.first_flight, spec)?
-            .with_tracking(self.tracking)
-            .placed(self.frame))
+        let medium = Medium::new(self.field.clone(), self.model, self.first_flight, spec)?;
+        Ok(Self { family: self.family.clone(), ..medium.with_tracking(self.tracking).placed(self.frame) })
+    }
+
+    /// The same medium under Bitterli et al. 2018's framework: the field is σ_t (1/length), and
+    /// flights and shadow rays follow `family` of its exact optical depth (see
+    /// [`optical_depth`](super::optical_depth)); the model, convention and majorant structure
+    /// are then not used.
+    pub fn with_family(self, family: Family) -> Result<Self, MediumError> {
+        family.validate().map_err(super::OpticalDepthError::from)?;
+        super::optical_depth::check_field(&self.field)?;
+        Ok(Self { family: Some(Arc::new(family)), ..self })
+    }
+
+    /// The transmittance family, if the medium uses the optical-depth framework.
+    pub fn family(&self) -> Option<&Family> {
+        self.family.as_deref()
     }
 
     /// The same medium with its box in `frame` (None: the world's own). The field, the
@@ -311,6 +330,9 @@ impl Medium {
             return FlightEvent::Escaped;
         };
         on_entry();
+        if let Some(family) = &self.family {
+            return super::optical_depth::sample_flight(family, &self.field, &span, start, sampler, stats);
+        }
         // A flight from the camera's apex runs down its tile's column of the frustum structure:
         // the bound holds on every ray from the apex through the tile, whatever its law or age.
         if let Some(camera) = &self.camera
@@ -358,6 +380,9 @@ impl Medium {
             stats.transmittance_calls += 1;
             return 1.0;
         };
+        if let Some(family) = &self.family {
+            return super::optical_depth::transmittance(family, &self.field, &span, start, stats);
+        }
         dispatch_law!(law, l => dispatch_field!(&self.field, f => dispatch_majorant!(&self.majorant, m =>
         if self.tracking.residual {
             residual_ratio_track(l, &f, m, &span, sampler, stats)

@@ -9,6 +9,7 @@
 pub mod auto;
 pub mod delta;
 pub mod medium;
+pub mod optical_depth;
 pub mod pilot;
 pub mod ratio;
 pub mod resolve;
@@ -17,6 +18,7 @@ pub mod stats;
 pub mod traverse;
 
 pub use delta::{FlightEvent, delta_track};
+pub use optical_depth::OpticalDepthError;
 pub use medium::{DEFAULT_TWO_STAGE, FlightStart, Medium, MediumError, TrackingOptions};
 pub use pilot::{PilotRay, PilotRayKind, Pilots, WorldPilots};
 pub use ratio::ratio_track;
