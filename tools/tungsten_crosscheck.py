@@ -14,6 +14,16 @@ Cases: the gas with Tungsten's `exponential`, `erlang` (rate 2, i.e. k = 2) and 
 cases are also rendered with Kiri's `entry` and `origin` first-flight conventions, which are
 not Tungsten's and are expected to fail (they show the test has the power to tell).
 
+Then the four media of Tungsten's own non-exponential example
+(data/example-scenes/non-exponential/scene.json: σ_s = 0.5, σ_a = 0, isotropic, with the
+`linear`, `quadratic`, `double_exponential` and `pulse` transmittances), each read from that
+file when it is found beside the Tungsten binary's checkout (else the same values written here)
+and put in this script's Cornell box — a cut-down version of the example, whose 2×2 boxes are
+lit by a lamp of area 1.8e-5 (nearly a point light: hopeless noise for a per-pixel test at
+low sample counts). Kiri renders them under its `optical-depth` framework with the same
+`[medium.transmittance]`, verbatim (τ = σ_t); and, expected to fail, as an exponential medium
+of the same σ_t (what a renderer without the framework would draw).
+
 The mapping. Tungsten's homogeneous medium samples free paths in optical depth u = σ_t·d from
 its transmittance and divides by σ_t; a flight from a scattering point follows the "medium"
 survival, one from a surface (or the camera) the "surface" (uncorrelated) survival, whose
@@ -47,6 +57,7 @@ import functools
 import json
 import math
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -61,6 +72,9 @@ RES = int(os.environ.get("XCHECK_RES", "64"))
 SPP = int(os.environ.get("XCHECK_SPP", "1024"))
 THREADS = int(os.environ.get("XCHECK_THREADS", "2"))
 REUSE = os.environ.get("XCHECK_REUSE") == "1"  # compare the renders already in the work dir
+# Kiri's Russian roulette (its default; off unless asked, so that Kiri's estimate is the
+# roulette-free one): on for the speed comparison, as Tungsten's always is.
+KIRI_RR = os.environ.get("XCHECK_KIRI_RR") == "1"
 ALPHA_FW = 0.01  # family-wise false-alarm rate
 
 SIGMA_T = 1.0  # Tungsten's σ_t (1/length), grey
@@ -109,17 +123,80 @@ def tungsten_matrix(c, u, v, n):
     return [float(x) for x in m.flatten()]  # row-major, as Tungsten's Mat4f
 
 
-CASES = {
-    # name: (Tungsten transmittance, Kiri model table, Kiri density τ)
-    "exponential": ({"type": "exponential"}, 'type = "exponential"', SIGMA_T),
-    "erlang2": ({"type": "erlang", "rate": ERLANG_RATE}, 'type = "gamma2"', ERLANG_RATE * SIGMA_T),
-    "davis": ({"type": "davis", "alpha": DAVIS_ALPHA}, f'type = "davis"\na = {DAVIS_ALPHA + 1.0}',
-              SIGMA_T * (DAVIS_ALPHA + 1.0) / DAVIS_ALPHA),
+def toml_table(d):
+    def value(v):
+        return f'"{v}"' if isinstance(v, str) else repr(v)
+    return "\n".join(f"{k} = {value(v)}" for k, v in d.items())
+
+
+def age_case(transmittance, model, tau):
+    """Tungsten's `transmittance` against Kiri's seed framework with `[medium.model]` `model`."""
+    kiri = {conv: (f'first_flight = "{conv}"', "[medium.model]\n" + model, tau)
+            for conv in ["reciprocal", "entry", "origin"]}
+    # The same transmittance under Kiri's other framework, verbatim (τ = σ_t).
+    kiri["optical-depth"] = 'framework = "optical-depth"', "[medium.transmittance]\n" + toml_table(transmittance), SIGMA_T
+    return dict(tungsten=transmittance, sigma_t=SIGMA_T, albedo=ALBEDO, kiri=kiri,
+                expected={"reciprocal": True, "entry": False, "origin": False, "optical-depth": True})
+
+
+# The media of Tungsten's data/example-scenes/non-exponential/scene.json (used when the file is
+# not found; `example_media` reads it).
+EXAMPLE_MEDIA = {
+    "linear": {"sigma_s": 0.5, "sigma_a": 0.0, "transmittance": {"type": "linear", "max_t": 0.75}},
+    "quadratic": {"sigma_s": 0.5, "sigma_a": 0.0, "transmittance": {"type": "quadratic", "max_t": 0.75}},
+    "double_exponential": {"sigma_s": 0.5, "sigma_a": 0.0,
+                           "transmittance": {"type": "double_exponential", "sigma_a": 1, "sigma_b": 10}},
+    "pulse": {"sigma_s": 0.5, "sigma_a": 0.0, "transmittance": {"type": "pulse"}},
 }
 
 
+def example_media(tungsten):
+    """The example scene's media by transmittance type, from the checkout `tungsten` was built
+    in if its example scene is there."""
+    d = os.path.dirname(os.path.realpath(tungsten))
+    for _ in range(4):
+        path = os.path.join(d, "data", "example-scenes", "non-exponential", "scene.json")
+        if os.path.exists(path):
+            with open(path) as f:
+                media = json.load(f)["media"]
+            print(f"example media from {path}")
+            return {m["transmittance"]["type"]: m for m in media}
+        d = os.path.dirname(d)
+    print("Tungsten's example scene not found: its media as written in this script")
+    return EXAMPLE_MEDIA
+
+
+def optical_depth_case(medium):
+    """A medium of Tungsten's example against Kiri's optical-depth framework (and, expected to
+    fail, an exponential medium of the same σ_t)."""
+    sigma_t = medium["sigma_s"] + medium["sigma_a"]
+    tr = medium["transmittance"]
+    family = 'framework = "optical-depth"', "[medium.transmittance]\n" + toml_table(tr), sigma_t
+    exponential = 'first_flight = "reciprocal"', '[medium.model]\ntype = "exponential"', sigma_t
+    return dict(tungsten=tr, sigma_t=sigma_t, albedo=medium["sigma_s"] / sigma_t,
+                kiri={"optical-depth": family, "as-exponential": exponential},
+                expected={"optical-depth": True, "as-exponential": tr["type"] == "exponential"})
+
+
+CASES = {
+    "exponential": dict(age_case({"type": "exponential"}, 'type = "exponential"', SIGMA_T),
+                        kiri={"reciprocal": ('first_flight = "reciprocal"',
+                                             '[medium.model]\ntype = "exponential"', SIGMA_T)},
+                        expected={"reciprocal": True}),
+    "erlang2": age_case({"type": "erlang", "rate": ERLANG_RATE}, 'type = "gamma2"', ERLANG_RATE * SIGMA_T),
+    "davis": age_case({"type": "davis", "alpha": DAVIS_ALPHA}, f'type = "davis"\na = {DAVIS_ALPHA + 1.0}',
+                      SIGMA_T * (DAVIS_ALPHA + 1.0) / DAVIS_ALPHA),
+}
+OPTICAL_DEPTH_CASES = ["linear", "quadratic", "double_exponential", "pulse"]
+# The example's media with the exponential transmittance: both of Kiri's frameworks against
+# Tungsten at σ_t = 0.5, albedo 1 (a control of everything but the family).
+CASES["exponential_example"] = optical_depth_case(
+    {"sigma_s": 0.5, "sigma_a": 0.0, "transmittance": {"type": "exponential"}})
+
+
 def tungsten_scene(case, out_pfm):
-    transmittance = CASES[case][0]
+    c = CASES[case]
+    transmittance, sigma_t, albedo = c["tungsten"], c["sigma_t"], c["albedo"]
     bsdfs = [{"name": k, "type": "lambert", "albedo": v} for k, v in REFLECTANCE.items()]
     bsdfs.append({"name": "pass", "type": "forward"})
     prims = []
@@ -134,7 +211,7 @@ def tungsten_scene(case, out_pfm):
     return {
         "media": [{
             "name": "gas", "type": "homogeneous", "density": 1.0,
-            "sigma_s": ALBEDO * SIGMA_T, "sigma_a": (1.0 - ALBEDO) * SIGMA_T,
+            "sigma_s": albedo * sigma_t, "sigma_a": (1.0 - albedo) * sigma_t,
             "phase_function": {"type": "isotropic"}, "transmittance": transmittance,
             "max_bounces": 1024,
         }],
@@ -160,10 +237,11 @@ def tungsten_scene(case, out_pfm):
     }
 
 
-def kiri_scene(case, first_flight, out_exr):
-    _, model, tau = CASES[case]
+def kiri_scene(case, variant, out_exr):
+    c = CASES[case]
+    key, section, tau = c["kiri"][variant]
     lines = [
-        "[render]", f"spp = {SPP}", "max_depth = 1000", "russian_roulette = false", f'output = "{out_exr}"',
+        "[render]", f"spp = {SPP}", "max_depth = 1000", f"russian_roulette = {str(KIRI_RR).lower()}", f'output = "{out_exr}"',
         "[camera]", 'type = "perspective"', f"origin = {CAMERA['origin']}", f"target = {CAMERA['target']}",
         f"up = {CAMERA['up']}", f"fov = {CAMERA['fov']}", f"width = {RES}", f"height = {RES}",
     ]
@@ -176,10 +254,10 @@ def kiri_scene(case, first_flight, out_exr):
         if emission:
             lines.append(f"emission = {emission}")
     lines += ["[[shape]]", 'type = "box"', f"min = {MEDIUM_BOX[0]}", f"max = {MEDIUM_BOX[1]}", 'interior = "gas"',
-              "[[medium]]", 'name = "gas"', f"albedo = {ALBEDO}", f'first_flight = "{first_flight}"',
+              "[[medium]]", 'name = "gas"', f"albedo = {c['albedo']!r}", key,
               "[medium.density]", 'type = "constant"', f"value = {tau!r}",
               "[medium.phase]", 'type = "isotropic"',
-              "[medium.model]", model]
+              section]
     return "\n".join(lines) + "\n"
 
 
@@ -201,14 +279,21 @@ def read_exr(path):
         return np.stack([np.asarray(ch[c].pixels, dtype=np.float64) for c in "RGB"], axis=-1)
 
 
+CPU = {}  # output path -> CPU seconds (user + system) of the render that wrote it
+
+
 def run(cmd, log, output):
     if REUSE and os.path.exists(output):
+        CPU[output] = float("nan")
         return float("nan")
     t0 = time.time()
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     with open(log, "w") as f:
         r = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT)
     if r.returncode != 0:
         sys.exit(f"failed ({r.returncode}): {' '.join(cmd)}; see {log}")
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    CPU[output] = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     return time.time() - t0
 
 
@@ -238,19 +323,24 @@ def main():
     kiri, tungsten = sys.argv[1], sys.argv[2]
     work = os.path.abspath(sys.argv[3] if len(sys.argv) > 3 else "tungsten-crosscheck")
     os.makedirs(work, exist_ok=True)
-    cases = os.environ.get("XCHECK_CASES", "exponential,erlang2,davis").split(",")
-    print(f"{RES}x{RES}, {SPP} spp, {THREADS} threads, σ_t = {SIGMA_T}, albedo {ALBEDO}; work dir {work}")
+    for name, medium in example_media(tungsten).items():
+        if name in OPTICAL_DEPTH_CASES:
+            CASES[name] = optical_depth_case(medium)
+    default = ",".join(["exponential", "erlang2", "davis"] + OPTICAL_DEPTH_CASES)
+    cases = os.environ.get("XCHECK_CASES", default).split(",")
+    print(f"{RES}x{RES}, {SPP} spp, {THREADS} threads; work dir {work}")
     results = []
     for case in cases:
         tpfm = os.path.join(work, f"tungsten-{case}.pfm")
         tjson = os.path.join(work, f"tungsten-{case}.json")
         with open(tjson, "w") as f:
             json.dump(tungsten_scene(case, tpfm), f, indent=1)
-        secs = run([tungsten, "-t", str(THREADS), "--seed", "7", tjson], tjson[:-5] + ".log", tpfm)
+        secs = t_secs = run([tungsten, "-t", str(THREADS), "--seed", "7", tjson], tjson[:-5] + ".log", tpfm)
         t, vt = read_pfm(tpfm), read_pfm(tpfm[:-4] + "Variance.pfm")
-        print(f"{case}: tungsten {took(secs)}, image mean {t.mean():.5f}")
-        conventions = ["reciprocal"] if case == "exponential" else ["reciprocal", "entry", "origin"]
-        for conv in conventions:
+        c = CASES[case]
+        print(f"{case}: σ_t = {c['sigma_t']}, albedo {c['albedo']}, {c['tungsten']}; "
+              f"tungsten {took(secs)}, image mean {t.mean():.5f}")
+        for conv in c["kiri"]:
             kexr = os.path.join(work, f"kiri-{case}-{conv}.exr")
             ktoml = kexr[:-4] + ".toml"
             with open(ktoml, "w") as f:
@@ -260,11 +350,21 @@ def main():
             k, vk = read_exr(kexr), read_exr(kexr[:-4] + ".variance.exr")
             ok, zmax, crit, m, ratio, z_mean, z = compare(k, vk, t, vt)
             z_sd = z[vk + vt > 0].std()
-            expected = conv == "reciprocal"
+            expected = c["expected"][conv]
             verdict = "PASS" if ok else "FAIL"
             note = "" if ok == expected else "  <-- unexpected"
             print(f"  kiri {conv:<10} {took(secs):>6}  mean {k.mean():.5f}  ratio {ratio:.4f} (z {z_mean:+.1f})  "
                   f"z sd {z_sd:.2f}  max|z| {zmax:.2f} / crit {crit:.2f} over {m}  {verdict}{note}")
+            if expected:
+                # Equal spp and threads: the ratio of CPU times (user + system, the whole
+                # process: less disturbed by other work on the machine than wall time) is the
+                # ratio of samples per CPU second; the variance ratio is of the per-pixel
+                # estimates' variances, averaged over the image.
+                kc, tc = CPU[kexr], CPU[tpfm]
+                n = SPP * RES * RES
+                print(f"    speed: kiri {n / kc:,.0f} samples per CPU s, tungsten {n / tc:,.0f} "
+                      f"({tc / kc:.2f}x; wall {t_secs / secs:.2f}x); "
+                      f"variance kiri/tungsten {vk.mean() / vt.mean():.3f}")
             results.append((case, conv, ok, expected))
     bad = [r for r in results if r[2] != r[3]]
     print("all as expected" if not bad else f"UNEXPECTED: {bad}")

@@ -243,7 +243,8 @@ impl Family {
         let check = |ok: bool, parameter, problem, value: f32| {
             if ok { Ok(()) } else { Err(FamilyError { family, parameter, problem, value: value as f64 }) }
         };
-        let positive = |parameter, v: f32| check(v.is_finite() && v > 0.0, parameter, "must be finite and > 0", v);
+        let positive =
+            |parameter, v: f32| check(v.is_finite() && v > 0.0, parameter, "must be finite and > 0", v);
         match self {
             Family::Exponential => Ok(()),
             Family::Erlang { rate } => positive("rate", *rate),
@@ -399,7 +400,8 @@ impl Family {
             }
             Family::Interpolated { tr_a, tr_b, ratio } => {
                 let r = *ratio as f64;
-                self.sigma_bar() * ((1.0 - r) * tr_a.t_ss(d) / tr_a.sigma_bar() + r * tr_b.t_ss(d) / tr_b.sigma_bar())
+                self.sigma_bar()
+                    * ((1.0 - r) * tr_a.t_ss(d) / tr_a.sigma_bar() + r * tr_b.t_ss(d) / tr_b.sigma_bar())
             }
         }
     }
@@ -633,11 +635,7 @@ pub(crate) mod tests {
                 tr_b: Box::new(Family::Davis { alpha: 2.0 }),
                 ratio: 0.3,
             },
-            Family::Interpolated {
-                tr_a: default_tr_a(),
-                tr_b: default_tr_b(),
-                ratio: 0.5,
-            },
+            Family::Interpolated { tr_a: default_tr_a(), tr_b: default_tr_b(), ratio: 0.5 },
         ]
     }
 
@@ -659,7 +657,11 @@ pub(crate) mod tests {
             // negligible (not Davis's heavy one).
             if f.t_ms(40.0) < 1e-9 {
                 let mean = integral(|d| f.t_ms(d), 40.0);
-                assert!((mean * f.sigma_bar() - 1.0).abs() < 1e-3, "{f:?}: σ̄ ∫T_ms = {}", mean * f.sigma_bar());
+                assert!(
+                    (mean * f.sigma_bar() - 1.0).abs() < 1e-3,
+                    "{f:?}: σ̄ ∫T_ms = {}",
+                    mean * f.sigma_bar()
+                );
             }
             // T_ss(d) = 1 − ∫₀^d T_sm, and, without atoms, T_ms(d) = 1 − ∫₀^d T_mm.
             for d in [0.1, 0.4, 0.9, 2.5] {

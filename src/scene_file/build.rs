@@ -13,10 +13,10 @@ use glam::{DAffine3, DQuat, DVec3};
 
 use crate::camera::Pinhole;
 use crate::density::{DensityField, OctaveMedium, OctaveNoise, SparseGrid, VoxelTree, read_vol};
+use crate::free_path::{Family, FirstFlight, Framework, FreePathModel};
 use crate::geometry::{Aabb, LocalFrame, Vec3};
 use crate::integrator::{PathOptions, RenderSettings, StopCondition};
 use crate::light::{AnalyticLight, DirectionalLight, Envmap, Light, PointLight, SpotLight};
-use crate::free_path::{Family, FirstFlight, FreePathModel, Framework};
 use crate::majorant::{MajorantKind, MajorantSpec};
 use crate::scene::Scene;
 use crate::tracking::{Medium, MediumPlan, Pilots, TrackedMedium, TrackingOptions, resolve};
@@ -278,8 +278,16 @@ impl MediumSection {
     pub fn build(&self, dir: &Path, camera: Option<Pinhole>) -> Result<TrackedMedium, KeyError> {
         let (field, frame) = self.placed_field(dir)?;
         let Some(family) = self.optical_depth_family()? else {
-            return resolve(field, frame, self.model, self.first_flight, &self.plan(), camera, Pilots::Synthetic)
-                .at("[medium]");
+            return resolve(
+                field,
+                frame,
+                self.model,
+                self.first_flight,
+                &self.plan(),
+                camera,
+                Pilots::Synthetic,
+            )
+            .at("[medium]");
         };
         let model = FreePathModel::Exponential;
         resolve(field, frame, model, FirstFlight::Reciprocal, &self.plan(), None, Pilots::Synthetic)

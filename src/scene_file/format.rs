@@ -10,7 +10,7 @@ use serde::{Deserialize, Deserializer, Serialize};
 
 use crate::color::Rgb;
 use crate::density::{Lookup, OctaveNoise};
-use crate::free_path::{Family, FirstFlight, FreePathModel, Framework};
+use crate::free_path::{Family, FirstFlight, Framework, FreePathModel};
 use crate::integrator::IntegratorKind;
 use crate::light::EnvMapping;
 use crate::majorant::{DEFAULT_GRID_RES, MajorantKind};

@@ -332,7 +332,8 @@ fn optical_depth_media_read_their_family_and_refuse_the_other_frameworks_keys() 
     let od = "[medium.density]";
     let with = |extra: &str| SMALL.replacen(od, &format!("framework = \"optical-depth\"\n{extra}{od}"), 1);
     let family = "[light]";
-    let text = with("").replacen(family, "[medium.transmittance]\ntype = \"pulse\"\nnum_pulses = 3\n[light]", 1);
+    let text =
+        with("").replacen(family, "[medium.transmittance]\ntype = \"pulse\"\nnum_pulses = 3\n[light]", 1);
     let loaded = parse_small(&text).unwrap();
     let m = &loaded.scene.media[0].tracked;
     let expected = crate::free_path::Family::Pulse { min: 0.0, max: 1.0, num_pulses: 3 };
@@ -356,17 +357,21 @@ fn optical_depth_media_read_their_family_and_refuse_the_other_frameworks_keys() 
             vec!["unknown key `rate`"],
         ),
         (
-            with("first_flight = \"entry\"\n")
-                .replacen(family, "[medium.transmittance]\ntype = \"davis\"\n[light]", 1),
+            with("first_flight = \"entry\"\n").replacen(
+                family,
+                "[medium.transmittance]\ntype = \"davis\"\n[light]",
+                1,
+            ),
             vec!["first_flight"],
         ),
         (
-            with("lookup = \"trilinear\"\n").replacen(
-                "type = \"constant\"\nvalue = 2.0",
-                "type = \"noise\"\nK = 1.0\nE = 1.0\nres = 4",
-                1,
-            )
-            .replacen(family, "[medium.transmittance]\ntype = \"davis\"\n[light]", 1),
+            with("lookup = \"trilinear\"\n")
+                .replacen(
+                    "type = \"constant\"\nvalue = 2.0",
+                    "type = \"noise\"\nK = 1.0\nE = 1.0\nres = 4",
+                    1,
+                )
+                .replacen(family, "[medium.transmittance]\ntype = \"davis\"\n[light]", 1),
             vec!["[medium.transmittance]", "nearest"],
         ),
     ];

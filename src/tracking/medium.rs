@@ -139,7 +139,17 @@ impl Medium {
         let majorant = Majorant::build(spec, &field, &laws)?;
         let majorant = if tracking.residual { majorant.with_minorants(&field) } else { majorant };
         let majorant = if tracking.two_stage { majorant.with_point_bound(&field, None) } else { majorant };
-        Ok(Self { field, model, first_flight, majorant, tracking, auto, frame: None, camera: None, family: None })
+        Ok(Self {
+            field,
+            model,
+            first_flight,
+            majorant,
+            tracking,
+            auto,
+            frame: None,
+            camera: None,
+            family: None,
+        })
     }
 
     /// What `auto` chose, if the medium was built with it.

@@ -18,8 +18,8 @@ pub mod stats;
 pub mod traverse;
 
 pub use delta::{FlightEvent, delta_track};
-pub use optical_depth::OpticalDepthError;
 pub use medium::{DEFAULT_TWO_STAGE, FlightStart, Medium, MediumError, TrackingOptions};
+pub use optical_depth::OpticalDepthError;
 pub use pilot::{PilotRay, PilotRayKind, Pilots, WorldPilots};
 pub use ratio::ratio_track;
 pub use resolve::{MediumPlan, TrackedMedium, resolve};

@@ -27,8 +27,8 @@
 //! at s0 = 0.
 
 use crate::density::DensityField;
-use crate::density::field::DensitySource;
 use crate::density::Lookup;
+use crate::density::field::DensitySource;
 use crate::free_path::{Family, FlightEnd};
 use crate::majorant::Dda;
 use crate::sampler::Sampler;
@@ -55,7 +55,9 @@ pub fn check_field(field: &DensityField) -> Result<(), OpticalDepthError> {
     match field.source() {
         DensitySource::Constant(_) => Ok(()),
         DensitySource::Grid { lookup: Lookup::Nearest, .. } => Ok(()),
-        DensitySource::Grid { lookup: Lookup::Trilinear, .. } => Err(OpticalDepthError::Field("a trilinear grid")),
+        DensitySource::Grid { lookup: Lookup::Trilinear, .. } => {
+            Err(OpticalDepthError::Field("a trilinear grid"))
+        }
         DensitySource::Sparse { .. } => Err(OpticalDepthError::Field("a sparse (.vdb) grid")),
     }
 }
@@ -72,7 +74,12 @@ pub fn flight_end(start: FlightStart) -> FlightEnd {
 /// Calls `piece(t0, t1, σ_t)` for each piece of `span` on which σ_t is constant, in order,
 /// until it returns true (found); returns whether one did.
 #[inline]
-fn walk(field: &DensityField, span: &FlightSpan, stats: &mut TrackStats, mut piece: impl FnMut(f32, f32, f32) -> bool) -> bool {
+fn walk(
+    field: &DensityField,
+    span: &FlightSpan,
+    stats: &mut TrackStats,
+    mut piece: impl FnMut(f32, f32, f32) -> bool,
+) -> bool {
     match field.source() {
         DensitySource::Constant(v) => {
             stats.segments += 1;
@@ -138,7 +145,13 @@ pub fn sample_flight(
 
 /// The survival of the shadow-ray piece `span` starting as `start`: T_ss or T_ms of its exact
 /// optical depth (no random numbers are used).
-pub fn transmittance(family: &Family, field: &DensityField, span: &FlightSpan, start: FlightStart, stats: &mut TrackStats) -> f32 {
+pub fn transmittance(
+    family: &Family,
+    field: &DensityField,
+    span: &FlightSpan,
+    start: FlightStart,
+    stats: &mut TrackStats,
+) -> f32 {
     stats.transmittance_calls += 1;
     family.survival(flight_end(start), optical_depth(field, span, stats)) as f32
 }
@@ -155,10 +168,15 @@ mod tests {
     use crate::tracking::Medium;
 
     fn medium(field: DensityField, family: Family) -> Medium {
-        Medium::new(field, FreePathModel::Exponential, FirstFlight::Reciprocal, MajorantSpec::new(MajorantKind::Global))
-            .unwrap()
-            .with_family(family)
-            .unwrap()
+        Medium::new(
+            field,
+            FreePathModel::Exponential,
+            FirstFlight::Reciprocal,
+            MajorantSpec::new(MajorantKind::Global),
+        )
+        .unwrap()
+        .with_family(family)
+        .unwrap()
     }
 
     /// A 4³ piecewise-constant field with empty and dense cells, and an oblique ray through it.
@@ -197,8 +215,12 @@ mod tests {
         const N: usize = 20_000;
         let families = every_family();
         let (grid, grid_ray) = blocky();
-        let homogeneous = DensityField::constant(Aabb::new(Vec3::splat(-1.0), Vec3::splat(1.0)), 0.8).unwrap();
-        let cases = [("homogeneous", homogeneous, Ray::new(Vec3::new(0.0, 0.0, -3.0), Vec3::Z)), ("blocky", grid, grid_ray)];
+        let homogeneous =
+            DensityField::constant(Aabb::new(Vec3::splat(-1.0), Vec3::splat(1.0)), 0.8).unwrap();
+        let cases = [
+            ("homogeneous", homogeneous, Ray::new(Vec3::new(0.0, 0.0, -3.0), Vec3::Z)),
+            ("blocky", grid, grid_ray),
+        ];
         let mut fam = TestFamily::new(0.01, 2 * cases.len() * families.len());
         for (c, (name, field, ray)) in cases.iter().enumerate() {
             let (_, t_exit) = field.bounds().intersect(ray, 0.0, f32::INFINITY).unwrap();
@@ -218,7 +240,9 @@ mod tests {
                             };
                             let v = sampler.next_f32() as f64;
                             // Survival in t: T(Λ(t)) before the end, 0 at it (an escape).
-                            let survival = |t: f64| if t >= t_max as f64 { 0.0 } else { family.survival(end, lambda(t)) };
+                            let survival = |t: f64| {
+                                if t >= t_max as f64 { 0.0 } else { family.survival(end, lambda(t)) }
+                            };
                             // The atoms' window, 10⁻³ relative, is far wider than the table's
                             // error at cell faces (~4e-6 in Λ) and smears the continuous part
                             // symmetrically, by less than KS resolves at this N.
@@ -226,7 +250,10 @@ mod tests {
                         })
                         .collect();
                     let r = ks_test(&mut u, |x| x.clamp(0.0, 1.0));
-                    fam.check(&format!("{name} {} {end:?} (D = {:.4})", family.name(), r.statistic), r.p_value);
+                    fam.check(
+                        &format!("{name} {} {end:?} (D = {:.4})", family.name(), r.statistic),
+                        r.p_value,
+                    );
                     assert_eq!(stats.majorant_violations, 0);
                 }
             }
@@ -252,9 +279,12 @@ mod tests {
                     let near_step = family.is_dirac()
                         && (family.survival(flight_end(start), lambda(t as f64) * 0.999)
                             - family.survival(flight_end(start), lambda(t as f64) * 1.001))
-                            .abs()
+                        .abs()
                             > 1e-3;
-                    assert!(near_step || (tr - expected).abs() < 1e-4, "{family:?} t {t}: {tr} vs {expected}");
+                    assert!(
+                        near_step || (tr - expected).abs() < 1e-4,
+                        "{family:?} t {t}: {tr} vs {expected}"
+                    );
                 }
             }
         }
@@ -266,8 +296,13 @@ mod tests {
         let grid = VoxelGrid::new([2, 2, 2], vec![1.0; 8]).unwrap();
         let bounds = Aabb::new(Vec3::ZERO, Vec3::ONE);
         let field = DensityField::grid(bounds, 1.0, grid, Lookup::Trilinear).unwrap();
-        let m = Medium::new(field, FreePathModel::Exponential, FirstFlight::Reciprocal, MajorantSpec::new(MajorantKind::Global))
-            .unwrap();
+        let m = Medium::new(
+            field,
+            FreePathModel::Exponential,
+            FirstFlight::Reciprocal,
+            MajorantSpec::new(MajorantKind::Global),
+        )
+        .unwrap();
         let e = m.with_family(Family::Exponential).unwrap_err();
         assert!(e.to_string().contains("nearest"), "{e}");
     }

@@ -83,8 +83,15 @@ impl TrackedMedium {
     /// `auto` priced on synthetic pilots).
     pub fn with_plan(&self, plan: &MediumPlan, camera: Option<Pinhole>) -> Result<Self, MediumError> {
         let m = &self.flights;
-        let tracked =
-            resolve(m.field().clone(), m.frame(), m.model(), m.first_flight(), plan, camera, Pilots::Synthetic)?;
+        let tracked = resolve(
+            m.field().clone(),
+            m.frame(),
+            m.model(),
+            m.first_flight(),
+            plan,
+            camera,
+            Pilots::Synthetic,
+        )?;
         match m.family() {
             Some(family) => tracked.with_family(family.clone()),
             None => Ok(tracked),
@@ -94,7 +101,10 @@ impl TrackedMedium {
     /// Flights and shadow rays under Bitterli et al. 2018's framework with `family`
     /// ([`Medium::with_family`]).
     pub fn with_family(self, family: crate::free_path::Family) -> Result<Self, MediumError> {
-        Ok(Self { flights: self.flights.with_family(family.clone())?, shadow: self.shadow.with_family(family)? })
+        Ok(Self {
+            flights: self.flights.with_family(family.clone())?,
+            shadow: self.shadow.with_family(family)?,
+        })
     }
 
     /// The same structures tracked with `tracking`; the shadow rays' structure is re-derived.
