@@ -261,6 +261,145 @@ def kiri_scene(case, variant, out_exr):
     return "\n".join(lines) + "\n"
 
 
+# Tungsten's example scene itself (case "example"): its four gas-filled Cornell boxes, read from
+# the checkout and written for both renderers with these changes, the same in both: RES², SPP,
+# a box pixel filter (the example's is a tent), a linear tonemap and a bounce limit of 1024
+# (the example's 3 would need both renderers to count bounces alike). Kiri's gas is an
+# index-matched box 0.001 inside each Cornell box's walls (Tungsten's gas is entered through the
+# box's front wall, a `forward` quad, and kept across the diffuse walls, whose events reset its
+# memory as Kiri's crossing of the box does); the two cubes in each box have the gas outside
+# them; the lamp (a `null` BSDF in Tungsten, passed through) is black in Kiri — its area,
+# 1.8e-5, blocks nothing measurable. Tungsten's `power` becomes radiance power/(π·area).
+EXAMPLE = {}
+
+
+def tungsten_transform(tf):
+    """Tungsten's object → world matrix (3×4) of a `transform` object: axes scaled, then
+    rotated by its YXZ Euler angles in degrees, then translated."""
+    rx, ry, rz = (math.radians(a) for a in tf.get("rotation", [0.0, 0.0, 0.0]))
+    c = [math.cos(rx), math.cos(ry), math.cos(rz)]
+    s_ = [math.sin(rx), math.sin(ry), math.sin(rz)]
+    r = np.array([
+        [c[1] * c[2] - s_[1] * s_[0] * s_[2], -c[1] * s_[2] - s_[1] * s_[0] * c[2], -s_[1] * c[0]],
+        [c[0] * s_[2], c[0] * c[2], -s_[0]],
+        [s_[1] * c[2] + c[1] * s_[0] * s_[2], -s_[1] * s_[2] + c[1] * s_[0] * c[2], c[1] * c[0]],
+    ])
+    m = np.zeros((3, 4))
+    m[:, :3] = r @ np.diag(tf.get("scale", [1.0, 1.0, 1.0]))
+    m[:, 3] = tf.get("position", [0.0, 0.0, 0.0])
+    return m
+
+
+def load_example(tungsten):
+    d = os.path.dirname(os.path.realpath(tungsten))
+    for _ in range(4):
+        path = os.path.join(d, "data", "example-scenes", "non-exponential", "scene.json")
+        if os.path.exists(path):
+            with open(path) as f:
+                return json.load(f)
+        d = os.path.dirname(d)
+    sys.exit("case 'example' needs Tungsten's data/example-scenes/non-exponential/scene.json")
+
+
+def example_tungsten_scene(out_pfm):
+    scene = json.loads(json.dumps(EXAMPLE["scene"]))
+    scene["camera"].update({"resolution": [RES, RES], "reconstruction_filter": "box", "tonemap": "linear"})
+    scene["integrator"]["max_bounces"] = 1024
+    scene["renderer"] = {
+        "spp": SPP, "spp_step": 64, "adaptive_sampling": False, "stratified_sampler": False,
+        "scene_bvh": True, "overwrite_output_files": True, "enable_resume_render": False,
+        "output_file": "", "hdr_output_file": "",
+        "output_buffers": [{"type": "color", "hdr_output_file": out_pfm, "sample_variance": True}],
+    }
+    return scene
+
+
+def example_kiri_scene(out_exr):
+    scene = EXAMPLE["scene"]
+    cam = scene["camera"]
+    t = cam["transform"]
+    lines = [
+        "[render]", f"spp = {SPP}", "max_depth = 1000", f"russian_roulette = {str(KIRI_RR).lower()}",
+        f'output = "{out_exr}"',
+        "[camera]", 'type = "perspective"', f"origin = {t['position']}", f"target = {t['look_at']}",
+        f"up = {t['up']}", f"fov = {cam['fov']}", f"width = {RES}", f"height = {RES}",
+    ]
+    bsdfs = {b["name"]: b for b in scene["bsdfs"]}
+    for b in scene["bsdfs"]:
+        if b["type"] == "lambert":
+            lines += ["[[material]]", f'name = "{b["name"]}"', 'type = "diffuse"',
+                      f"reflectance = {b['albedo']}", "two_sided = true"]
+    lines += ["[[material]]", 'name = "black"', 'type = "diffuse"', "reflectance = 0.0"]
+
+    def matrix(cols, c):
+        m = np.eye(4)
+        for i, col in enumerate(cols):
+            m[:3, i] = col
+        m[:3, 3] = c
+        return [float(x) for x in m.flatten()]
+
+    boxes = {}  # medium -> (lo, hi) of its Cornell box, from its front wall
+    for p in scene["primitives"]:
+        m = tungsten_transform(p["transform"])
+        c, e0, e1 = m[:, 3], m[:, 0], m[:, 2]
+        bsdf = bsdfs[p["bsdf"]]
+        if p["type"] == "quad" and bsdf["type"] == "forward":
+            half = np.abs(e0) / 2 + np.abs(e1) / 2  # the wall spans the box's x and y
+            lo, hi = c - half, c + half
+            lo[2], hi[2] = -1.0, c[2]  # back walls at z = -1
+            boxes[p["int_medium"]] = (lo, hi)
+            continue
+        if p["type"] == "quad":
+            n = np.cross(e1, e0)
+            n /= np.linalg.norm(n)
+            lines += ["[[shape]]", 'type = "rectangle"',
+                      f"transform = {{ matrix = {matrix([e1 / 2, e0 / 2, n], c)} }}"]
+            if "power" in p:
+                area = float(np.linalg.norm(np.cross(e1, e0)))
+                radiance = [x / (math.pi * area) for x in p["power"]]
+                lines += ['material = "black"', f"emission = {radiance}"]
+                gas = p.get("ext_medium")
+                if gas:
+                    lines += [f'interior = "{gas}"', f'exterior = "{gas}"']
+            else:
+                lines.append(f'material = "{p["bsdf"]}"')
+        elif p["type"] == "cube":
+            lines += ["[[shape]]", 'type = "box"', "min = [-0.5, -0.5, -0.5]", "max = [0.5, 0.5, 0.5]",
+                      f'material = "{p["bsdf"]}"', f"transform = {{ matrix = {matrix(m[:, :3].T, c)} }}"]
+            EXAMPLE.setdefault("cubes", []).append((len(lines), c))
+        else:
+            sys.exit(f"example: unexpected primitive {p['type']}")
+    # Each cube has the gas of the box it stands in outside it.
+    out = []
+    for i, line in enumerate(lines):
+        out.append(line)
+    text = "\n".join(out)
+    media = {m["name"]: m for m in scene["media"]}
+    shapes = []
+    for name, (lo, hi) in boxes.items():
+        eps = 1e-3
+        lo, hi = (lo + eps).tolist(), (hi - eps).tolist()
+        med = media[name]
+        sigma_t = med["sigma_s"] + med["sigma_a"]
+        shapes += ["[[shape]]", 'type = "box"', f"min = {lo}", f"max = {hi}", f'interior = "{name}"',
+                   "[[medium]]", f'name = "{name}"', f"albedo = {med['sigma_s'] / sigma_t!r}",
+                   'framework = "optical-depth"',
+                   "[medium.density]", 'type = "constant"', f"value = {sigma_t!r}",
+                   "[medium.phase]", 'type = "isotropic"',
+                   "[medium.transmittance]", toml_table(med["transmittance"])]
+    # Cubes: find their box by centre and give them its gas outside.
+    final = []
+    for block in text.split("[[shape]]"):
+        if 'type = "box"' in block and 'material = "' in block:
+            m = [float(x) for x in block.split("matrix = [")[1].split("]")[0].split(",")]
+            c = np.array([m[3], m[7], m[11]])
+            for name, (lo, hi) in boxes.items():
+                if (c >= lo).all() and (c <= hi).all():
+                    block = block.rstrip("\n") + f'\nexterior = "{name}"\n'
+        final.append(block)
+    return "[[shape]]".join(final) + "\n" + "\n".join(shapes) + "\n"
+
+
 def read_pfm(path):
     with open(path, "rb") as f:
         kind = f.readline().strip()
@@ -326,6 +465,10 @@ def main():
     for name, medium in example_media(tungsten).items():
         if name in OPTICAL_DEPTH_CASES:
             CASES[name] = optical_depth_case(medium)
+    if "example" in os.environ.get("XCHECK_CASES", ""):
+        EXAMPLE["scene"] = load_example(tungsten)
+        CASES["example"] = dict(tungsten="Tungsten's example scene", sigma_t=0.5, albedo=1.0,
+                                kiri={"optical-depth": None}, expected={"optical-depth": True})
     default = ",".join(["exponential", "erlang2", "davis"] + OPTICAL_DEPTH_CASES)
     cases = os.environ.get("XCHECK_CASES", default).split(",")
     print(f"{RES}x{RES}, {SPP} spp, {THREADS} threads; work dir {work}")
@@ -334,7 +477,7 @@ def main():
         tpfm = os.path.join(work, f"tungsten-{case}.pfm")
         tjson = os.path.join(work, f"tungsten-{case}.json")
         with open(tjson, "w") as f:
-            json.dump(tungsten_scene(case, tpfm), f, indent=1)
+            json.dump(example_tungsten_scene(tpfm) if case == "example" else tungsten_scene(case, tpfm), f, indent=1)
         secs = t_secs = run([tungsten, "-t", str(THREADS), "--seed", "7", tjson], tjson[:-5] + ".log", tpfm)
         t, vt = read_pfm(tpfm), read_pfm(tpfm[:-4] + "Variance.pfm")
         c = CASES[case]
@@ -344,7 +487,7 @@ def main():
             kexr = os.path.join(work, f"kiri-{case}-{conv}.exr")
             ktoml = kexr[:-4] + ".toml"
             with open(ktoml, "w") as f:
-                f.write(kiri_scene(case, conv, kexr))
+                f.write(example_kiri_scene(kexr) if case == "example" else kiri_scene(case, conv, kexr))
             secs = run([kiri, "render", ktoml, "--threads", str(THREADS), "--seed", "11", "--variance"],
                        ktoml[:-5] + ".log", kexr)
             k, vk = read_exr(kexr), read_exr(kexr[:-4] + ".variance.exr")

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Cross-check Kiri against Tungsten on non-exponential media among surfaces (a Cornell box
-# holding a homogeneous gas: exponential, Erlang k = 2 and Davis transmittances). A tool, not CI:
-# it needs a Tungsten build and about fifteen minutes of rendering at the defaults on two cores.
+# holding a homogeneous gas: exponential, Erlang k = 2 and Davis transmittances, and the four of
+# Tungsten's non-exponential example). A tool, not CI:
+# it needs a Tungsten build and about half an hour of rendering at the defaults on two cores.
 #
 #   tools/tungsten_crosscheck.sh TUNGSTEN [work-dir]
 #
@@ -12,10 +13,13 @@
 # here (`cargo build --release`). Python needs numpy and OpenEXR (`pip install numpy OpenEXR`).
 #
 # XCHECK_RES (64), XCHECK_SPP (1024), XCHECK_THREADS (2) and XCHECK_CASES
-# (exponential,erlang2,davis) change the run, and XCHECK_REUSE=1 compares the renders already in
-# the work dir instead of rendering again; the scene, the parameter mapping and the test are
-# described in tools/tungsten_crosscheck.py. Exits non-zero if any case does not come out as
-# expected (Kiri's `reciprocal` convention passes, its `entry` and `origin` fail).
+# (exponential,erlang2,davis,linear,quadratic,double_exponential,pulse; also
+# exponential_example, and example: Tungsten's non-exponential example scene itself) change the
+# run, XCHECK_KIRI_RR=1 turns Kiri's Russian roulette on (for the speed comparison), and
+# XCHECK_REUSE=1 compares the renders already in the work dir instead of rendering again; the
+# scenes, the parameter mapping and the test are described in tools/tungsten_crosscheck.py.
+# Exits non-zero if any case does not come out as expected (Kiri's `reciprocal` convention and
+# its `optical-depth` framework pass; `entry`, `origin` and the exponential controls fail).
 set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"

@@ -113,6 +113,15 @@ pub fn parse_image_size(s: &str) -> Result<(u32, u32), String> {
 /// and shadow-ray structures), its density's storage, and extreme voxels.
 fn print_medium(m: &SceneMedium, integrator: IntegratorKind) {
     let flights = &m.tracked.flights;
+    if let Some(family) = flights.family() {
+        // Regular tracking of the optical depth: no majorant structure is read.
+        eprintln!(
+            "medium {}: optical-depth framework, transmittance {family:?}; flights and shadow rays \
+             by regular tracking of the exact optical depth",
+            m.name
+        );
+        return;
+    }
     eprintln!(
         "medium {}: {} free paths, first flight {}, majorant {}{} ({} bytes)",
         m.name,

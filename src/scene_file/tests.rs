@@ -170,6 +170,7 @@ fn closed_sets_are_spelled_once() {
     check::<MajorantKind>();
     check::<Lookup>();
     check::<FirstFlight>();
+    check::<crate::free_path::Framework>();
     check::<IntegratorKind>();
     let built: Vec<_> =
         MajorantKind::value_variants().iter().copied().filter(|k| *k != MajorantKind::Auto).collect();
