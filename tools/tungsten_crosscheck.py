@@ -75,6 +75,9 @@ REUSE = os.environ.get("XCHECK_REUSE") == "1"  # compare the renders already in 
 # Kiri's Russian roulette (its default; off unless asked, so that Kiri's estimate is the
 # roulette-free one): on for the speed comparison, as Tungsten's always is.
 KIRI_RR = os.environ.get("XCHECK_KIRI_RR") == "1"
+# Only these of Kiri's renders of each case (comma-separated names, e.g. "optical-depth"); all
+# if unset.
+VARIANTS = [v for v in os.environ.get("XCHECK_VARIANTS", "").split(",") if v]
 ALPHA_FW = 0.01  # family-wise false-alarm rate
 
 SIGMA_T = 1.0  # Tungsten's σ_t (1/length), grey
@@ -484,6 +487,8 @@ def main():
         print(f"{case}: σ_t = {c['sigma_t']}, albedo {c['albedo']}, {c['tungsten']}; "
               f"tungsten {took(secs)}, image mean {t.mean():.5f}")
         for conv in c["kiri"]:
+            if VARIANTS and conv not in VARIANTS:
+                continue
             kexr = os.path.join(work, f"kiri-{case}-{conv}.exr")
             ktoml = kexr[:-4] + ".toml"
             with open(ktoml, "w") as f:

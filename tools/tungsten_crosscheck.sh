@@ -15,7 +15,8 @@
 # XCHECK_RES (64), XCHECK_SPP (1024), XCHECK_THREADS (2) and XCHECK_CASES
 # (exponential,erlang2,davis,linear,quadratic,double_exponential,pulse; also
 # exponential_example, and example: Tungsten's non-exponential example scene itself) change the
-# run, XCHECK_KIRI_RR=1 turns Kiri's Russian roulette on (for the speed comparison), and
+# run, XCHECK_KIRI_RR=1 turns Kiri's Russian roulette on (for the speed comparison),
+# XCHECK_VARIANTS (e.g. optical-depth) renders only those of Kiri's variants, and
 # XCHECK_REUSE=1 compares the renders already in the work dir instead of rendering again; the
 # scenes, the parameter mapping and the test are described in tools/tungsten_crosscheck.py.
 # Exits non-zero if any case does not come out as expected (Kiri's `reciprocal` convention and
