@@ -1,6 +1,7 @@
 //! The world: media bounded by shapes, surfaces and lights, through the scene format. Closed
 //! forms for the non-exponential statistics at surfaces (a slab between index-matched planes,
-//! for every law and convention, and the same slab split in two), white furnaces with surfaces,
+//! for every law and convention, and the same slab split in two; also under the optical-depth
+//! framework's families), white furnaces with surfaces,
 //! the scene format's errors for bad worlds, and the pilot rays `auto` records from a world.
 
 use kiri::integrator::{RenderSettings, StopCondition, render};
@@ -545,4 +546,34 @@ fn world_pilots_are_the_rays_a_render_tracks() {
         }
         other => panic!("priced on {other:?}"),
     }
+}
+
+/// The slab under Bitterli et al. 2018's framework (`framework = "optical-depth"`): a camera
+/// flight enters from vacuum, uncorrelated, so the slab transmits the family's T_ss of its
+/// optical depth τd; split at an index-matched plane, each half starts afresh: T_ss(τd/2)².
+#[test]
+fn an_optical_depth_slab_transmits_the_surface_survival() {
+    let (tau, d) = (1.5f64, 0.8f64);
+    let x = tau * d;
+    let od = |text: String, family: &str| {
+        text.replace("albedo = 0.0\n", "albedo = 0.0\nframework = \"optical-depth\"\n")
+            .replace("[medium.model]\ntype = \"exponential\"", &format!("[medium.transmittance]\n{family}"))
+    };
+    /// T_ss of a family, as a function of the optical depth.
+    type Survival = fn(f64) -> f64;
+    let cases: [(&str, Survival); 3] = [
+        ("type = \"erlang\"\nrate = 2.0", |x| (1.0 + x) * (-2.0 * x).exp()),
+        ("type = \"quadratic\"\nmax_t = 2.0", |x| (1.0 - x / 2.0).powi(2)),
+        ("type = \"double_exponential\"\nsigma_a = 1.0\nsigma_b = 10.0", |x| {
+            0.5 * ((-x).exp() + (-10.0 * x).exp())
+        }),
+    ];
+    let mut family = TestFamily::new(1e-3, 2 * cases.len());
+    for (spec, t_ss) in cases {
+        let whole = od(slab_scene("type = \"exponential\"", "reciprocal", tau as f32, d as f32, false), spec);
+        check_slab(&mut family, &whole, t_ss(x), &format!("{} whole", spec.replace('\n', " ")));
+        let split = od(slab_scene("type = \"exponential\"", "reciprocal", tau as f32, d as f32, true), spec);
+        check_slab(&mut family, &split, t_ss(0.5 * x).powi(2), &format!("{} split", spec.replace('\n', " ")));
+    }
+    family.finish();
 }
