@@ -14,6 +14,16 @@ Cases: the gas with Tungsten's `exponential`, `erlang` (rate 2, i.e. k = 2) and 
 cases are also rendered with Kiri's `entry` and `origin` first-flight conventions, which are
 not Tungsten's and are expected to fail (they show the test has the power to tell).
 
+Then the four media of Tungsten's own non-exponential example
+(data/example-scenes/non-exponential/scene.json: σ_s = 0.5, σ_a = 0, isotropic, with the
+`linear`, `quadratic`, `double_exponential` and `pulse` transmittances), each read from that
+file when it is found beside the Tungsten binary's checkout (else the same values written here)
+and put in this script's Cornell box — a cut-down version of the example, whose 2×2 boxes are
+lit by a lamp of area 1.8e-5 (nearly a point light: hopeless noise for a per-pixel test at
+low sample counts). Kiri renders them under its `optical-depth` framework with the same
+`[medium.transmittance]`, verbatim (τ = σ_t); and, expected to fail, as an exponential medium
+of the same σ_t (what a renderer without the framework would draw).
+
 The mapping. Tungsten's homogeneous medium samples free paths in optical depth u = σ_t·d from
 its transmittance and divides by σ_t; a flight from a scattering point follows the "medium"
 survival, one from a surface (or the camera) the "surface" (uncorrelated) survival, whose
@@ -47,6 +57,7 @@ import functools
 import json
 import math
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -61,6 +72,12 @@ RES = int(os.environ.get("XCHECK_RES", "64"))
 SPP = int(os.environ.get("XCHECK_SPP", "1024"))
 THREADS = int(os.environ.get("XCHECK_THREADS", "2"))
 REUSE = os.environ.get("XCHECK_REUSE") == "1"  # compare the renders already in the work dir
+# Kiri's Russian roulette (its default; off unless asked, so that Kiri's estimate is the
+# roulette-free one): on for the speed comparison, as Tungsten's always is.
+KIRI_RR = os.environ.get("XCHECK_KIRI_RR") == "1"
+# Only these of Kiri's renders of each case (comma-separated names, e.g. "optical-depth"); all
+# if unset.
+VARIANTS = [v for v in os.environ.get("XCHECK_VARIANTS", "").split(",") if v]
 ALPHA_FW = 0.01  # family-wise false-alarm rate
 
 SIGMA_T = 1.0  # Tungsten's σ_t (1/length), grey
@@ -109,17 +126,80 @@ def tungsten_matrix(c, u, v, n):
     return [float(x) for x in m.flatten()]  # row-major, as Tungsten's Mat4f
 
 
-CASES = {
-    # name: (Tungsten transmittance, Kiri model table, Kiri density τ)
-    "exponential": ({"type": "exponential"}, 'type = "exponential"', SIGMA_T),
-    "erlang2": ({"type": "erlang", "rate": ERLANG_RATE}, 'type = "gamma2"', ERLANG_RATE * SIGMA_T),
-    "davis": ({"type": "davis", "alpha": DAVIS_ALPHA}, f'type = "davis"\na = {DAVIS_ALPHA + 1.0}',
-              SIGMA_T * (DAVIS_ALPHA + 1.0) / DAVIS_ALPHA),
+def toml_table(d):
+    def value(v):
+        return f'"{v}"' if isinstance(v, str) else repr(v)
+    return "\n".join(f"{k} = {value(v)}" for k, v in d.items())
+
+
+def age_case(transmittance, model, tau):
+    """Tungsten's `transmittance` against Kiri's seed framework with `[medium.model]` `model`."""
+    kiri = {conv: (f'first_flight = "{conv}"', "[medium.model]\n" + model, tau)
+            for conv in ["reciprocal", "entry", "origin"]}
+    # The same transmittance under Kiri's other framework, verbatim (τ = σ_t).
+    kiri["optical-depth"] = 'framework = "optical-depth"', "[medium.transmittance]\n" + toml_table(transmittance), SIGMA_T
+    return dict(tungsten=transmittance, sigma_t=SIGMA_T, albedo=ALBEDO, kiri=kiri,
+                expected={"reciprocal": True, "entry": False, "origin": False, "optical-depth": True})
+
+
+# The media of Tungsten's data/example-scenes/non-exponential/scene.json (used when the file is
+# not found; `example_media` reads it).
+EXAMPLE_MEDIA = {
+    "linear": {"sigma_s": 0.5, "sigma_a": 0.0, "transmittance": {"type": "linear", "max_t": 0.75}},
+    "quadratic": {"sigma_s": 0.5, "sigma_a": 0.0, "transmittance": {"type": "quadratic", "max_t": 0.75}},
+    "double_exponential": {"sigma_s": 0.5, "sigma_a": 0.0,
+                           "transmittance": {"type": "double_exponential", "sigma_a": 1, "sigma_b": 10}},
+    "pulse": {"sigma_s": 0.5, "sigma_a": 0.0, "transmittance": {"type": "pulse"}},
 }
 
 
+def example_media(tungsten):
+    """The example scene's media by transmittance type, from the checkout `tungsten` was built
+    in if its example scene is there."""
+    d = os.path.dirname(os.path.realpath(tungsten))
+    for _ in range(4):
+        path = os.path.join(d, "data", "example-scenes", "non-exponential", "scene.json")
+        if os.path.exists(path):
+            with open(path) as f:
+                media = json.load(f)["media"]
+            print(f"example media from {path}")
+            return {m["transmittance"]["type"]: m for m in media}
+        d = os.path.dirname(d)
+    print("Tungsten's example scene not found: its media as written in this script")
+    return EXAMPLE_MEDIA
+
+
+def optical_depth_case(medium):
+    """A medium of Tungsten's example against Kiri's optical-depth framework (and, expected to
+    fail, an exponential medium of the same σ_t)."""
+    sigma_t = medium["sigma_s"] + medium["sigma_a"]
+    tr = medium["transmittance"]
+    family = 'framework = "optical-depth"', "[medium.transmittance]\n" + toml_table(tr), sigma_t
+    exponential = 'first_flight = "reciprocal"', '[medium.model]\ntype = "exponential"', sigma_t
+    return dict(tungsten=tr, sigma_t=sigma_t, albedo=medium["sigma_s"] / sigma_t,
+                kiri={"optical-depth": family, "as-exponential": exponential},
+                expected={"optical-depth": True, "as-exponential": tr["type"] == "exponential"})
+
+
+CASES = {
+    "exponential": dict(age_case({"type": "exponential"}, 'type = "exponential"', SIGMA_T),
+                        kiri={"reciprocal": ('first_flight = "reciprocal"',
+                                             '[medium.model]\ntype = "exponential"', SIGMA_T)},
+                        expected={"reciprocal": True}),
+    "erlang2": age_case({"type": "erlang", "rate": ERLANG_RATE}, 'type = "gamma2"', ERLANG_RATE * SIGMA_T),
+    "davis": age_case({"type": "davis", "alpha": DAVIS_ALPHA}, f'type = "davis"\na = {DAVIS_ALPHA + 1.0}',
+                      SIGMA_T * (DAVIS_ALPHA + 1.0) / DAVIS_ALPHA),
+}
+OPTICAL_DEPTH_CASES = ["linear", "quadratic", "double_exponential", "pulse"]
+# The example's media with the exponential transmittance: both of Kiri's frameworks against
+# Tungsten at σ_t = 0.5, albedo 1 (a control of everything but the family).
+CASES["exponential_example"] = optical_depth_case(
+    {"sigma_s": 0.5, "sigma_a": 0.0, "transmittance": {"type": "exponential"}})
+
+
 def tungsten_scene(case, out_pfm):
-    transmittance = CASES[case][0]
+    c = CASES[case]
+    transmittance, sigma_t, albedo = c["tungsten"], c["sigma_t"], c["albedo"]
     bsdfs = [{"name": k, "type": "lambert", "albedo": v} for k, v in REFLECTANCE.items()]
     bsdfs.append({"name": "pass", "type": "forward"})
     prims = []
@@ -134,7 +214,7 @@ def tungsten_scene(case, out_pfm):
     return {
         "media": [{
             "name": "gas", "type": "homogeneous", "density": 1.0,
-            "sigma_s": ALBEDO * SIGMA_T, "sigma_a": (1.0 - ALBEDO) * SIGMA_T,
+            "sigma_s": albedo * sigma_t, "sigma_a": (1.0 - albedo) * sigma_t,
             "phase_function": {"type": "isotropic"}, "transmittance": transmittance,
             "max_bounces": 1024,
         }],
@@ -160,10 +240,11 @@ def tungsten_scene(case, out_pfm):
     }
 
 
-def kiri_scene(case, first_flight, out_exr):
-    _, model, tau = CASES[case]
+def kiri_scene(case, variant, out_exr):
+    c = CASES[case]
+    key, section, tau = c["kiri"][variant]
     lines = [
-        "[render]", f"spp = {SPP}", "max_depth = 1000", "russian_roulette = false", f'output = "{out_exr}"',
+        "[render]", f"spp = {SPP}", "max_depth = 1000", f"russian_roulette = {str(KIRI_RR).lower()}", f'output = "{out_exr}"',
         "[camera]", 'type = "perspective"', f"origin = {CAMERA['origin']}", f"target = {CAMERA['target']}",
         f"up = {CAMERA['up']}", f"fov = {CAMERA['fov']}", f"width = {RES}", f"height = {RES}",
     ]
@@ -176,11 +257,150 @@ def kiri_scene(case, first_flight, out_exr):
         if emission:
             lines.append(f"emission = {emission}")
     lines += ["[[shape]]", 'type = "box"', f"min = {MEDIUM_BOX[0]}", f"max = {MEDIUM_BOX[1]}", 'interior = "gas"',
-              "[[medium]]", 'name = "gas"', f"albedo = {ALBEDO}", f'first_flight = "{first_flight}"',
+              "[[medium]]", 'name = "gas"', f"albedo = {c['albedo']!r}", key,
               "[medium.density]", 'type = "constant"', f"value = {tau!r}",
               "[medium.phase]", 'type = "isotropic"',
-              "[medium.model]", model]
+              section]
     return "\n".join(lines) + "\n"
+
+
+# Tungsten's example scene itself (case "example"): its four gas-filled Cornell boxes, read from
+# the checkout and written for both renderers with these changes, the same in both: RES², SPP,
+# a box pixel filter (the example's is a tent), a linear tonemap and a bounce limit of 1024
+# (the example's 3 would need both renderers to count bounces alike). Kiri's gas is an
+# index-matched box 0.001 inside each Cornell box's walls (Tungsten's gas is entered through the
+# box's front wall, a `forward` quad, and kept across the diffuse walls, whose events reset its
+# memory as Kiri's crossing of the box does); the two cubes in each box have the gas outside
+# them; the lamp (a `null` BSDF in Tungsten, passed through) is black in Kiri — its area,
+# 1.8e-5, blocks nothing measurable. Tungsten's `power` becomes radiance power/(π·area).
+EXAMPLE = {}
+
+
+def tungsten_transform(tf):
+    """Tungsten's object → world matrix (3×4) of a `transform` object: axes scaled, then
+    rotated by its YXZ Euler angles in degrees, then translated."""
+    rx, ry, rz = (math.radians(a) for a in tf.get("rotation", [0.0, 0.0, 0.0]))
+    c = [math.cos(rx), math.cos(ry), math.cos(rz)]
+    s_ = [math.sin(rx), math.sin(ry), math.sin(rz)]
+    r = np.array([
+        [c[1] * c[2] - s_[1] * s_[0] * s_[2], -c[1] * s_[2] - s_[1] * s_[0] * c[2], -s_[1] * c[0]],
+        [c[0] * s_[2], c[0] * c[2], -s_[0]],
+        [s_[1] * c[2] + c[1] * s_[0] * s_[2], -s_[1] * s_[2] + c[1] * s_[0] * c[2], c[1] * c[0]],
+    ])
+    m = np.zeros((3, 4))
+    m[:, :3] = r @ np.diag(tf.get("scale", [1.0, 1.0, 1.0]))
+    m[:, 3] = tf.get("position", [0.0, 0.0, 0.0])
+    return m
+
+
+def load_example(tungsten):
+    d = os.path.dirname(os.path.realpath(tungsten))
+    for _ in range(4):
+        path = os.path.join(d, "data", "example-scenes", "non-exponential", "scene.json")
+        if os.path.exists(path):
+            with open(path) as f:
+                return json.load(f)
+        d = os.path.dirname(d)
+    sys.exit("case 'example' needs Tungsten's data/example-scenes/non-exponential/scene.json")
+
+
+def example_tungsten_scene(out_pfm):
+    scene = json.loads(json.dumps(EXAMPLE["scene"]))
+    scene["camera"].update({"resolution": [RES, RES], "reconstruction_filter": "box", "tonemap": "linear"})
+    scene["integrator"]["max_bounces"] = 1024
+    scene["renderer"] = {
+        "spp": SPP, "spp_step": 64, "adaptive_sampling": False, "stratified_sampler": False,
+        "scene_bvh": True, "overwrite_output_files": True, "enable_resume_render": False,
+        "output_file": "", "hdr_output_file": "",
+        "output_buffers": [{"type": "color", "hdr_output_file": out_pfm, "sample_variance": True}],
+    }
+    return scene
+
+
+def example_kiri_scene(out_exr):
+    scene = EXAMPLE["scene"]
+    cam = scene["camera"]
+    t = cam["transform"]
+    lines = [
+        "[render]", f"spp = {SPP}", "max_depth = 1000", f"russian_roulette = {str(KIRI_RR).lower()}",
+        f'output = "{out_exr}"',
+        "[camera]", 'type = "perspective"', f"origin = {t['position']}", f"target = {t['look_at']}",
+        f"up = {t['up']}", f"fov = {cam['fov']}", f"width = {RES}", f"height = {RES}",
+    ]
+    bsdfs = {b["name"]: b for b in scene["bsdfs"]}
+    for b in scene["bsdfs"]:
+        if b["type"] == "lambert":
+            lines += ["[[material]]", f'name = "{b["name"]}"', 'type = "diffuse"',
+                      f"reflectance = {b['albedo']}", "two_sided = true"]
+    lines += ["[[material]]", 'name = "black"', 'type = "diffuse"', "reflectance = 0.0"]
+
+    def matrix(cols, c):
+        m = np.eye(4)
+        for i, col in enumerate(cols):
+            m[:3, i] = col
+        m[:3, 3] = c
+        return [float(x) for x in m.flatten()]
+
+    boxes = {}  # medium -> (lo, hi) of its Cornell box, from its front wall
+    for p in scene["primitives"]:
+        m = tungsten_transform(p["transform"])
+        c, e0, e1 = m[:, 3], m[:, 0], m[:, 2]
+        bsdf = bsdfs[p["bsdf"]]
+        if p["type"] == "quad" and bsdf["type"] == "forward":
+            half = np.abs(e0) / 2 + np.abs(e1) / 2  # the wall spans the box's x and y
+            lo, hi = c - half, c + half
+            lo[2], hi[2] = -1.0, c[2]  # back walls at z = -1
+            boxes[p["int_medium"]] = (lo, hi)
+            continue
+        if p["type"] == "quad":
+            n = np.cross(e1, e0)
+            n /= np.linalg.norm(n)
+            lines += ["[[shape]]", 'type = "rectangle"',
+                      f"transform = {{ matrix = {matrix([e1 / 2, e0 / 2, n], c)} }}"]
+            if "power" in p:
+                area = float(np.linalg.norm(np.cross(e1, e0)))
+                radiance = [x / (math.pi * area) for x in p["power"]]
+                lines += ['material = "black"', f"emission = {radiance}"]
+                gas = p.get("ext_medium")
+                if gas:
+                    lines += [f'interior = "{gas}"', f'exterior = "{gas}"']
+            else:
+                lines.append(f'material = "{p["bsdf"]}"')
+        elif p["type"] == "cube":
+            lines += ["[[shape]]", 'type = "box"', "min = [-0.5, -0.5, -0.5]", "max = [0.5, 0.5, 0.5]",
+                      f'material = "{p["bsdf"]}"', f"transform = {{ matrix = {matrix(m[:, :3].T, c)} }}"]
+            EXAMPLE.setdefault("cubes", []).append((len(lines), c))
+        else:
+            sys.exit(f"example: unexpected primitive {p['type']}")
+    # Each cube has the gas of the box it stands in outside it.
+    out = []
+    for i, line in enumerate(lines):
+        out.append(line)
+    text = "\n".join(out)
+    media = {m["name"]: m for m in scene["media"]}
+    shapes = []
+    for name, (lo, hi) in boxes.items():
+        eps = 1e-3
+        lo, hi = (lo + eps).tolist(), (hi - eps).tolist()
+        med = media[name]
+        sigma_t = med["sigma_s"] + med["sigma_a"]
+        shapes += ["[[shape]]", 'type = "box"', f"min = {lo}", f"max = {hi}", f'interior = "{name}"',
+                   "[[medium]]", f'name = "{name}"', f"albedo = {med['sigma_s'] / sigma_t!r}",
+                   'framework = "optical-depth"',
+                   "[medium.density]", 'type = "constant"', f"value = {sigma_t!r}",
+                   "[medium.phase]", 'type = "isotropic"',
+                   "[medium.transmittance]", toml_table(med["transmittance"])]
+    # Cubes: find their box by centre and give them its gas outside.
+    final = []
+    for block in text.split("[[shape]]"):
+        if 'type = "box"' in block and 'material = "' in block:
+            m = [float(x) for x in block.split("matrix = [")[1].split("]")[0].split(",")]
+            c = np.array([m[3], m[7], m[11]])
+            for name, (lo, hi) in boxes.items():
+                if (c >= lo).all() and (c <= hi).all():
+                    block = block.rstrip("\n") + f'\nexterior = "{name}"\n'
+        final.append(block)
+    return "[[shape]]".join(final) + "\n" + "\n".join(shapes) + "\n"
 
 
 def read_pfm(path):
@@ -201,14 +421,21 @@ def read_exr(path):
         return np.stack([np.asarray(ch[c].pixels, dtype=np.float64) for c in "RGB"], axis=-1)
 
 
+CPU = {}  # output path -> CPU seconds (user + system) of the render that wrote it
+
+
 def run(cmd, log, output):
     if REUSE and os.path.exists(output):
+        CPU[output] = float("nan")
         return float("nan")
     t0 = time.time()
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     with open(log, "w") as f:
         r = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT)
     if r.returncode != 0:
         sys.exit(f"failed ({r.returncode}): {' '.join(cmd)}; see {log}")
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    CPU[output] = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     return time.time() - t0
 
 
@@ -238,33 +465,54 @@ def main():
     kiri, tungsten = sys.argv[1], sys.argv[2]
     work = os.path.abspath(sys.argv[3] if len(sys.argv) > 3 else "tungsten-crosscheck")
     os.makedirs(work, exist_ok=True)
-    cases = os.environ.get("XCHECK_CASES", "exponential,erlang2,davis").split(",")
-    print(f"{RES}x{RES}, {SPP} spp, {THREADS} threads, σ_t = {SIGMA_T}, albedo {ALBEDO}; work dir {work}")
+    for name, medium in example_media(tungsten).items():
+        if name in OPTICAL_DEPTH_CASES:
+            CASES[name] = optical_depth_case(medium)
+    if "example" in os.environ.get("XCHECK_CASES", ""):
+        EXAMPLE["scene"] = load_example(tungsten)
+        CASES["example"] = dict(tungsten="Tungsten's example scene", sigma_t=0.5, albedo=1.0,
+                                kiri={"optical-depth": None}, expected={"optical-depth": True})
+    default = ",".join(["exponential", "erlang2", "davis"] + OPTICAL_DEPTH_CASES)
+    cases = os.environ.get("XCHECK_CASES", default).split(",")
+    print(f"{RES}x{RES}, {SPP} spp, {THREADS} threads; work dir {work}")
     results = []
     for case in cases:
         tpfm = os.path.join(work, f"tungsten-{case}.pfm")
         tjson = os.path.join(work, f"tungsten-{case}.json")
         with open(tjson, "w") as f:
-            json.dump(tungsten_scene(case, tpfm), f, indent=1)
-        secs = run([tungsten, "-t", str(THREADS), "--seed", "7", tjson], tjson[:-5] + ".log", tpfm)
+            json.dump(example_tungsten_scene(tpfm) if case == "example" else tungsten_scene(case, tpfm), f, indent=1)
+        secs = t_secs = run([tungsten, "-t", str(THREADS), "--seed", "7", tjson], tjson[:-5] + ".log", tpfm)
         t, vt = read_pfm(tpfm), read_pfm(tpfm[:-4] + "Variance.pfm")
-        print(f"{case}: tungsten {took(secs)}, image mean {t.mean():.5f}")
-        conventions = ["reciprocal"] if case == "exponential" else ["reciprocal", "entry", "origin"]
-        for conv in conventions:
+        c = CASES[case]
+        print(f"{case}: σ_t = {c['sigma_t']}, albedo {c['albedo']}, {c['tungsten']}; "
+              f"tungsten {took(secs)}, image mean {t.mean():.5f}")
+        for conv in c["kiri"]:
+            if VARIANTS and conv not in VARIANTS:
+                continue
             kexr = os.path.join(work, f"kiri-{case}-{conv}.exr")
             ktoml = kexr[:-4] + ".toml"
             with open(ktoml, "w") as f:
-                f.write(kiri_scene(case, conv, kexr))
+                f.write(example_kiri_scene(kexr) if case == "example" else kiri_scene(case, conv, kexr))
             secs = run([kiri, "render", ktoml, "--threads", str(THREADS), "--seed", "11", "--variance"],
                        ktoml[:-5] + ".log", kexr)
             k, vk = read_exr(kexr), read_exr(kexr[:-4] + ".variance.exr")
             ok, zmax, crit, m, ratio, z_mean, z = compare(k, vk, t, vt)
             z_sd = z[vk + vt > 0].std()
-            expected = conv == "reciprocal"
+            expected = c["expected"][conv]
             verdict = "PASS" if ok else "FAIL"
             note = "" if ok == expected else "  <-- unexpected"
             print(f"  kiri {conv:<10} {took(secs):>6}  mean {k.mean():.5f}  ratio {ratio:.4f} (z {z_mean:+.1f})  "
                   f"z sd {z_sd:.2f}  max|z| {zmax:.2f} / crit {crit:.2f} over {m}  {verdict}{note}")
+            if expected:
+                # Equal spp and threads: the ratio of CPU times (user + system, the whole
+                # process: less disturbed by other work on the machine than wall time) is the
+                # ratio of samples per CPU second; the variance ratio is of the per-pixel
+                # estimates' variances, averaged over the image.
+                kc, tc = CPU[kexr], CPU[tpfm]
+                n = SPP * RES * RES
+                print(f"    speed: kiri {n / kc:,.0f} samples per CPU s, tungsten {n / tc:,.0f} "
+                      f"({tc / kc:.2f}x; wall {t_secs / secs:.2f}x); "
+                      f"variance kiri/tungsten {vk.mean() / vt.mean():.3f}")
             results.append((case, conv, ok, expected))
     bad = [r for r in results if r[2] != r[3]]
     print("all as expected" if not bad else f"UNEXPECTED: {bad}")

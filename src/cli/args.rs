@@ -161,6 +161,8 @@ impl MediumArgs {
             majorant: MajorantSection { structure: self.majorant, res: Resolution::Axes(self.majorant_res) },
             tracking: TrackingSection { two_stage: self.two_stage, residual: self.residual },
             emission: None,
+            framework: Default::default(),
+            transmittance: None,
         }
     }
 

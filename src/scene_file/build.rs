@@ -13,11 +13,12 @@ use glam::{DAffine3, DQuat, DVec3};
 
 use crate::camera::Pinhole;
 use crate::density::{DensityField, OctaveMedium, OctaveNoise, SparseGrid, VoxelTree, read_vol};
+use crate::free_path::{Family, FirstFlight, Framework, FreePathModel};
 use crate::geometry::{Aabb, LocalFrame, Vec3};
 use crate::integrator::{PathOptions, RenderSettings, StopCondition};
 use crate::light::{AnalyticLight, DirectionalLight, Envmap, Light, PointLight, SpotLight};
 use crate::light::{EmissionRadiance, MediumEmission};
-use crate::majorant::MajorantSpec;
+use crate::majorant::{MajorantKind, MajorantSpec};
 use crate::scene::Scene;
 use crate::tracking::{Medium, MediumError, MediumPlan, Pilots, TrackedMedium, TrackingOptions, resolve};
 
@@ -343,6 +344,11 @@ impl MediumSection {
 
     /// What `[medium.majorant]` and `[medium.tracking]` ask of the medium's tracking.
     pub fn plan(&self) -> MediumPlan {
+        if self.framework == Framework::OpticalDepth {
+            // Its flights and shadow rays never read a majorant structure (regular tracking,
+            // see `tracking::optical_depth`): the global one is the cheapest to build.
+            return MediumPlan::new(MajorantSpec::new(MajorantKind::Global));
+        }
         MediumPlan {
             spec: self.majorant_spec(),
             two_stage: self.tracking.two_stage,
@@ -360,11 +366,18 @@ impl MediumSection {
     /// media are priced on the world's, see `World::build`).
     pub fn build(&self, dir: &Path, camera: Option<Pinhole>) -> Result<TrackedMedium, KeyError> {
         let (field, frame) = self.placed_field(dir)?;
+        if self.optical_depth_family()?.is_some() {
+            // Its flights need no camera structure: they never read a majorant.
+            return self
+                .resolve(field, frame, &self.plan(), None, Pilots::Synthetic)
+                .at("[medium.transmittance]");
+        }
         self.resolve(field, frame, &self.plan(), camera, Pilots::Synthetic).at("[medium]")
     }
 
-    /// This medium's model, convention and channels over `field` (placed in `frame`), resolved
-    /// under `plan` ([`resolve`]).
+    /// This medium's model, convention, channels and framework over `field` (placed in
+    /// `frame`), resolved under `plan` ([`resolve`]). Under `optical-depth` the structures are
+    /// built for the exponential law and never read: the family decides flights and shadow rays.
     pub fn resolve(
         &self,
         field: DensityField,
@@ -373,8 +386,20 @@ impl MediumSection {
         camera: Option<Pinhole>,
         pilots: Pilots<'_>,
     ) -> Result<TrackedMedium, MediumError> {
-        Ok(resolve(field, frame, self.model, self.first_flight, plan, camera, pilots)?
-            .with_channels(self.channel_scales()))
+        let family = match (self.framework, &self.transmittance) {
+            (Framework::OpticalDepth, Some(f)) => Some(f.clone()),
+            _ => None,
+        };
+        let (model, first_flight) = match family {
+            Some(_) => (FreePathModel::Exponential, FirstFlight::Reciprocal),
+            None => (self.model, self.first_flight),
+        };
+        let tracked = resolve(field, frame, model, first_flight, plan, camera, pilots)?
+            .with_channels(self.channel_scales());
+        match family {
+            Some(f) => tracked.with_family(f),
+            None => Ok(tracked),
+        }
     }
 
     /// What multiplies the density: `scale`, or the largest of its channels when it is
@@ -397,6 +422,54 @@ impl MediumSection {
         match self.scale {
             ScalarOrRgb::Rgb(c) if c[0] != c[1] || c[1] != c[2] => Some(Rgb::from(c)),
             _ => None,
+        }
+    }
+
+    /// The family of the `optical-depth` framework; None under `age`. Checks that the two
+    /// frameworks' keys are not mixed, and that the medium is grey and does not glow (both are
+    /// the age framework's for now).
+    pub(super) fn optical_depth_family(&self) -> Result<Option<Family>, KeyError> {
+        match (self.framework, &self.transmittance) {
+            (Framework::Age, None) => Ok(None),
+            (Framework::Age, Some(_)) => Err(range(
+                "[medium.transmittance]",
+                "a transmittance family belongs to framework = \"optical-depth\"; add it, or remove the section".into(),
+            )),
+            (Framework::OpticalDepth, None) => Err(range(
+                "[medium.transmittance]",
+                "framework = \"optical-depth\" needs a family, e.g. [medium.transmittance] type = \"erlang\"".into(),
+            )),
+            (Framework::OpticalDepth, Some(family)) => {
+                if self.model != FreePathModel::default() {
+                    return Err(range(
+                        "[medium.model]",
+                        "the age framework's law; under framework = \"optical-depth\" the family decides".into(),
+                    ));
+                }
+                if self.first_flight != FirstFlight::default() {
+                    return Err(range(
+                        "[medium] first_flight",
+                        "the age framework's convention; under framework = \"optical-depth\" flights from \
+                         surfaces follow the family's uncorrelated (surface) law"
+                            .into(),
+                    ));
+                }
+                if self.channel_scales().is_some() {
+                    return Err(range(
+                        "[medium] scale",
+                        "chromatic extinction is the age framework's for now: give one number under \
+                         framework = \"optical-depth\""
+                            .into(),
+                    ));
+                }
+                if self.emission.is_some() {
+                    return Err(range(
+                        "[medium.emission]",
+                        "emission is the age framework's for now: not under framework = \"optical-depth\"".into(),
+                    ));
+                }
+                Ok(Some(family.clone()))
+            }
         }
     }
 

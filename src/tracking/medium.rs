@@ -4,7 +4,7 @@
 use crate::camera::Pinhole;
 use crate::color::Rgb;
 use crate::density::DensityField;
-use crate::free_path::{FirstFlight, FreePathModel, Law, ModelError};
+use crate::free_path::{Family, FirstFlight, FreePathModel, Law, ModelError};
 use crate::geometry::{LocalFrame, Ray};
 use std::sync::Arc;
 
@@ -77,6 +77,9 @@ pub enum MediumError {
     /// The majorant structure.
     #[error(transparent)]
     Majorant(#[from] MajorantError),
+    /// The optical-depth framework: the family, or a field it cannot integrate.
+    #[error(transparent)]
+    OpticalDepth(#[from] super::OpticalDepthError),
 }
 
 /// A non-exponential medium filling its density field's box — in the world, or in the medium's
@@ -98,6 +101,8 @@ pub struct Medium {
     /// Chromatic extinction: each channel's τ over the field's, all in [0, 1] and the largest 1
     /// (None: grey). See [`super::spectral`].
     channels: Option<Rgb>,
+    /// Bitterli et al. 2018's framework instead of the model's laws ([`with_family`](Self::with_family)).
+    family: Option<Arc<Family>>,
 }
 
 impl Medium {
@@ -150,6 +155,7 @@ impl Medium {
             frame: None,
             camera: None,
             channels: None,
+            family: None,
         })
     }
 
@@ -185,10 +191,24 @@ impl Medium {
     /// The same density, model and convention over a newly built structure `spec` (for
     /// comparisons that must differ only in the structure); tracking options are kept.
     pub fn with_majorant(&self, spec: MajorantSpec) -> Result<Self, MediumError> {
-        Ok(Medium::new(self.field.clone(), self.model, self.first_flight, spec)?
-            .with_tracking(self.tracking)
-            .placed(self.frame)
-            .with_channels(self.channels))
+        let medium = Medium::new(self.field.clone(), self.model, self.first_flight, spec)?;
+        let medium = medium.with_tracking(self.tracking).placed(self.frame).with_channels(self.channels);
+        Ok(Self { family: self.family.clone(), ..medium })
+    }
+
+    /// The same medium under Bitterli et al. 2018's framework: the field is σ_t (1/length), and
+    /// flights and shadow rays follow `family` of its exact optical depth (see
+    /// [`optical_depth`](super::optical_depth)); the model, convention and majorant structure
+    /// are then not used.
+    pub fn with_family(self, family: Family) -> Result<Self, MediumError> {
+        family.validate().map_err(super::OpticalDepthError::from)?;
+        super::optical_depth::check_field(&self.field)?;
+        Ok(Self { family: Some(Arc::new(family)), ..self })
+    }
+
+    /// The transmittance family, if the medium uses the optical-depth framework.
+    pub fn family(&self) -> Option<&Family> {
+        self.family.as_deref()
     }
 
     /// The same medium with its box in `frame` (None: the world's own). The field, the
@@ -345,6 +365,9 @@ impl Medium {
             return FlightEvent::Escaped;
         };
         on_entry();
+        if let Some(family) = &self.family {
+            return super::optical_depth::sample_flight(family, &self.field, &span, start, sampler, stats);
+        }
         // A flight from the camera's apex runs down its tile's column of the frustum structure:
         // the bound holds on every ray from the apex through the tile, whatever its law or age.
         if let Some(camera) = &self.camera
@@ -473,6 +496,9 @@ impl Medium {
             stats.transmittance_calls += 1;
             return 1.0;
         };
+        if let Some(family) = &self.family {
+            return super::optical_depth::transmittance(family, &self.field, &span, start, stats);
+        }
         dispatch_law!(law, l => dispatch_field!(&self.field, f => dispatch_majorant!(&self.majorant, m =>
         if self.tracking.residual {
             residual_ratio_track(l, &f, m, &span, sampler, stats)

@@ -84,7 +84,7 @@ impl TrackedMedium {
     /// `auto` priced on synthetic pilots).
     pub fn with_plan(&self, plan: &MediumPlan, camera: Option<Pinhole>) -> Result<Self, MediumError> {
         let m = &self.flights;
-        Ok(resolve(
+        let tracked = resolve(
             m.field().clone(),
             m.frame(),
             m.model(),
@@ -93,13 +93,26 @@ impl TrackedMedium {
             camera,
             Pilots::Synthetic,
         )?
-        .with_channels(m.channels()))
+        .with_channels(m.channels());
+        match m.family() {
+            Some(family) => tracked.with_family(family.clone()),
+            None => Ok(tracked),
+        }
     }
 
     /// The same medium with chromatic extinction `ratios` on every kind of ray (see
     /// [`Medium::with_channels`]).
     pub fn with_channels(self, ratios: Option<Rgb>) -> Self {
         Self { flights: self.flights.with_channels(ratios), shadow: self.shadow.with_channels(ratios) }
+    }
+
+    /// Flights and shadow rays under Bitterli et al. 2018's framework with `family`
+    /// ([`Medium::with_family`]).
+    pub fn with_family(self, family: crate::free_path::Family) -> Result<Self, MediumError> {
+        Ok(Self {
+            flights: self.flights.with_family(family.clone())?,
+            shadow: self.shadow.with_family(family)?,
+        })
     }
 
     /// The same structures tracked with `tracking`; the shadow rays' structure is re-derived.
