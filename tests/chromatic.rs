@@ -285,3 +285,25 @@ fn hero_weights_stay_bounded_when_channels_differ_tenfold() {
     assert!(largest <= 3.0 * (1.0 + 1e-5), "a channel's weight reached {largest}");
     assert!(largest > 1.0, "the channels differ, so some weight exceeds 1 ({largest})");
 }
+
+/// A chromatic medium whose densest channel is absurdly thick is a clear error at load (its
+/// thinner channels' flights would take ~10¹² null collisions of the shared majorant), not a
+/// render that never ends — a fuzz finding; a grey one of the same density renders.
+#[test]
+fn an_absurdly_thick_chromatic_medium_is_a_clear_error() {
+    let text = world("[4294967296.0, 1.0, 1.0]", "type = \"exponential\"", "reciprocal", "global");
+    let file = scene_file::parse(&text, "test scene").unwrap();
+    let err = SceneDoc { file, dir: std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")), name: "t".into() }
+        .build()
+        .err()
+        .expect("refused");
+    let mut message = format!("{err}");
+    let mut source = std::error::Error::source(&err);
+    while let Some(e) = source {
+        message += &format!(": {e}");
+        source = e.source();
+    }
+    assert!(message.contains("optical thickness") && message.contains("densest channel"), "{message}");
+    let grey = load(&world("4294967296.0", "type = \"exponential\"", "reciprocal", "global"));
+    assert!(!grey.is_chromatic());
+}

@@ -386,6 +386,9 @@ impl MediumSection {
         camera: Option<Pinhole>,
         pilots: Pilots<'_>,
     ) -> Result<TrackedMedium, MediumError> {
+        if self.channel_scales().is_some() {
+            crate::tracking::medium::check_chromatic_thickness(&field)?;
+        }
         let family = match (self.framework, &self.transmittance) {
             (Framework::OpticalDepth, Some(f)) => Some(f.clone()),
             _ => None,

@@ -80,6 +80,41 @@ pub enum MediumError {
     /// The optical-depth framework: the family, or a field it cannot integrate.
     #[error(transparent)]
     OpticalDepth(#[from] super::OpticalDepthError),
+    /// A chromatic medium so thick in its densest channel that the flights of the others
+    /// (whose hero decides against the densest channel's majorant) would need that many null
+    /// collisions to cross it.
+    #[error(
+        "chromatic extinction: the densest channel's optical thickness across the medium's box is \
+         {thickness:.3e} (largest τ {tau_max:.3e} × box diagonal), above {max:.0e}; the channels share \
+         its majorant, so a flight decided by a thinner channel would take about that many null \
+         collisions to cross the box. Lower the densest channel's scale, or make the medium grey"
+    )]
+    ChromaticTooThick {
+        /// τ_max × the box's diagonal.
+        thickness: f64,
+        /// The largest τ of the densest channel.
+        tau_max: f32,
+        /// The bound.
+        max: f64,
+    },
+}
+
+/// The largest optical thickness (densest channel, across the box's diagonal) a chromatic
+/// medium may have: a flight of a thinner channel crosses it in about this many null collisions
+/// of the shared majorant. A glass of milk (τ ≈ 40 per cm over 13 cm) is about 500.
+pub const MAX_CHROMATIC_THICKNESS: f64 = 1e6;
+
+/// Checks that a chromatic medium over `field` (whose scale is its densest channel's) can be
+/// tracked: see [`MediumError::ChromaticTooThick`].
+pub fn check_chromatic_thickness(field: &DensityField) -> Result<(), MediumError> {
+    let b = field.bounds();
+    let tau_max = field.tau_max();
+    let thickness = tau_max as f64 * (b.max - b.min).length() as f64;
+    if thickness.is_finite() && thickness <= MAX_CHROMATIC_THICKNESS {
+        Ok(())
+    } else {
+        Err(MediumError::ChromaticTooThick { thickness, tau_max, max: MAX_CHROMATIC_THICKNESS })
+    }
 }
 
 /// A non-exponential medium filling its density field's box — in the world, or in the medium's
