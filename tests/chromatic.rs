@@ -295,8 +295,7 @@ fn an_absurdly_thick_chromatic_medium_is_a_clear_error() {
     let file = scene_file::parse(&text, "test scene").unwrap();
     let err = SceneDoc { file, dir: std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")), name: "t".into() }
         .build()
-        .err()
-        .expect("refused");
+        .expect_err("refused");
     let mut message = format!("{err}");
     let mut source = std::error::Error::source(&err);
     while let Some(e) = source {

@@ -376,7 +376,7 @@ impl MediumSection {
     }
 
     /// This medium's model, convention, channels and framework over `field` (placed in
-    /// `frame`), resolved under `plan` ([`resolve`]). Under `optical-depth` the structures are
+    /// `frame`), resolved under `plan` ([`resolve()`]). Under `optical-depth` the structures are
     /// built for the exponential law and never read: the family decides flights and shadow rays.
     pub fn resolve(
         &self,

@@ -425,7 +425,7 @@ impl Medium {
     }
 
     /// [`sample_flight`](Self::sample_flight) for every job, `in_flight` flights at a time on
-    /// this thread ([`interleaved`](super::interleaved)): `out[i]` gets the flight of
+    /// this thread ([`super::interleaved`]): `out[i]` gets the flight of
     /// `jobs[i]` drawn from `sampler(i)`, bit for bit what `sample_flight` returns with that
     /// sampler, and `stats` counts the same work. Flights are grouped by their law (a pass per
     /// law), and those down a camera column are tracked one at a time.
