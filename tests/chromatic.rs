@@ -306,3 +306,32 @@ fn an_absurdly_thick_chromatic_medium_is_a_clear_error() {
     let grey = load(&world("4294967296.0", "type = \"exponential\"", "reciprocal", "global"));
     assert!(!grey.is_chromatic());
 }
+
+/// The analog walk (no NEE, light found by escaping) tracks chromatic flights with the same hero
+/// and weights: under the sky alone it agrees with the path tracer per pixel and channel.
+#[test]
+fn the_analog_walk_agrees_with_the_path_tracer_on_a_chromatic_world() {
+    let text = world("[3.0, 1.05, 0.3]", "type = \"gamma2\"", "reciprocal", "grid-a")
+        .replace("[[light]]\ntype = \"point\"\nposition = [1.5, 2.5, 1.0]\nintensity = 6.0\n", "");
+    assert!(!text.contains("\"point\""), "the point light is gone (the analog walk cannot find it)");
+    let scene = load(&text);
+    assert!(scene.is_chromatic());
+    let run = |integrator, spp, seed| {
+        let settings =
+            RenderSettings { stop: StopCondition::Spp(spp), seed, integrator, ..RenderSettings::default() };
+        render(&scene, &settings).unwrap()
+    };
+    let fast = run(kiri::integrator::IntegratorKind::VolPath, 512, 8);
+    let analog = run(kiri::integrator::IntegratorKind::Analog, 2048, 9);
+    let mut family = TestFamily::new(0.01, fast.film.pixels.len() * 3);
+    for (i, (a, b)) in fast.film.pixels.iter().zip(&analog.film.pixels).enumerate() {
+        for k in 0..3 {
+            let se = (a.variance_of_mean()[k] + b.variance_of_mean()[k]).sqrt();
+            family.check(
+                &format!("pixel {i} ch {k}: volpath {:.4} analog {:.4}", a.mean()[k], b.mean()[k]),
+                z_test(a.mean()[k] - b.mean()[k], se, 0.0),
+            );
+        }
+    }
+    family.finish();
+}
