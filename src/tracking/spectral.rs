@@ -35,7 +35,9 @@ use crate::majorant::MajorantStructure;
 use crate::sampler::Sampler;
 
 use super::ratio::{RR_THRESHOLD, roulette_on_depth};
-use super::traverse::{Control, FlightSpan, TentativeCollision, for_each_tentative_collision, sample_exp1};
+use super::traverse::{
+    Control, FlightSpan, Probe, TentativeCollision, for_each_tentative_collision, sample_exp1,
+};
 use super::{FlightEvent, TrackStats};
 
 /// A path's hero channel and the ratios of its channels' path densities so far, normalised to
@@ -79,6 +81,38 @@ impl HeroPath {
 #[inline(always)]
 fn channel_sigmas<L: ExtinctionLaw>(law: &L, ratios: Rgb, tau: f32, s: f32) -> Rgb {
     Rgb::new(law.sigma(ratios.x * tau, s), law.sigma(ratios.y * tau, s), law.sigma(ratios.z * tau, s))
+}
+
+/// [`channel_sigmas`], counting a majorant violation if the densest channel's σ exceeds
+/// `sigma_maj` (the bound every channel shares).
+#[inline(always)]
+fn checked_sigmas<L: ExtinctionLaw>(
+    law: &L,
+    ratios: Rgb,
+    tau: f32,
+    s: f32,
+    sigma_maj: f32,
+    stats: &mut TrackStats,
+) -> Rgb {
+    let sigmas = channel_sigmas(law, ratios, tau, s);
+    if sigmas.max_element() > sigma_maj {
+        stats.majorant_violations += 1;
+    }
+    sigmas
+}
+
+/// Every channel's σ at the tentative collision `c`: τ from one lookup, or none where the
+/// segment's τ is one constant (`c.certain`, τ = τ_max), checked against σ̄.
+#[inline(always)]
+fn sigmas_at<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
+    law: &L,
+    ratios: Rgb,
+    probe: &Probe<'_, L, F, M>,
+    c: &TentativeCollision,
+    stats: &mut TrackStats,
+) -> Rgb {
+    let tau = if c.certain { c.tau_max } else { probe.tau(c, stats) };
+    checked_sigmas(law, ratios, tau, c.s, c.sigma_maj, stats)
 }
 
 /// Multiplies `pdfs` by one event's channel densities, rescaled so the largest is 1 (only the
@@ -131,11 +165,7 @@ pub fn delta_track_hero<const TWO_STAGE: bool, L: ExtinctionLaw, F: TauField, M:
                 return Control::Continue;
             }
         }
-        let tau = if c.certain { c.tau_max } else { probe.tau(&c, stats) };
-        let sigmas = channel_sigmas(&law, ratios, tau, c.s);
-        if sigmas.max_element() > c.sigma_maj {
-            stats.majorant_violations += 1;
-        }
+        let sigmas = sigmas_at(&law, ratios, probe, &c, stats);
         if threshold < sigmas[hero] {
             event = real(&c, pdfs, sigmas, stats);
             Control::Stop
@@ -165,11 +195,7 @@ pub fn ratio_track_rgb<L: ExtinctionLaw, F: TauField, M: MajorantStructure>(
     let mut weight = Rgb::ONE;
     for_each_tentative_collision(law, field, majorant, span, sampler, stats, |c, probe, sampler, stats| {
         stats.shadow_points += 1;
-        let tau = if c.certain { c.tau_max } else { probe.tau(&c, stats) };
-        let sigmas = channel_sigmas(&law, ratios, tau, c.s);
-        if sigmas.max_element() > c.sigma_maj {
-            stats.majorant_violations += 1;
-        }
+        let sigmas = sigmas_at(&law, ratios, probe, &c, stats);
         weight *= Rgb::ONE - sigmas / c.sigma_maj;
         if roulette_rgb(&mut weight, sampler) {
             weight = Rgb::ZERO;
@@ -239,10 +265,8 @@ pub fn residual_ratio_track_rgb<L: ExtinctionLaw, F: TauField, M: MajorantStruct
             stats.tentative_collisions += 1;
             stats.shadow_points += 1;
             stats.lookups += 1;
-            let sigmas = channel_sigmas(&law, ratios, field.tau(ray.at(t)), s_offset + t);
-            if sigmas.max_element() > seg.sigma_maj {
-                stats.majorant_violations += 1;
-            }
+            let sigmas =
+                checked_sigmas(&law, ratios, field.tau(ray.at(t)), s_offset + t, seg.sigma_maj, stats);
             weight *= Rgb::ONE - (sigmas - c) / rate;
             let largest = weight.abs().max_element();
             if largest == 0.0 {
