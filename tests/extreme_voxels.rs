@@ -164,7 +164,6 @@ fn an_opaque_speck_renders_fast_and_as_any_opaque_speck() {
         threads: 0,
         integrator: IntegratorKind::VolPath,
         path: PathOptions::default(),
-        progress: false,
     };
     let lookups = [Lookup::Nearest, Lookup::Trilinear];
     let tests: usize = lookups.iter().map(|&l| 2 * 3 * comparable_pixels(l).len()).sum();

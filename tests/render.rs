@@ -52,7 +52,6 @@ fn settings(integrator: IntegratorKind, spp: u32, rr: bool) -> RenderSettings {
         threads: 0,
         integrator,
         path: PathOptions { max_depth: u32::MAX, russian_roulette: rr },
-        progress: false,
     }
 }
 

@@ -124,7 +124,6 @@ fn settings(spp: u32, seed: u64) -> RenderSettings {
         threads: 0,
         integrator: IntegratorKind::VolPath,
         path: PathOptions { max_depth: u32::MAX, russian_roulette: true },
-        progress: false,
     }
 }
 

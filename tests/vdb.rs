@@ -635,7 +635,6 @@ fn the_same_density_as_vol_and_vdb_agrees() {
             threads: 0,
             integrator: IntegratorKind::VolPath,
             path: PathOptions::default(),
-            progress: false,
         };
         let a = render(&scene(&s), &settings(1)).unwrap();
         let z = render(&scene(&d), &settings(2)).unwrap();

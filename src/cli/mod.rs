@@ -7,6 +7,7 @@ pub mod bench_rays;
 pub mod experiment;
 pub mod info;
 pub mod merge;
+pub mod progress;
 pub mod render;
 pub mod sample_free_paths;
 

@@ -25,7 +25,7 @@ use crate::integrator::identity::identity;
 use crate::integrator::{Checkpointing, IntegratorKind, RenderControl, StopCondition, render_with};
 use crate::majorant::MajorantKind;
 use crate::scene::SceneMedium;
-use crate::scene_file::{self, LoadedScene, Resolution};
+use crate::scene_file::{self, LoadedScene, Overrides, Resolution};
 
 /// Arguments of `kiri render`; flags override the scene file's settings.
 #[derive(Debug, Args)]
@@ -201,50 +201,31 @@ fn tracking_words(medium: &crate::tracking::Medium) -> String {
     words
 }
 
+impl RenderArgs {
+    /// The flags that override the scene file.
+    pub fn overrides(&self) -> Overrides {
+        Overrides {
+            spp: self.spp,
+            time_limit: self.time_limit,
+            passes: self.passes.clone(),
+            majorant: self.majorant,
+            majorant_res: self.majorant_res,
+            two_stage: self.two_stage,
+            residual: self.residual,
+            res: self.res,
+            seed: self.seed,
+            threads: self.threads,
+            integrator: self.integrator,
+            output: self.output.clone(),
+            variance: self.variance,
+        }
+    }
+}
+
 /// Reads the scene (the one scene reader), applies the flags that override it, then builds it.
 fn build(args: &RenderArgs) -> Result<LoadedScene> {
     let mut doc = scene_file::read(args.scene.as_deref())?;
-    let file = &mut doc.file;
-    // The medium flags apply to every medium of the scene.
-    for medium in file.medium.iter_mut() {
-        if let Some(kind) = args.majorant {
-            medium.majorant.structure = kind;
-        }
-        if let Some(two_stage) = args.two_stage {
-            medium.tracking.two_stage = Some(two_stage);
-        }
-        if let Some(residual) = args.residual {
-            medium.tracking.residual = Some(residual);
-        }
-        if let Some(res) = args.majorant_res {
-            medium.majorant.res = Resolution::Axes(res);
-        }
-    }
-    if let Some((w, h)) = args.res {
-        let (width, height) = file.camera.size_mut();
-        (*width, *height) = (w, h);
-    }
-    if args.spp.is_some() || args.time_limit.is_some() {
-        file.render.spp = args.spp;
-        file.render.time_limit = args.time_limit;
-    }
-    if let Some(passes) = &args.passes {
-        file.render.spp = Some(passes.end);
-        file.render.time_limit = None;
-    }
-    if let Some(seed) = args.seed {
-        file.render.seed = seed;
-    }
-    if let Some(t) = args.threads {
-        file.render.threads = t;
-    }
-    if let Some(i) = args.integrator {
-        file.render.integrator = i;
-    }
-    if let Some(o) = &args.output {
-        file.render.output = o.clone();
-    }
-    file.render.variance |= args.variance;
+    args.overrides().apply(&mut doc.file);
     Ok(doc.build()?)
 }
 
@@ -317,8 +298,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
             args.checkpoint_interval
         );
     }
-    let mut settings = loaded.settings;
-    settings.progress = !args.quiet;
+    let settings = loaded.settings;
     let scene = &loaded.scene;
     let first_pass = args.passes.as_ref().map_or(0, |p| p.start);
     eprintln!(
@@ -374,8 +354,18 @@ pub fn run(args: RenderArgs) -> Result<()> {
         }),
         _ => None,
     };
-    let control = RenderControl { resume, first_pass, interrupt: Some(&stop.requested), checkpoint };
-    let result = render_with(scene, &settings, control)?;
+    let bar = super::progress::RenderBar::new(!args.quiet);
+    let report = |p: &crate::integrator::Progress| bar.update(p);
+    let control = RenderControl {
+        resume,
+        first_pass,
+        interrupt: Some(&stop.requested),
+        progress: Some(&report),
+        checkpoint,
+    };
+    let result = render_with(scene, &settings, control);
+    bar.finish();
+    let result = result?;
     let abs = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_owned());
     if write_images {
         let exr = &loaded.output;

@@ -116,7 +116,8 @@ pub fn measure_point(
     for repeat in 0..cfg.repeats {
         let mut s = *settings;
         s.seed = settings.seed.wrapping_add(repeat as u64 * 7919);
-        let mut renderers: Vec<Renderer> = scenes.iter().map(|sc| Renderer::new(sc, &s)).collect();
+        let mut renderers: Vec<Renderer<&crate::scene::Scene>> =
+            scenes.iter().map(|sc| Renderer::new(sc, &s)).collect();
         let mut seconds = vec![0.0f64; methods.len()];
         for slice in 0..cfg.slices {
             for m in rotated(methods.len(), slice) {

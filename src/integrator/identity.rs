@@ -214,8 +214,7 @@ mod tests {
         let settings = RenderSettings::default();
         let id = identity(&tiny_scene(4.0, 8, 6), &settings);
         assert_eq!(id, identity(&tiny_scene(4.0, 8, 6), &settings), "rebuilding a scene gives its identity");
-        let other_run =
-            RenderSettings { threads: 3, stop: StopCondition::Spp(1000), progress: true, ..settings };
+        let other_run = RenderSettings { threads: 3, stop: StopCondition::Spp(1000), ..settings };
         assert_eq!(
             identity(&tiny_scene(4.0, 8, 6), &other_run),
             id,

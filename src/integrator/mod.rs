@@ -14,7 +14,7 @@ pub mod trace;
 pub mod volpath;
 
 pub use render::{CheckpointStats, Checkpointing, RenderControl, RenderError, render_with};
-pub use render::{RenderResult, RenderSettings, Renderer, StopCondition, render};
+pub use render::{Progress, RenderResult, RenderSettings, Renderer, StopCondition, render};
 
 /// Which estimator to run.
 #[derive(

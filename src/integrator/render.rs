@@ -5,16 +5,18 @@
 //! or split into pass ranges rendered apart and merged, gives the same image as one
 //! uninterrupted render.
 //!
-//! Between passes the loop saves a checkpoint when one is due ([`Checkpointing`]) and stops
-//! early when asked to ([`RenderControl::interrupt`], set by the command line's signal
-//! handler); a pass of a 256² image takes milliseconds to a second, so a stop request is
-//! honoured promptly without interrupting a pass half-way.
+//! Between passes the loop reports progress to the caller ([`RenderControl::progress`]: the
+//! command line draws a bar with it, the Python package calls back into Python), saves a
+//! checkpoint when one is due ([`Checkpointing`]) and stops early when asked to
+//! ([`RenderControl::interrupt`], set by a signal handler or by the progress callback itself);
+//! a pass of a 256² image takes milliseconds to a second, so a stop request is honoured
+//! promptly without interrupting a pass half-way.
 
+use std::borrow::Borrow;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 
 use crate::color::Rgb;
@@ -56,8 +58,6 @@ pub struct RenderSettings {
     pub integrator: IntegratorKind,
     /// Path options.
     pub path: PathOptions,
-    /// Show a progress bar on stderr.
-    pub progress: bool,
 }
 
 impl Default for RenderSettings {
@@ -68,7 +68,6 @@ impl Default for RenderSettings {
             threads: 0,
             integrator: IntegratorKind::VolPath,
             path: PathOptions::default(),
-            progress: false,
         }
     }
 }
@@ -85,18 +84,77 @@ pub struct Checkpointing {
     pub provenance: Provenance,
 }
 
+/// Where a render stands, as reported to [`RenderControl::progress`] before the first pass and
+/// after every pass.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Progress {
+    /// The stopping rule of the render.
+    pub stop: StopCondition,
+    /// The first pass this run renders.
+    pub first_pass: u32,
+    /// The pass at which the run ends at the latest (the sample count, or a time limit's cap).
+    pub end_pass: u32,
+    /// The next pass to render (`first_pass` before the first one).
+    pub next_pass: u32,
+    /// Samples per pixel the film holds (resumed passes included).
+    pub spp: u32,
+    /// Paths this run has traced.
+    pub paths: u64,
+    /// Paths of one pass (the image's pixel count).
+    pub paths_per_pass: u64,
+    /// Wall-clock time since this run's first pass started.
+    pub elapsed: Duration,
+}
+
+impl Progress {
+    /// How far the run is, from 0 to 1: by passes, or by time under a time limit (whichever
+    /// is further, since a time-limited render also stops at its cap).
+    pub fn fraction(&self) -> f64 {
+        let total = self.end_pass.saturating_sub(self.first_pass).max(1) as f64;
+        let by_passes = (self.next_pass.saturating_sub(self.first_pass) as f64 / total).min(1.0);
+        match self.stop {
+            StopCondition::Spp(_) => by_passes,
+            StopCondition::TimeLimit { seconds, .. } => {
+                by_passes.max((self.elapsed.as_secs_f64() / seconds).min(1.0))
+            }
+        }
+    }
+
+    /// Paths per second so far.
+    pub fn paths_per_second(&self) -> f64 {
+        self.paths as f64 / self.elapsed.as_secs_f64().max(1e-9)
+    }
+}
+
 /// Where a render starts and what it does between passes (the default: an empty film from
-/// pass 0, no checkpoints, no stop request).
-#[derive(Clone, Debug, Default)]
+/// pass 0, no progress report, no checkpoints, no stop request).
+#[derive(Clone, Default)]
 pub struct RenderControl<'a> {
     /// A film to continue (a checkpoint's); its pass range must end before the stop condition.
     pub resume: Option<Film>,
     /// The first pass of an empty film: a partial render's range start (unused when resuming).
     pub first_pass: u32,
-    /// When set (by a signal handler), the render stops at the next pass boundary.
+    /// When set (by a signal handler, or by the progress callback), the render stops at the
+    /// next pass boundary.
     pub interrupt: Option<&'a AtomicBool>,
+    /// Called on the thread that called the render, before the first pass and after each pass
+    /// (never from a worker thread: a Python caller can check for Ctrl-C there, which only the
+    /// main thread can).
+    pub progress: Option<&'a dyn Fn(&Progress)>,
     /// Save checkpoints.
     pub checkpoint: Option<Checkpointing>,
+}
+
+impl std::fmt::Debug for RenderControl<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RenderControl")
+            .field("resume", &self.resume.as_ref().map(|film| film.passes.clone()))
+            .field("first_pass", &self.first_pass)
+            .field("interrupt", &self.interrupt)
+            .field("progress", &self.progress.is_some())
+            .field("checkpoint", &self.checkpoint)
+            .finish()
+    }
 }
 
 /// Why a render could not run.
@@ -203,24 +261,18 @@ pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderResult, 
 }
 
 /// Renders `scene` as `control` says: from a resumed film or a first pass, saving checkpoints,
-/// stopping early on request.
+/// stopping early on request. The loop runs on the calling thread, which is where the progress
+/// callback is called; only the passes run on the worker pool (`settings.threads` threads, or
+/// the current rayon pool for 0).
 pub fn render_with(
     scene: &Scene,
     settings: &RenderSettings,
     control: RenderControl<'_>,
 ) -> Result<RenderResult, RenderError> {
-    if settings.threads == 0 {
-        return render_on_current_pool(scene, settings, control);
-    }
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(settings.threads).build()?;
-    pool.install(|| render_on_current_pool(scene, settings, control))
-}
-
-fn render_on_current_pool(
-    scene: &Scene,
-    settings: &RenderSettings,
-    control: RenderControl<'_>,
-) -> Result<RenderResult, RenderError> {
+    let pool = match settings.threads {
+        0 => None,
+        n => Some(rayon::ThreadPoolBuilder::new().num_threads(n).build()?),
+    };
     let max_spp = match settings.stop {
         StopCondition::Spp(n) => n,
         StopCondition::TimeLimit { max_spp, .. } => max_spp,
@@ -250,12 +302,26 @@ fn render_on_current_pool(
     let resumed_passes = renderer.spp();
     let first = renderer.next_pass();
     let pixels = renderer.pixels();
-    let bar = progress_bar(settings, pixels, max_spp.saturating_sub(first));
     let started = Instant::now();
+    let report = |renderer: &Renderer<&Scene>| {
+        if let Some(callback) = control.progress {
+            callback(&Progress {
+                stop: settings.stop,
+                first_pass: first,
+                end_pass: max_spp,
+                next_pass: renderer.next_pass(),
+                spp: renderer.spp(),
+                paths: (renderer.next_pass() - first) as u64 * pixels,
+                paths_per_pass: pixels,
+                elapsed: started.elapsed(),
+            });
+        }
+    };
+    report(&renderer);
     let mut last_save = started;
     let mut saved_at_pass = None;
     let mut checkpoints = CheckpointStats::default();
-    let save = |renderer: &Renderer, checkpoints: &mut CheckpointStats| -> Result<(), RenderError> {
+    let save = |renderer: &Renderer<&Scene>, checkpoints: &mut CheckpointStats| -> Result<(), RenderError> {
         if let Some(c) = &control.checkpoint {
             let t = Instant::now();
             checkpoints.bytes = c.provenance.save_atomically(renderer.film(), &c.path)?;
@@ -278,17 +344,13 @@ fn render_on_current_pool(
             interrupted = true;
             break;
         }
-        renderer.pass();
+        match &pool {
+            Some(pool) => pool.install(|| renderer.pass()),
+            None => renderer.pass(),
+        }
         let paths = (renderer.next_pass() - first) as u64 * pixels;
         progress.push((started.elapsed(), paths));
-        match settings.stop {
-            StopCondition::Spp(_) => bar.set_position(paths),
-            StopCondition::TimeLimit { seconds, .. } => {
-                bar.set_position((started.elapsed().as_secs_f64() * 10.0).min(seconds * 10.0) as u64);
-                let rate = paths as f64 / started.elapsed().as_secs_f64().max(1e-9);
-                bar.set_message(format!("{} spp, {rate:.0} paths/s", renderer.spp()));
-            }
-        }
+        report(&renderer);
         if let Some(c) = &control.checkpoint
             && last_save.elapsed() >= c.interval
         {
@@ -297,7 +359,6 @@ fn render_on_current_pool(
             last_save = Instant::now();
         }
     }
-    bar.finish_and_clear();
     let wall = started.elapsed();
     if saved_at_pass != Some(renderer.next_pass()) {
         save(&renderer, &mut checkpoints)?;
@@ -309,28 +370,37 @@ fn render_on_current_pool(
 
 /// A render in progress, advanced one pass (one sample per pixel) at a time: what the render
 /// loop drives, and what experiments interleave between methods so machine drift cancels.
-pub struct Renderer<'a> {
-    scene: &'a Scene,
+///
+/// It holds its scene as `S`: a borrow (`&Scene`) inside one call, or an `Arc<Scene>` when the
+/// render must outlive the caller's frame (a Python object rendering pass by pass).
+pub struct Renderer<S: Borrow<Scene>> {
+    scene: S,
     settings: RenderSettings,
     film: Film,
     stats: TrackStats,
 }
 
-impl<'a> Renderer<'a> {
+impl<S: Borrow<Scene>> Renderer<S> {
     /// An empty render of `scene` from pass 0 (runs on the current rayon pool).
-    pub fn new(scene: &'a Scene, settings: &RenderSettings) -> Self {
+    pub fn new(scene: S, settings: &RenderSettings) -> Self {
         Self::starting_at(scene, settings, 0)
     }
 
     /// An empty render whose first pass is `first_pass` (a partial render of a pass range).
-    pub fn starting_at(scene: &'a Scene, settings: &RenderSettings, first_pass: u32) -> Self {
-        let film = Film::starting_at(scene.camera.width, scene.camera.height, first_pass);
+    pub fn starting_at(scene: S, settings: &RenderSettings, first_pass: u32) -> Self {
+        let camera = &scene.borrow().camera;
+        let film = Film::starting_at(camera.width, camera.height, first_pass);
         Self::resume(scene, settings, film)
     }
 
     /// Continues `film` (whose size must be the scene's) with its next pass.
-    pub fn resume(scene: &'a Scene, settings: &RenderSettings, film: Film) -> Self {
+    pub fn resume(scene: S, settings: &RenderSettings, film: Film) -> Self {
         Self { scene, settings: *settings, film, stats: TrackStats::default() }
+    }
+
+    /// The scene being rendered.
+    pub fn scene(&self) -> &Scene {
+        self.scene.borrow()
     }
 
     /// Pixels of the image.
@@ -372,7 +442,7 @@ impl<'a> Renderer<'a> {
     /// reaches the film (tests inject bad samples with it).
     fn pass_mapped(&mut self, map: impl Fn(u64, u32, Rgb) -> Rgb + Sync) {
         let index = self.film.passes.end;
-        let (stats, bad) = render_pass(self.scene, &self.settings, &mut self.film, index, map);
+        let (stats, bad) = render_pass(self.scene.borrow(), &self.settings, &mut self.film, index, map);
         self.stats += stats;
         self.film.bad += bad;
         self.film.passes.end += 1;
@@ -424,34 +494,6 @@ fn render_pass(
             a.1 += b.1;
             a
         })
-}
-
-fn progress_bar(settings: &RenderSettings, pixels: u64, passes: u32) -> ProgressBar {
-    if !settings.progress {
-        return ProgressBar::hidden();
-    }
-    let bar = match settings.stop {
-        StopCondition::Spp(_) => {
-            let bar = ProgressBar::new(pixels * passes as u64);
-            bar.set_style(
-                ProgressStyle::with_template(
-                    "{spinner} [{elapsed_precise}] {wide_bar} {human_pos}/{human_len} paths {per_sec} ETA {eta}",
-                )
-                .expect("valid template"),
-            );
-            bar
-        }
-        StopCondition::TimeLimit { seconds, .. } => {
-            let bar = ProgressBar::new((seconds * 10.0) as u64);
-            bar.set_style(
-                ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {msg} ETA {eta}")
-                    .expect("valid template"),
-            );
-            bar
-        }
-    };
-    bar.set_draw_target(ProgressDrawTarget::stderr());
-    bar
 }
 
 #[cfg(test)]

@@ -12,6 +12,7 @@ use std::sync::Arc;
 use glam::{DAffine3, DQuat, DVec3};
 
 use crate::camera::Pinhole;
+use crate::density::field::DensitySource;
 use crate::density::{DensityField, OctaveMedium, OctaveNoise, SparseGrid, VoxelTree, read_vol};
 use crate::free_path::{Family, FirstFlight, Framework, FreePathModel};
 use crate::geometry::{Aabb, LocalFrame, Vec3};
@@ -69,7 +70,7 @@ impl SceneFile {
 }
 
 impl RenderSection {
-    /// The render settings (no progress bar: the CLI turns it on).
+    /// The render settings.
     pub fn settings(&self) -> Result<RenderSettings, KeyError> {
         let stop = match (self.spp, self.time_limit) {
             (Some(0), _) => return Err(range("[render] spp", "spp must be at least 1".into())),
@@ -101,7 +102,6 @@ impl RenderSection {
             threads: self.threads,
             integrator: self.integrator,
             path: PathOptions { max_depth: self.max_depth, russian_roulette: self.russian_roulette },
-            progress: false,
         })
     }
 }
@@ -190,6 +190,20 @@ impl MediumSection {
             }
             DensitySection::Vdb { path, grid, transform, dense } => {
                 return self.vdb_field(&dir.join(path), grid, transform.as_ref(), *dense);
+            }
+            DensitySection::Array { grid: Some(grid) } => DensityField::new(
+                bounds()?,
+                1.0,
+                DensitySource::Grid { grid: grid.clone(), lookup: self.lookup },
+            )
+            .at(KEY)?,
+            DensitySection::Array { grid: None } => {
+                return Err(range(
+                    KEY,
+                    "type = \"array\" takes voxels handed over in memory (from Python: a numpy array \
+                     under the density's \"data\" key); a scene file cannot hold them: use a vol or vdb file"
+                        .into(),
+                ));
             }
         };
         // `scale` multiplies every source; the noise medium's own K is applied first.

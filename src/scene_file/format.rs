@@ -5,11 +5,12 @@
 //! rejected while parsing and names the key. Turning a file into a scene is [`super::build`].
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use serde::{Deserialize, Deserializer, Serialize};
 
 use crate::color::Rgb;
-use crate::density::{Lookup, OctaveNoise};
+use crate::density::{Lookup, OctaveNoise, VoxelGrid};
 use crate::free_path::{Family, FirstFlight, Framework, FreePathModel};
 use crate::integrator::IntegratorKind;
 use crate::light::EnvMapping;
@@ -347,6 +348,14 @@ pub enum DensitySection {
         /// storage costs.
         #[serde(default)]
         dense: bool,
+    },
+    /// Voxels handed over in memory by the program that loads the scene (the Python package's
+    /// numpy arrays), spread over the box like a `.vol` grid. A scene file can name this type
+    /// but cannot hold the voxels, so a file that uses it is refused at build time.
+    Array {
+        /// The voxels, set by the caller after parsing (never read from the file).
+        #[serde(skip)]
+        grid: Option<Arc<VoxelGrid>>,
     },
 }
 

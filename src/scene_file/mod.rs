@@ -11,6 +11,7 @@ pub mod build;
 pub mod default_scene;
 pub mod error;
 pub mod format;
+pub mod overrides;
 pub mod world;
 mod world_build;
 
@@ -22,6 +23,7 @@ pub use format::{
     CameraSection, DensitySection, LightSection, MajorantSection, MediumSection, RenderSection, Resolution,
     ScalarOrRgb, SceneFile, TrackingSection,
 };
+pub use overrides::Overrides;
 
 /// A parsed scene file, not yet built: the place to apply overrides (command-line flags, an
 /// experiment's sweep point) before [`build`](Self::build) validates everything.
