@@ -85,10 +85,14 @@ def test_an_exception_in_the_callback_stops_the_render_and_is_raised():
     assert len(calls) == 3, "the render stopped at the pass boundary after the exception"
 
 
-def test_progress_bar_without_tqdm_writes_a_meter(capsys):
+def test_progress_bar_without_tqdm_writes_a_meter(capsys, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "tqdm", None)  # makes `import tqdm` fail
+    monkeypatch.setitem(sys.modules, "tqdm.auto", None)
     kiri.render(kiri.default_scene(res=(8, 8)), spp=2, progress=True)
     err = capsys.readouterr().err
-    assert "kiri" in err
+    assert "kiri 100.0% 2 spp" in err and "paths/s" in err
 
 
 def test_overrides_are_checked_like_the_file(tmp_path):
