@@ -6,7 +6,7 @@
 //! The layers, bottom up. A module may use its own layer and those below it, never one above;
 //! `tests/architecture.rs` reads this list and holds every `use crate::…` to it.
 //!
-//! 1. [`geometry`], [`shape`], [`camera`], [`color`], [`sampler`], [`sampling`], [`stats`], [`image_io`], [`memory`]: foundations
+//! 1. [`geometry`], [`shape`], [`camera`], [`color`], [`sampler`], [`sampling`], [`stats`], [`image_io`], [`memory`], [`closed_set`]: foundations
 //! 2. [`free_path`]: what σ(τ, s) is
 //! 3. [`density`]: where τ(x) comes from
 //! 4. [`majorant`]: piecewise bounds along rays (the seed's global, method A and method B)
@@ -53,23 +53,9 @@
 #![deny(unsafe_code)]
 #![deny(missing_docs)]
 
-/// Implements `Display` for a closed set deriving `clap::ValueEnum` by printing the variant's
-/// value name, so the names users type (CLI and, through the matching serde renames, scene
-/// files) are spelled in exactly one place: the derive attributes.
-#[macro_export]
-macro_rules! display_as_value_name {
-    ($t:ty) => {
-        impl std::fmt::Display for $t {
-            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-                let value = clap::ValueEnum::to_possible_value(self).expect("no variant is skipped");
-                f.write_str(value.get_name())
-            }
-        }
-    };
-}
-
 pub mod camera;
 pub mod cli;
+pub mod closed_set;
 pub mod color;
 pub mod density;
 pub mod experiment;

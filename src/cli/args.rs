@@ -1,11 +1,16 @@
 //! Argument groups and value parsers shared by subcommands.
 
+use std::ffi::OsStr;
+use std::marker::PhantomData;
 use std::path::PathBuf;
 
 use anyhow::Result;
-use clap::Args;
+use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+use clap::error::ErrorKind;
+use clap::{Arg, Args};
 use serde::Deserialize;
 
+use crate::closed_set::ClosedSet;
 use crate::density::{Lookup, OctaveNoise};
 use crate::free_path::{FirstFlight, FreePathModel};
 use crate::geometry::Vec3;
@@ -14,6 +19,44 @@ use crate::scene_file::{
     DensitySection, MajorantSection, MediumSection, Resolution, ScalarOrRgb, TrackingSection,
 };
 use crate::tracking::Medium;
+
+/// The value parser of a flag taking a member of a closed set: it accepts exactly the set's
+/// names and lists them, each with its help, in `--help` (`value_parser = closed_set::<T>()`).
+pub fn closed_set<T: ClosedSet>() -> ClosedSetParser<T> {
+    ClosedSetParser(PhantomData)
+}
+
+/// See [`closed_set`].
+#[derive(Clone, Copy, Debug)]
+pub struct ClosedSetParser<T>(PhantomData<T>);
+
+impl<T: ClosedSet + Send + Sync> ClosedSetParser<T> {
+    fn values() -> impl Iterator<Item = PossibleValue> {
+        T::VARIANTS.iter().map(|v| PossibleValue::new(v.name()).help(v.help()))
+    }
+}
+
+impl<T: ClosedSet + Send + Sync> TypedValueParser for ClosedSetParser<T> {
+    type Value = T;
+
+    fn parse_ref(&self, cmd: &clap::Command, arg: Option<&Arg>, value: &OsStr) -> Result<T, clap::Error> {
+        // clap's parser of possible values checks the name and words the error as for any flag
+        // (the accepted values, a suggestion for a near miss).
+        let name = PossibleValuesParser::new(Self::values()).parse_ref(cmd, arg, value)?;
+        let ignore_case = arg.is_some_and(|a| a.is_ignore_case_set());
+        match T::VARIANTS.iter().copied().find(|v| PossibleValue::new(v.name()).matches(&name, ignore_case)) {
+            Some(v) => Ok(v),
+            // Not reached: clap has just accepted the name as one of the set's.
+            None => {
+                T::from_name(&name).map_err(|e| clap::Error::raw(ErrorKind::InvalidValue, format!("{e}\n")))
+            }
+        }
+    }
+
+    fn possible_values(&self) -> Option<Box<dyn Iterator<Item = PossibleValue> + '_>> {
+        Some(Box::new(Self::values()))
+    }
+}
 
 /// Parses `x,y,z`.
 pub fn parse_vec3(s: &str) -> Result<Vec3, String> {
@@ -101,7 +144,7 @@ pub struct MediumArgs {
     #[arg(long, default_value_t = 1)]
     pub noise_seed: u64,
     /// Grid lookup.
-    #[arg(long, value_enum, default_value_t = Lookup::default())]
+    #[arg(long, value_parser = closed_set::<Lookup>(), default_value_t = Lookup::default())]
     pub lookup: Lookup,
     /// Medium box minimum corner x,y,z.
     #[arg(long, default_value = "0,0,0", value_parser = parse_vec3)]
@@ -113,10 +156,10 @@ pub struct MediumArgs {
     #[arg(long, default_value = "gamma2", value_parser = parse_model)]
     pub model: FreePathModel,
     /// First-flight convention of the medium.
-    #[arg(long, value_enum, default_value_t = FirstFlight::default())]
+    #[arg(long, value_parser = closed_set::<FirstFlight>(), default_value_t = FirstFlight::default())]
     pub first_flight: FirstFlight,
     /// Majorant structure.
-    #[arg(long, value_enum, default_value_t = MajorantKind::Auto)]
+    #[arg(long, value_parser = closed_set::<MajorantKind>(), default_value_t = MajorantKind::Auto)]
     pub majorant: MajorantKind,
     /// Majorant grid resolution, N or NX,NY,NZ.
     #[arg(long, default_value = "16", value_parser = Resolution::parse)]

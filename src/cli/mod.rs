@@ -62,3 +62,109 @@ pub fn run() -> ExitCode {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use clap::CommandFactory;
+    use serde::Deserialize;
+
+    use super::Cli;
+    use crate::closed_set::ClosedSet;
+    use crate::density::Lookup;
+    use crate::free_path::{FirstFlight, Framework};
+    use crate::integrator::IntegratorKind;
+    use crate::majorant::MajorantKind;
+
+    /// The names and help the command line offers for `--flag` of `subcommand`.
+    fn offered(subcommand: &str, flag: &str) -> Vec<(String, String)> {
+        let cli = Cli::command();
+        let sub = cli.find_subcommand(subcommand).unwrap_or_else(|| panic!("no subcommand {subcommand}"));
+        let arg = sub
+            .get_arguments()
+            .find(|a| a.get_long() == Some(flag))
+            .unwrap_or_else(|| panic!("kiri {subcommand} has no --{flag}"));
+        arg.get_possible_values()
+            .iter()
+            .map(|v| (v.get_name().to_string(), v.get_help().map_or(String::new(), |h| h.to_string())))
+            .collect()
+    }
+
+    /// Every member of `T`: `FromStr` and `Display` round-trip its name, serde (the scene
+    /// format's reader and writer) reads and writes the same name, and each flag in `flags`
+    /// offers exactly the set's names, in order, with their help.
+    fn spelled_alike<T>(flags: &[(&str, &str)])
+    where
+        T: ClosedSet + std::fmt::Debug + std::fmt::Display + std::str::FromStr + serde::Serialize,
+        T: for<'de> Deserialize<'de>,
+        <T as std::str::FromStr>::Err: std::fmt::Debug,
+    {
+        let names: Vec<&str> = T::VARIANTS.iter().map(|v| v.name()).collect();
+        let mut unique = names.clone();
+        unique.sort();
+        unique.dedup();
+        assert_eq!(unique.len(), names.len(), "{}: a name is used twice: {names:?}", T::WHAT);
+        for &v in T::VARIANTS {
+            let name = v.name();
+            assert_eq!(name.parse::<T>().unwrap(), v, "FromStr reads '{name}' as another member");
+            assert_eq!(v.to_string(), name);
+            let table: toml::Table = toml::from_str(&format!("v = \"{name}\"")).unwrap();
+            let back = T::deserialize(table["v"].clone()).unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(back, v, "serde reads '{name}' as another member");
+            assert_eq!(
+                toml::Value::try_from(v).unwrap(),
+                toml::Value::String(name.into()),
+                "serde writes {v:?}"
+            );
+            assert!(!v.help().is_empty() && !v.help().contains('`'), "{name}: help is plain text");
+        }
+        let e = format!("{:?}", "no-such-name".parse::<T>().unwrap_err());
+        assert!(names.iter().all(|n| e.contains(n)), "the error lists every name: {e}");
+        for (subcommand, flag) in flags {
+            let want: Vec<_> =
+                T::VARIANTS.iter().map(|v| (v.name().to_string(), v.help().to_string())).collect();
+            assert_eq!(offered(subcommand, flag), want, "kiri {subcommand} --{flag}");
+        }
+    }
+
+    /// The command line, scene files and `FromStr` (which the other front ends use) spell every
+    /// closed set identically; a flag taking a closed set that this test does not list fails it.
+    #[test]
+    fn closed_sets_are_spelled_once() {
+        let flags = [
+            ("render", "majorant"),
+            ("render", "integrator"),
+            ("sample-free-paths", "lookup"),
+            ("sample-free-paths", "first-flight"),
+            ("sample-free-paths", "majorant"),
+            ("bench-flights", "lookup"),
+            ("bench-flights", "first-flight"),
+            ("bench-flights", "majorant"),
+        ];
+        let of = |name: &str| -> Vec<(&str, &str)> {
+            flags.iter().copied().filter(|(_, flag)| *flag == name).collect()
+        };
+        spelled_alike::<MajorantKind>(&of("majorant"));
+        spelled_alike::<IntegratorKind>(&of("integrator"));
+        spelled_alike::<Lookup>(&of("lookup"));
+        spelled_alike::<FirstFlight>(&of("first-flight"));
+        spelled_alike::<Framework>(&[]);
+        // Every flag with named values other than true/false is one of those above.
+        for sub in Cli::command().get_subcommands() {
+            for arg in sub.get_arguments() {
+                let values: Vec<_> =
+                    arg.get_possible_values().iter().map(|v| v.get_name().to_string()).collect();
+                let long = arg.get_long().unwrap_or("");
+                if !values.is_empty() && values != ["true", "false"] {
+                    assert!(
+                        flags.contains(&(sub.get_name(), long)),
+                        "kiri {} --{long} takes named values {values:?} the test does not check",
+                        sub.get_name()
+                    );
+                }
+            }
+        }
+        let built: Vec<_> =
+            MajorantKind::VARIANTS.iter().copied().filter(|k| *k != MajorantKind::Auto).collect();
+        assert_eq!(built, MajorantKind::ALL, "ALL is every built structure");
+    }
+}

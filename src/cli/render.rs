@@ -19,6 +19,7 @@ use std::time::Duration;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 
+use super::args::closed_set;
 use crate::density::field::DensitySource;
 use crate::film::file::{FilmFile, Provenance};
 use crate::integrator::identity::identity;
@@ -39,7 +40,7 @@ pub struct RenderArgs {
     #[arg(long)]
     pub time_limit: Option<f64>,
     /// Majorant structure.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = closed_set::<MajorantKind>())]
     pub majorant: Option<MajorantKind>,
     /// Majorant grid resolution, N or NX,NY,NZ.
     #[arg(long, value_parser = Resolution::parse)]
@@ -60,7 +61,7 @@ pub struct RenderArgs {
     #[arg(long)]
     pub threads: Option<usize>,
     /// Integrator.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = closed_set::<IntegratorKind>())]
     pub integrator: Option<IntegratorKind>,
     /// Output EXR (the PNG is written beside it).
     #[arg(short = 'o', long)]

@@ -2,6 +2,7 @@
 
 use std::sync::Arc;
 
+use crate::closed_set::ClosedSet;
 use crate::geometry::{Aabb, BoxError, LocalFrame, PlacementError, Vec3, place_box};
 
 use super::noise::NoiseConfigError;
@@ -9,20 +10,39 @@ use super::sparse::SparseGrid;
 use super::{GridError, VoxelGrid};
 
 /// How a grid is read between voxel centres.
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize, clap::ValueEnum,
-)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Lookup {
-    /// Piecewise constant: the voxel containing the point.
+    /// `nearest`: piecewise constant, the voxel containing the point.
     Nearest,
-    /// Trilinear between the eight surrounding voxel centres, indices clamped at the faces
-    /// (Mitsuba 3's convention).
+    /// `trilinear`: trilinear between the eight surrounding voxel centres, indices clamped at
+    /// the faces (Mitsuba 3's convention).
     #[default]
     Trilinear,
 }
 
-crate::display_as_value_name!(Lookup);
+impl ClosedSet for Lookup {
+    const WHAT: &'static str = "lookup";
+    const VARIANTS: &'static [Self] = &[Lookup::Nearest, Lookup::Trilinear];
+
+    fn name(self) -> &'static str {
+        match self {
+            Lookup::Nearest => "nearest",
+            Lookup::Trilinear => "trilinear",
+        }
+    }
+
+    fn help(self) -> &'static str {
+        match self {
+            Lookup::Nearest => "Piecewise constant: the voxel containing the point",
+            Lookup::Trilinear => {
+                "Trilinear between the eight surrounding voxel centres, indices clamped at the faces \
+                 (Mitsuba 3's convention)"
+            }
+        }
+    }
+}
+
+crate::closed_set_traits!(Lookup);
 
 /// What is wrong with a density field request.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]

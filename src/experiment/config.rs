@@ -165,8 +165,7 @@ impl MethodSpec {
             Some((k, r)) => (k, Some(Resolution::parse(r).map_err(|e| anyhow!("method '{s}': {e}"))?)),
             None => (base, None),
         };
-        let kind = <MajorantKind as clap::ValueEnum>::from_str(kind, false)
-            .map_err(|_| anyhow!("method '{s}': unknown majorant structure '{kind}'"))?;
+        let kind: MajorantKind = kind.parse().map_err(|e| anyhow!("method '{s}': {e}"))?;
         let mut spec = MajorantSpec::new(kind);
         if let Some(res) = res {
             spec.res = res;
@@ -349,7 +348,7 @@ min_slice_seconds = 0.0
             (r#"methods = ["global", "grid-a@16"]"#, r#"methods = ["global", "grid-z"]"#, "grid-z"),
             ("K = [5.0]", "", "E and K"),
             (r#"plots = ["speedup-lines"]"#, r#"plots = ["pie"]"#, "unknown variant `pie`"),
-            ("repeats = 2", "repeats = 2\nintegrator = \"bdpt\"", "unknown variant `bdpt`"),
+            ("repeats = 2", "repeats = 2\nintegrator = \"bdpt\"", "unknown integrator 'bdpt'"),
         ];
         for (from, to, want) in cases {
             let text = BASE.replacen(from, to, 1);

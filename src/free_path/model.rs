@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::closed_set::ClosedSet;
+
 use super::Law;
 
 /// A free-path model, as scene files write it (`[medium.model] type = "davis"`, `a = 2`).
@@ -25,8 +27,7 @@ pub enum FreePathModel {
 /// What the age `s` is on a flight that does not start at a real scattering event — from the
 /// camera, or from anything else not correlated with the medium's particles. The seed paper
 /// leaves this open; it changes images, so Kiri makes it explicit.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum FirstFlight {
     /// `reciprocal` (default): the medium's entry point is uncorrelated with the particles
     /// (Bitterli et al. 2018). The flight uses the mean-free-path-weighted survival
@@ -46,7 +47,38 @@ impl FirstFlight {
     pub const ALL: [FirstFlight; 3] = [FirstFlight::Reciprocal, FirstFlight::Entry, FirstFlight::Origin];
 }
 
-crate::display_as_value_name!(FirstFlight);
+impl ClosedSet for FirstFlight {
+    const WHAT: &'static str = "first-flight convention";
+    const VARIANTS: &'static [Self] = &FirstFlight::ALL;
+
+    fn name(self) -> &'static str {
+        match self {
+            FirstFlight::Reciprocal => "reciprocal",
+            FirstFlight::Entry => "entry",
+            FirstFlight::Origin => "origin",
+        }
+    }
+
+    fn help(self) -> &'static str {
+        match self {
+            FirstFlight::Reciprocal => {
+                "The medium's entry point is uncorrelated with the particles (Bitterli et al. 2018). \
+                 The flight uses the mean-free-path-weighted survival T_u(s) = (1/μ) ∫ₛ^∞ T, i.e. the \
+                 model's first-flight law, with s = 0 at the entry"
+            }
+            FirstFlight::Entry => {
+                "The entry point acts like a scattering event: the model's ordinary law with s = 0 \
+                 where the ray enters the medium's bounds"
+            }
+            FirstFlight::Origin => {
+                "s is measured from the ray origin (the camera), so the medium is entered already \
+                 aged by the distance travelled through empty space"
+            }
+        }
+    }
+}
+
+crate::closed_set_traits!(FirstFlight);
 
 /// The shape of `davis` when none is given: a = 2.
 pub const DEFAULT_DAVIS_A: f32 = 2.0;

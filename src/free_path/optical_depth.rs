@@ -64,9 +64,10 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::closed_set::ClosedSet;
+
 /// Which framework a medium's free paths follow (`[medium] framework = "…"`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Framework {
     /// `age` (default): the seed paper's σ(τ(x), s), the law `[medium.model]` names, with its
     /// `first_flight` convention.
@@ -77,7 +78,29 @@ pub enum Framework {
     OpticalDepth,
 }
 
-crate::display_as_value_name!(Framework);
+impl ClosedSet for Framework {
+    const WHAT: &'static str = "framework";
+    const VARIANTS: &'static [Self] = &[Framework::Age, Framework::OpticalDepth];
+
+    fn name(self) -> &'static str {
+        match self {
+            Framework::Age => "age",
+            Framework::OpticalDepth => "optical-depth",
+        }
+    }
+
+    fn help(self) -> &'static str {
+        match self {
+            Framework::Age => "The seed paper's σ(τ(x), s), with the law [medium.model] names",
+            Framework::OpticalDepth => {
+                "Bitterli et al. 2018's: flights survive the optical depth of σ_t(x) as the family \
+                 [medium.transmittance] names says"
+            }
+        }
+    }
+}
+
+crate::closed_set_traits!(Framework);
 
 /// A transmittance family of Bitterli et al. 2018, as `[medium.transmittance]` writes it (the
 /// module doc's table gives each one's parameters and laws).

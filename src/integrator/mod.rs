@@ -13,26 +13,49 @@ mod test_scene;
 pub mod trace;
 pub mod volpath;
 
+use crate::closed_set::ClosedSet;
+
 pub use render::{CheckpointStats, Checkpointing, RenderControl, RenderError, render_with};
 pub use render::{RenderResult, RenderSettings, Renderer, StopCondition, render};
 
 /// Which estimator to run.
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize, clap::ValueEnum,
-)]
-#[serde(rename_all = "lowercase")]
-#[value(rename_all = "lower")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum IntegratorKind {
     /// `volpath`: delta-tracked free flights, NEE with ratio-tracked transmittance, MIS with
-    /// phase sampling, optional Russian roulette.
+    /// phase sampling, optional Russian roulette ([`volpath`]).
     #[default]
     VolPath,
     /// `analog`: the reference — free flights and phase sampling only; radiance is picked up
-    /// when a path escapes.
+    /// when a path escapes ([`analog`]).
     Analog,
 }
 
-crate::display_as_value_name!(IntegratorKind);
+impl ClosedSet for IntegratorKind {
+    const WHAT: &'static str = "integrator";
+    const VARIANTS: &'static [Self] = &[IntegratorKind::VolPath, IntegratorKind::Analog];
+
+    fn name(self) -> &'static str {
+        match self {
+            IntegratorKind::VolPath => "volpath",
+            IntegratorKind::Analog => "analog",
+        }
+    }
+
+    fn help(self) -> &'static str {
+        match self {
+            IntegratorKind::VolPath => {
+                "Delta-tracked free flights, NEE with ratio-tracked transmittance, MIS with phase \
+                 sampling, optional Russian roulette"
+            }
+            IntegratorKind::Analog => {
+                "The reference — free flights and phase sampling only; radiance is picked up when a \
+                 path escapes"
+            }
+        }
+    }
+}
+
+crate::closed_set_traits!(IntegratorKind);
 
 /// Per-path options shared by the integrators.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -38,6 +38,7 @@ pub mod point_bound;
 
 use thiserror::Error;
 
+use crate::closed_set::ClosedSet;
 use crate::density::DensityField;
 use crate::free_path::law::ROUNDING_GUARD;
 use crate::free_path::{ExtinctionLaw, Law};
@@ -145,8 +146,7 @@ pub trait MajorantStructure: Sync {
 }
 
 /// The structures, named as the CLI, scene files and reports spell them.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum MajorantKind {
     /// `global`: plain delta tracking, the baseline.
     Global,
@@ -189,7 +189,53 @@ impl MajorantKind {
     }
 }
 
-crate::display_as_value_name!(MajorantKind);
+impl ClosedSet for MajorantKind {
+    const WHAT: &'static str = "majorant structure";
+    const VARIANTS: &'static [Self] = &[
+        MajorantKind::Global,
+        MajorantKind::GridA,
+        MajorantKind::GridB,
+        MajorantKind::GridBDirect,
+        MajorantKind::AdaptiveA,
+        MajorantKind::AdaptiveBDirect,
+        MajorantKind::GlobalAge,
+        MajorantKind::GridAge,
+        MajorantKind::Auto,
+    ];
+
+    fn name(self) -> &'static str {
+        match self {
+            MajorantKind::Global => "global",
+            MajorantKind::GridA => "grid-a",
+            MajorantKind::GridB => "grid-b",
+            MajorantKind::GridBDirect => "grid-b-direct",
+            MajorantKind::AdaptiveA => "adaptive-a",
+            MajorantKind::AdaptiveBDirect => "adaptive-b-direct",
+            MajorantKind::GlobalAge => "global-age",
+            MajorantKind::GridAge => "grid-age",
+            MajorantKind::Auto => "auto",
+        }
+    }
+
+    fn help(self) -> &'static str {
+        match self {
+            MajorantKind::Global => "Plain delta tracking, the baseline",
+            MajorantKind::GridA => "The seed's method A",
+            MajorantKind::GridB => "The seed's method B with its table of kW bins",
+            MajorantKind::GridBDirect => "Method B's bound computed directly from the segment's age range",
+            MajorantKind::AdaptiveA => {
+                "Coarse cells (the grid resolution), each refined into up to 8³ sub-cells where the cost \
+                 model says it pays; method A's bound per cell"
+            }
+            MajorantKind::AdaptiveBDirect => "The same partition with method B's direct bound per cell",
+            MajorantKind::GlobalAge => "One τ_max for the medium, bound σ(τ_max, s) at every age (age-exact)",
+            MajorantKind::GridAge => "Per-cell τ_max on the uniform grid, bound σ(τ_cell, s) at every age",
+            MajorantKind::Auto => "The structure the cost model picks for the medium when it is built",
+        }
+    }
+}
+
+crate::closed_set_traits!(MajorantKind);
 
 /// Default grid resolution per axis for the grid structures. Chosen by the resolution sweep
 /// of the experiments on the seed's medium; at a 128³ density grid every structure stays

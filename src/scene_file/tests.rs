@@ -4,9 +4,6 @@
 
 use std::path::{Path, PathBuf};
 
-use clap::ValueEnum;
-use serde::Deserialize;
-
 use super::*;
 use crate::density::Lookup;
 use crate::free_path::{FirstFlight, FreePathModel};
@@ -159,30 +156,6 @@ fn defaults_and_keys_land_where_they_should() {
         parse_small(&text).unwrap().scene.media[0].tracked.flights.model(),
         FreePathModel::Davis { a: 2.0 }
     );
-}
-
-/// Scene files (serde) and the command line (clap) name every closed set identically, and the
-/// names round-trip through Display.
-#[test]
-fn closed_sets_are_spelled_once() {
-    fn check<T: ValueEnum + for<'de> Deserialize<'de> + PartialEq + std::fmt::Debug + std::fmt::Display>() {
-        for v in T::value_variants() {
-            let name = v.to_possible_value().unwrap().get_name().to_string();
-            assert_eq!(v.to_string(), name);
-            let table: toml::Table = toml::from_str(&format!("v = \"{name}\"")).unwrap();
-            let back = T::deserialize(table["v"].clone()).unwrap_or_else(|e| panic!("{name}: {e}"));
-            assert_eq!(&back, v, "serde reads '{name}' as another variant");
-        }
-    }
-    check::<MajorantKind>();
-    check::<Lookup>();
-    check::<FirstFlight>();
-    check::<crate::free_path::Framework>();
-    check::<IntegratorKind>();
-    let built: Vec<_> =
-        MajorantKind::value_variants().iter().copied().filter(|k| *k != MajorantKind::Auto).collect();
-    assert_eq!(built, MajorantKind::ALL);
-    assert_eq!(FirstFlight::value_variants(), FirstFlight::ALL);
 }
 
 #[test]
