@@ -275,3 +275,33 @@ fn envmap_with_bad_texels_warns_and_clamps() {
     assert!(o.status.success(), "{err}");
     assert!(err.contains("warning") && err.contains("2 texels"), "{err}");
 }
+
+/// Help is for users: no subcommand's `--help` (clap takes it from doc comments) may show
+/// rustdoc link syntax such as "[`crate::tracking::auto`]" — `kiri render --help` once did, in
+/// the `--majorant` values.
+#[test]
+fn help_is_plain_text_for_every_subcommand() {
+    use clap::CommandFactory;
+    let subcommands: Vec<String> =
+        kiri::cli::Cli::command().get_subcommands().map(|c| c.get_name().to_string()).collect();
+    assert!(subcommands.iter().any(|s| s == "render") && subcommands.len() >= 7, "{subcommands:?}");
+    let mut invocations: Vec<Vec<String>> = vec![vec!["--help".into()]];
+    for sub in &subcommands {
+        invocations.push(vec![sub.clone(), "--help".into()]);
+        invocations.push(vec![sub.clone(), "-h".into()]);
+    }
+    for args in invocations {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = kiri(&args);
+        let help = String::from_utf8_lossy(&o.stdout);
+        assert!(o.status.success() && help.contains("Usage: kiri"), "kiri {args:?}: {help}");
+        for (n, line) in help.lines().enumerate() {
+            assert!(
+                !line.contains("[`") && !line.contains("`]"),
+                "kiri {}: line {} shows rustdoc syntax: {line}",
+                args.join(" "),
+                n + 1
+            );
+        }
+    }
+}
