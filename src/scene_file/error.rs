@@ -132,3 +132,19 @@ impl<T, E: Into<Problem>> AtKey<T> for Result<T, E> {
 pub(super) fn range(key: impl Into<std::borrow::Cow<'static, str>>, message: String) -> KeyError {
     KeyError { key: key.into(), problem: Problem::Range(message) }
 }
+
+/// A resolution written as text (`N` or `NX,NY,NZ`) that is not one.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ResolutionError {
+    /// A part is not a whole number.
+    #[error("'{part}' in '{text}' is not a whole number")]
+    NotAWholeNumber {
+        /// The part.
+        part: String,
+        /// The whole text.
+        text: String,
+    },
+    /// Neither one number nor three.
+    #[error("expected N or NX,NY,NZ, got '{0}'")]
+    Axes(String),
+}

@@ -16,6 +16,7 @@ use crate::light::EnvMapping;
 use crate::majorant::{DEFAULT_GRID_RES, MajorantKind};
 use crate::phase::PhaseFunction;
 
+use super::error::ResolutionError;
 use super::world::{LightList, MaterialSection, Media, ShapeSection};
 
 /// A whole scene file.
@@ -284,15 +285,20 @@ impl Resolution {
     }
 
     /// Parses the command line's and experiment labels' form: `N` (all axes) or `NX,NY,NZ`.
-    pub fn parse(s: &str) -> Result<[usize; 3], String> {
+    pub fn parse(s: &str) -> Result<[usize; 3], ResolutionError> {
         let v: Vec<usize> = s
             .split(',')
-            .map(|c| c.trim().parse::<usize>().map_err(|_| format!("'{c}' in '{s}' is not a whole number")))
+            .map(|c| {
+                c.trim().parse::<usize>().map_err(|_| ResolutionError::NotAWholeNumber {
+                    part: c.to_string(),
+                    text: s.to_string(),
+                })
+            })
             .collect::<Result<_, _>>()?;
         match v[..] {
             [n] => Ok([n; 3]),
             [x, y, z] => Ok([x, y, z]),
-            _ => Err(format!("expected N or NX,NY,NZ, got '{s}'")),
+            _ => Err(ResolutionError::Axes(s.to_string())),
         }
     }
 }

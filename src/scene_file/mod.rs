@@ -17,7 +17,7 @@ mod world_build;
 use std::path::{Path, PathBuf};
 
 pub use build::LoadedScene;
-pub use error::{KeyError, Problem, SceneFileError};
+pub use error::{KeyError, Problem, ResolutionError, SceneFileError};
 pub use format::{
     CameraSection, DensitySection, LightSection, MajorantSection, MediumSection, RenderSection, Resolution,
     ScalarOrRgb, SceneFile, TrackingSection,

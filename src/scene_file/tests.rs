@@ -306,6 +306,8 @@ fn resolutions_parse_as_the_command_line_writes_them() {
     for bad in ["", "8,4", "a", "-1", "1,2,3,4"] {
         assert!(Resolution::parse(bad).is_err(), "{bad}");
     }
+    assert_eq!(Resolution::parse("8,x,2").unwrap_err().to_string(), "'x' in '8,x,2' is not a whole number");
+    assert_eq!(Resolution::parse("8,4").unwrap_err().to_string(), "expected N or NX,NY,NZ, got '8,4'");
 }
 
 #[test]
