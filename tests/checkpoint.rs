@@ -149,6 +149,81 @@ fn sigkilled_five_times_and_resumed_equals_one_render() {
     assert!(std::fs::read(&exr).unwrap() == want, "resumed after kills at passes {done:?}: the EXR differs");
 }
 
+/// `--resume-or-start`: one command line for a job's first run and every rerun. The first run
+/// (no checkpoint yet, only the temporary file a kill during the first save leaves) starts
+/// afresh; it is SIGKILLed after a checkpoint, and the same command resumes it to the image of
+/// one uninterrupted render, bit for bit; run once more, it resumes the finished film and
+/// writes the same image again.
+#[test]
+fn resume_or_start_starts_afresh_then_resumes_with_one_command_line() {
+    let (dir, scene) = workdir("resume-or-start", LONG);
+    let want = long_reference();
+    let (ck, exr) = (dir.join("render.kfilm"), dir.join("render.exr"));
+    std::fs::write(dir.join(".render.kfilm.tmp"), b"half a checkpoint").unwrap();
+    let args = [&checkpointed_render(&scene, &exr, &ck)[..], &["--resume-or-start"]].concat();
+    assert!(!ck.exists());
+    let mut child = kiri().args(&args).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
+    wait_for(&ck, &mut child);
+    std::thread::sleep(Duration::from_millis(100));
+    child.kill().unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert!(
+        o.status.code().is_none(),
+        "kiri finished before the kill ({}); the render is too short",
+        o.status
+    );
+    assert!(stderr(&o).contains("starting afresh"), "{}", stderr(&o));
+    let saved = FilmFile::read(&ck).unwrap().film.passes;
+    assert!(saved.start == 0 && saved.end > 0 && saved.end < LONG, "{saved:?}");
+    let o = run(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains(&format!("resuming {} at pass {}", ck.display(), saved.end)),
+        "{}",
+        stderr(&o)
+    );
+    assert!(std::fs::read(&exr).unwrap() == want, "resumed at pass {}: the EXR differs", saved.end);
+    std::fs::remove_file(&exr).unwrap();
+    let o = run(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains(&format!("at pass {LONG}")), "{}", stderr(&o));
+    assert!(std::fs::read(&exr).unwrap() == want, "the rerun of a finished render differs");
+}
+
+/// `--resume-or-start` with a short render that no kill interrupts equals one render, and a
+/// checkpoint that is there but corrupt, empty or of another render is an error, left in place.
+#[test]
+fn resume_or_start_finishes_a_first_run_and_never_discards_a_bad_checkpoint() {
+    let (dir, scene) = workdir("resume-or-start-refuse", 6);
+    let want = reference(&dir, &scene, &[]);
+    let (ck, exr) = (dir.join("c.kfilm"), dir.join("c.exr"));
+    let args = ["render", s(&scene), "--quiet", "-o", s(&exr), "--checkpoint", s(&ck), "--resume-or-start"];
+    let o = run(&args);
+    assert!(o.status.success() && stderr(&o).contains("starting afresh"), "{}", stderr(&o));
+    assert!(std::fs::read(&exr).unwrap() == want, "the first run differs from one render");
+    assert_eq!(FilmFile::read(&ck).unwrap().film.passes, 0..6);
+    let o = run(&[&args[..], &["--seed", "4"]].concat());
+    assert!(!o.status.success(), "resumed a checkpoint of another seed");
+    assert!(stderr(&o).contains("seed: 3 in the checkpoint, 4 in this render"), "{}", stderr(&o));
+    let good = std::fs::read(&ck).unwrap();
+    let mut flipped = good.clone();
+    flipped[good.len() / 2] ^= 0x10;
+    for (what, bytes, message) in
+        [("flipped", &flipped[..], "checksum mismatch"), ("empty", &[][..], "c.kfilm")]
+    {
+        std::fs::write(&ck, bytes).unwrap();
+        let o = run(&args);
+        assert!(!o.status.success(), "{what} checkpoint: the render started afresh");
+        assert!(stderr(&o).contains(message), "{what}: {}", stderr(&o));
+        assert!(std::fs::read(&ck).unwrap() == bytes, "{what} checkpoint was overwritten");
+    }
+    // It means nothing without --checkpoint, and --resume already says more.
+    let o = run(&["render", s(&scene), "--quiet", "--resume-or-start"]);
+    assert!(!o.status.success() && stderr(&o).contains("--checkpoint"), "{}", stderr(&o));
+    let o = run(&[&args[..], &["--resume"]].concat());
+    assert!(!o.status.success() && stderr(&o).contains("cannot be used with"), "{}", stderr(&o));
+}
+
 /// Stops a checkpointed render with `signal` once its first checkpoint exists, checks the
 /// status, the images of the passes done and the checkpoint, then resumes it to the end.
 fn stopped_by(signal: &str, status: i32) {

@@ -10,6 +10,12 @@
 # storage every node and the merge job can see. The kiri binary is $KIRI (default: `kiri` on
 # PATH). Extra flags (e.g. --seed, --res) go to every task unchanged: they must be the same for
 # all parts, which `kiri merge` checks.
+#
+# Each task checkpoints its film to PARTS_DIR/checkpoints/part-NNNNN.kfilm (every 60 s, and
+# when stopped by SIGTERM, as Slurm sends at preemption or the time limit) and runs with
+# --resume-or-start, so a task that is requeued or resubmitted resumes where its last
+# checkpoint left off and a task that never checkpointed starts afresh — the same command
+# either way, and the same part bit for bit.
 #SBATCH --job-name=kiri-render
 #SBATCH --cpus-per-task=1
 set -euo pipefail
@@ -41,8 +47,10 @@ fi
 first=$((index * total_spp / count))
 end=$(((index + 1) * total_spp / count))
 part=$(printf '%s/part-%05d.kfilm' "$parts_dir" "$index")
+checkpoint=$(printf '%s/checkpoints/part-%05d.kfilm' "$parts_dir" "$index")
 threads=${SLURM_CPUS_PER_TASK:-1}
 
 echo "task $index of $count: passes $first..$end of $total_spp -> $part ($threads threads, $(hostname -s))"
-mkdir -p "$parts_dir"
-"$kiri" render "$scene" --passes "$first..$end" --partial "$part" --threads "$threads" --quiet "$@"
+mkdir -p "$parts_dir/checkpoints"
+"$kiri" render "$scene" --passes "$first..$end" --partial "$part" --threads "$threads" --quiet \
+  --checkpoint "$checkpoint" --resume-or-start "$@"

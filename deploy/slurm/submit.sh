@@ -56,8 +56,8 @@ if [ -z "$work" ]; then
 fi
 mkdir -p "$work/parts" "$work/logs"
 work=$(cd "$work" && pwd)
-if compgen -G "$work/parts/part-*.kfilm" > /dev/null; then
-  echo "$work/parts already holds parts of an earlier run: remove them or choose another -w" >&2
+if compgen -G "$work/parts/part-*.kfilm" > /dev/null || compgen -G "$work/parts/checkpoints/*.kfilm" > /dev/null; then
+  echo "$work/parts already holds parts or checkpoints of an earlier run: remove them or choose another -w" >&2
   exit 2
 fi
 

@@ -3,7 +3,8 @@
 //!
 //! With `--checkpoint FILE` the film is saved every `--checkpoint-interval` seconds and when
 //! the render ends; `--resume` continues from that file, refusing one of another scene,
-//! setting or Kiri version. SIGINT and SIGTERM stop the render at the next pass boundary: the
+//! setting or Kiri version, and `--resume-or-start` does the same when the file exists and
+//! starts afresh when it does not, so one command line serves a job's first run and its reruns. SIGINT and SIGTERM stop the render at the next pass boundary: the
 //! checkpoint (if any) and the images of the passes done are written and the process exits
 //! with the conventional status 128 + signal (130, 143); a second signal exits at once.
 //! `--passes A..B --partial FILE` renders only passes `[A, B)` into a film file for
@@ -73,7 +74,7 @@ pub struct RenderArgs {
     #[arg(long)]
     pub quiet: bool,
     /// Save the film to this file every --checkpoint-interval seconds and when the render
-    /// ends or is stopped (SIGINT, SIGTERM); see --resume.
+    /// ends or is stopped (SIGINT, SIGTERM); see --resume and --resume-or-start.
     #[arg(long, value_name = "FILE")]
     pub checkpoint: Option<PathBuf>,
     /// Seconds between checkpoints (saved at the first pass boundary after the interval).
@@ -83,6 +84,11 @@ pub struct RenderArgs {
     /// version; the final image is bit-identical to an uninterrupted render).
     #[arg(long, requires = "checkpoint")]
     pub resume: bool,
+    /// Resume from the --checkpoint file if it exists, else start afresh: the same command
+    /// works on the first run and on every rerun (a requeued or restarted job). A checkpoint
+    /// that exists but is corrupt or of another render is an error, never discarded.
+    #[arg(long, requires = "checkpoint", conflicts_with = "resume")]
+    pub resume_or_start: bool,
     /// Render only passes [A, B) (sample indices; `--spp N` is 0..N), e.g. for `kiri merge`.
     #[arg(long, value_name = "A..B", value_parser = parse_pass_range, conflicts_with_all = ["spp", "time_limit"])]
     pub passes: Option<Range<u32>>,
@@ -272,6 +278,27 @@ fn watch_signals() -> Result<StopSignal> {
     Ok(StopSignal { requested, signal })
 }
 
+/// Whether the render continues the checkpoint at `path`: always with --resume, and with
+/// --resume-or-start exactly when something is there. Only a missing file starts afresh; a
+/// file that cannot be looked at is an error, and anything at the path is read (and refused
+/// if it is not a checkpoint of this render), never overwritten unread.
+fn resumes(args: &RenderArgs, path: &Path) -> Result<bool> {
+    if args.resume {
+        return Ok(true);
+    }
+    if !args.resume_or_start {
+        return Ok(false);
+    }
+    match std::fs::symlink_metadata(path) {
+        Ok(_) => Ok(true),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            eprintln!("no checkpoint {} yet: starting afresh", path.display());
+            Ok(false)
+        }
+        Err(e) => Err(e).with_context(|| format!("cannot look for the checkpoint {}", path.display())),
+    }
+}
+
 /// The checkpoint to continue, checked against this render.
 fn read_resume(path: &Path, provenance: &Provenance, first_pass: u32) -> Result<crate::film::Film> {
     let file = FilmFile::read(path)?;
@@ -353,7 +380,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         Provenance { kiri_version: env!("CARGO_PKG_VERSION").into(), identity, exposure: loaded.exposure }
     });
     let resume = match (&args.checkpoint, &provenance) {
-        (Some(path), Some(p)) if args.resume => {
+        (Some(path), Some(p)) if resumes(&args, path)? => {
             let film = read_resume(path, p, first_pass)?;
             eprintln!(
                 "resuming {} at pass {} (passes {}..{} done)",
@@ -418,7 +445,8 @@ pub fn run(args: RenderArgs) -> Result<()> {
             passes.end, passes.start, passes.end
         );
         if let Some(path) = &args.checkpoint {
-            eprintln!("continue with the same command and --resume (checkpoint {})", path.display());
+            let how = if args.resume || args.resume_or_start { "" } else { " and --resume" };
+            eprintln!("continue with the same command{how} (checkpoint {})", path.display());
         }
         std::io::stdout().flush()?;
         // The conventional status of a process stopped by a signal, so shells and batch
