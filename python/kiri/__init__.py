@@ -120,6 +120,10 @@ def render(
     passes: Optional[Tuple[int, int]] = None,
     info: bool = False,
     progress: Union[None, bool, ProgressCallback] = None,
+    checkpoint: Optional[PathLike] = None,
+    checkpoint_interval: float = 60.0,
+    resume: Union[bool, str] = False,
+    partial: Optional[PathLike] = None,
 ) -> Union[np.ndarray, Tuple[np.ndarray, dict]]:
     """Renders ``scene`` and returns its image as a float32 ``(height, width, 3)`` array of
     linear radiance, row 0 at the top.
@@ -139,6 +143,13 @@ def render(
     for a bar on stderr (tqdm's if installed); ``False`` for none; ``None`` (default) for a bar
     only when stderr is a terminal.
 
+    ``checkpoint``: save the film to this file every ``checkpoint_interval`` seconds and when
+    the render ends or is stopped (Ctrl-C included). ``resume=True`` continues that file (it
+    must exist and be of this scene, settings and Kiri version: the image is then bit-identical
+    to an uninterrupted render); ``resume="if-exists"`` continues it when it exists and starts
+    afresh when it does not, so one call serves the first run and every rerun. ``partial``:
+    write the film (exact sums, pass range, scene identity) to this file, for :func:`merge`.
+
     The GIL is released while it renders. Ctrl-C (or any exception the callback raises)
     stops the render at the next pass boundary and is raised once the workers have stopped.
     """
@@ -154,7 +165,29 @@ def render(
     else:
         raise TypeError("progress must be None, True, False or a callable taking a dict")
     overrides = dict(spp=spp, time_limit=time_limit, seed=seed, threads=threads, integrator=integrator, passes=passes)
-    return _kiri.render(scene, callback, info, **{k: v for k, v in overrides.items() if v is not None})
+    return _kiri.render(
+        scene,
+        callback,
+        info,
+        None if checkpoint is None else os.fspath(checkpoint),
+        float(checkpoint_interval),
+        resume,
+        None if partial is None else os.fspath(partial),
+        **{k: v for k, v in overrides.items() if v is not None},
+    )
+
+
+def merge(
+    parts: Sequence[PathLike], *, allow_gaps: bool = False, partial: Optional[PathLike] = None
+) -> Tuple[np.ndarray, dict]:
+    """Merges partial renders (``render(..., passes=(a, b), partial=path)`` or ``kiri render
+    --passes A..B --partial FILE``) of one scene into ``(image, info)``; ``info`` holds the
+    ``variance``, ``spp``, ``passes``, ``gaps`` and ``bad_samples``. The parts may come in any
+    order; parts of another scene, setting or Kiri version, overlapping parts, and (unless
+    ``allow_gaps``) missing passes are refused. ``partial`` also writes the merged film, for
+    merging in stages. Merging every pass range of a render gives its image bit for bit.
+    """
+    return _kiri.merge([os.fspath(p) for p in parts], bool(allow_gaps), None if partial is None else os.fspath(partial))
 
 
 def sample_free_paths(
@@ -221,6 +254,7 @@ __all__ = [
     "load_dict",
     "default_scene",
     "render",
+    "merge",
     "sample_free_paths",
     "transmittance",
     "KiriError",

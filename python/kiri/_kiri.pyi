@@ -32,8 +32,15 @@ def render(
     scene: Scene,
     progress: Optional[Callable[[dict[str, Any]], None]] = None,
     info: bool = False,
+    checkpoint: Optional[str] = None,
+    checkpoint_interval: float = 60.0,
+    resume: bool | str | None = None,
+    partial: Optional[str] = None,
     **overrides: Any,
 ) -> npt.NDArray[np.float32] | tuple[npt.NDArray[np.float32], dict[str, Any]]: ...
+def merge(
+    parts: list[str], allow_gaps: bool = False, partial: Optional[str] = None
+) -> tuple[npt.NDArray[np.float32], dict[str, Any]]: ...
 def sample_free_paths(
     medium_table: dict[str, Any],
     n: int = 100_000,

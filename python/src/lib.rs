@@ -22,6 +22,7 @@ fn _kiri(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scene::load_dict, m)?)?;
     m.add_function(wrap_pyfunction!(scene::default_scene, m)?)?;
     m.add_function(wrap_pyfunction!(render::render, m)?)?;
+    m.add_function(wrap_pyfunction!(render::merge, m)?)?;
     m.add_function(wrap_pyfunction!(paths::sample_free_paths, m)?)?;
     m.add_function(wrap_pyfunction!(paths::transmittance, m)?)?;
     Ok(())

@@ -6,10 +6,10 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use clap::Args;
 
-use crate::film::file::FilmFile;
+use crate::film::merge::{Merged, merge_files, ranges};
 
 /// Arguments of `kiri merge`.
 #[derive(Debug, Args)]
@@ -40,20 +40,6 @@ pub struct MergeArgs {
 }
 
 /// Passes in `[0, end)` covered by no part, as ranges, for sorted, non-overlapping parts.
-fn gaps(sorted: &[(PathBuf, FilmFile)]) -> Vec<std::ops::Range<u32>> {
-    let mut gaps = Vec::new();
-    let mut covered_to = 0;
-    for (_, part) in sorted {
-        let p = &part.film.passes;
-        if p.start > covered_to {
-            gaps.push(covered_to..p.start);
-        }
-        covered_to = covered_to.max(p.end);
-    }
-    gaps
-}
-
-/// Runs the subcommand.
 pub fn run(args: MergeArgs) -> Result<()> {
     for out in [Some(&args.output), args.variance.as_ref()].into_iter().flatten() {
         let ext = out.extension().and_then(|e| e.to_str()).unwrap_or("");
@@ -61,63 +47,8 @@ pub fn run(args: MergeArgs) -> Result<()> {
             bail!("output {} must end in .exr", out.display());
         }
     }
-    let mut parts = Vec::with_capacity(args.parts.len());
-    for path in &args.parts {
-        parts.push((path.clone(), FilmFile::read(path)?));
-    }
-    let (first_path, first) = &parts[0];
-    for (path, part) in &parts[1..] {
-        let (a, b) = (&first.provenance, &part.provenance);
-        let mut problems = Vec::new();
-        if a.kiri_version != b.kiri_version {
-            problems
-                .push(format!("Kiri version: {} in one, {} in the other", a.kiri_version, b.kiri_version));
-        }
-        let (na, nb) = (first_path.display().to_string(), path.display().to_string());
-        problems.extend(a.identity.differences(&b.identity, &na, &nb));
-        if !problems.is_empty() {
-            bail!(
-                "{} and {} are not parts of one render (another scene, setting or version):\n  {}",
-                first_path.display(),
-                path.display(),
-                problems.join("\n  ")
-            );
-        }
-    }
-    parts.sort_by_key(|(_, p)| (p.film.passes.start, p.film.passes.end));
-    for pair in parts.windows(2) {
-        let ((pa, a), (pb, b)) = (&pair[0], &pair[1]);
-        let (ra, rb) = (&a.film.passes, &b.film.passes);
-        if rb.start < ra.end {
-            bail!(
-                "{} (passes {}..{}) and {} (passes {}..{}) overlap: passes {}..{} would be counted twice",
-                pa.display(),
-                ra.start,
-                ra.end,
-                pb.display(),
-                rb.start,
-                rb.end,
-                rb.start,
-                ra.end.min(rb.end)
-            );
-        }
-    }
-    let missing = gaps(&parts);
-    let listed = || missing.iter().map(|g| format!("{}..{}", g.start, g.end)).collect::<Vec<_>>().join(", ");
-    if !missing.is_empty() && !args.allow_gaps {
-        bail!(
-            "no part covers passes {}; render them, or merge anyway with --allow-gaps (the image is then \
-             the mean of the passes present)",
-            listed()
-        );
-    }
-    let mut merged = parts[0].1.clone();
-    for (path, part) in &parts[1..] {
-        merged.film.absorb(&part.film).with_context(|| format!("adding {}", path.display()))?;
-    }
-    let end = parts.iter().map(|(_, p)| p.film.passes.end).max().unwrap_or(0);
-    merged.film.passes = merged.film.passes.start..end;
-    let spp: u32 = parts.iter().map(|(_, p)| p.film.passes.len() as u32).sum();
+    let Merged { file: merged, gaps: missing, spp, parts } = merge_files(&args.parts, args.allow_gaps)?;
+    let listed = || ranges(&missing);
     let abs = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_owned());
     let film = &merged.film;
     film.write_exr(&args.output)?;
@@ -144,7 +75,7 @@ pub fn run(args: MergeArgs) -> Result<()> {
     }
     println!(
         "merged {} parts: passes {}..{}, spp={}{} bad_samples={}",
-        parts.len(),
+        parts,
         film.passes.start,
         film.passes.end,
         spp,

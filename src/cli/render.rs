@@ -22,8 +22,7 @@ use clap::Args;
 
 use super::args::closed_set;
 use crate::density::field::DensitySource;
-use crate::film::file::{FilmFile, Provenance};
-use crate::integrator::identity::identity;
+use crate::integrator::identity::provenance;
 use crate::integrator::{Checkpointing, IntegratorKind, RenderControl, StopCondition, render_with};
 use crate::majorant::MajorantKind;
 use crate::scene::SceneMedium;
@@ -280,34 +279,6 @@ fn resumes(args: &RenderArgs, path: &Path) -> Result<bool> {
     }
 }
 
-/// The checkpoint to continue, checked against this render.
-fn read_resume(path: &Path, provenance: &Provenance, first_pass: u32) -> Result<crate::film::Film> {
-    let file = FilmFile::read(path)?;
-    let theirs = &file.provenance;
-    let mut problems = Vec::new();
-    if theirs.kiri_version != provenance.kiri_version {
-        problems.push(format!(
-            "Kiri version: {} in the checkpoint, {} here (a scene may render differently across versions)",
-            theirs.kiri_version, provenance.kiri_version
-        ));
-    }
-    problems.extend(theirs.identity.differences(&provenance.identity, "the checkpoint", "this render"));
-    if file.film.passes.start != first_pass {
-        problems.push(format!(
-            "first pass: {} in the checkpoint, {first_pass} in this render (--passes)",
-            file.film.passes.start
-        ));
-    }
-    if !problems.is_empty() {
-        bail!(
-            "cannot resume from {}: it differs from this render:\n  {}",
-            path.display(),
-            problems.join("\n  ")
-        );
-    }
-    Ok(file.film)
-}
-
 /// Runs the subcommand.
 pub fn run(args: RenderArgs) -> Result<()> {
     let loaded = build(&args)?;
@@ -355,13 +326,13 @@ pub fn run(args: RenderArgs) -> Result<()> {
     }
     let provenance = (args.checkpoint.is_some() || args.partial.is_some()).then(|| {
         let started = std::time::Instant::now();
-        let identity = identity(scene, &settings);
+        let provenance = provenance(scene, &settings, loaded.exposure);
         eprintln!("scene identity for the film file: {:.3} s", started.elapsed().as_secs_f64());
-        Provenance { kiri_version: env!("CARGO_PKG_VERSION").into(), identity, exposure: loaded.exposure }
+        provenance
     });
     let resume = match (&args.checkpoint, &provenance) {
         (Some(path), Some(p)) if resumes(&args, path)? => {
-            let film = read_resume(path, p, first_pass)?;
+            let film = p.resume_from(path, first_pass)?;
             eprintln!(
                 "resuming {} at pass {} (passes {}..{} done)",
                 path.display(),

@@ -38,6 +38,7 @@
 //! Mitsuba and pbrt do (drop the sample, warn), with the count kept.
 
 pub mod file;
+pub mod merge;
 
 use std::ops::{AddAssign, Range};
 use std::path::Path;

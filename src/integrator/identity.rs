@@ -29,6 +29,16 @@ use super::RenderSettings;
 /// Texts longer than this are stored as a digest.
 const INLINE_CHARS: usize = 160;
 
+/// The provenance a film file of this render carries: this Kiri's version, the render's
+/// identity, and the PNG exposure to use when the file is merged.
+pub fn provenance(scene: &Scene, settings: &RenderSettings, exposure: f32) -> crate::film::file::Provenance {
+    crate::film::file::Provenance {
+        kiri_version: env!("CARGO_PKG_VERSION").into(),
+        identity: identity(scene, settings),
+        exposure,
+    }
+}
+
 /// The identity of rendering `scene` with `settings`.
 pub fn identity(scene: &Scene, settings: &RenderSettings) -> Identity {
     // `alone_in_box` and `sole_box_medium` are derived from the rest (shortcuts, not parts of
