@@ -64,6 +64,12 @@ def load_dict(d: Mapping[str, Any], base_dir: Optional[PathLike] = None, **overr
     return _kiri.load_dict(dict(d), base, **overrides)
 
 
+def closed_sets() -> dict:
+    """The names every closed set accepts — ``majorant``, ``integrator``, ``lookup``,
+    ``first_flight``, ``framework`` — as scene files, the CLI and these functions spell them."""
+    return _kiri.closed_sets()
+
+
 def default_scene(**overrides: Any) -> Scene:
     """The built-in default scene (what ``kiri render`` renders without a file), overridden."""
     return _kiri.default_scene(**overrides)
@@ -253,6 +259,7 @@ __all__ = [
     "load_file",
     "load_dict",
     "default_scene",
+    "closed_sets",
     "render",
     "merge",
     "sample_free_paths",

@@ -25,5 +25,25 @@ fn _kiri(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(render::merge, m)?)?;
     m.add_function(wrap_pyfunction!(paths::sample_free_paths, m)?)?;
     m.add_function(wrap_pyfunction!(paths::transmittance, m)?)?;
+    m.add_function(wrap_pyfunction!(closed_sets, m)?)?;
     Ok(())
+}
+
+/// Every closed set of names (majorant structures, integrators, lookups, first-flight
+/// conventions, frameworks) and its members' names, as scene files and the CLI spell them.
+#[pyfunction]
+fn closed_sets() -> std::collections::BTreeMap<&'static str, Vec<&'static str>> {
+    use kiri::closed_set::ClosedSet;
+    fn names<T: ClosedSet>() -> Vec<&'static str> {
+        T::VARIANTS.iter().map(|v| v.name()).collect()
+    }
+    [
+        ("majorant", names::<kiri::majorant::MajorantKind>()),
+        ("integrator", names::<kiri::integrator::IntegratorKind>()),
+        ("lookup", names::<kiri::density::Lookup>()),
+        ("first_flight", names::<kiri::free_path::FirstFlight>()),
+        ("framework", names::<kiri::free_path::Framework>()),
+    ]
+    .into_iter()
+    .collect()
 }
