@@ -18,6 +18,26 @@
 //! 10. [`experiment`]: the paper's figures as configuration files
 //! 11. [`cli`]: the kiri command line
 //!
+//! The common path — read a scene file (here the built-in default scene, made tiny), render
+//! it, read the film:
+//!
+//! ```
+//! // `read_scene(Some(path))` reads a file; `load_scene(path)` reads and builds it at once.
+//! let mut doc = kiri::read_scene(None)?;
+//! let (width, height) = doc.file.camera.size_mut();
+//! (*width, *height) = (8, 6);
+//! doc.file.render.spp = Some(1);
+//! let loaded: kiri::LoadedScene = doc.build()?;
+//! let scene: &kiri::Scene = &loaded.scene;
+//! let result: kiri::RenderResult = kiri::render(scene, &loaded.settings)?;
+//! let film: &kiri::Film = &result.film;
+//! assert_eq!((film.width, film.height, result.spp), (8, 6, 1));
+//! let pixel = film.pixel(4, 3);
+//! assert_eq!(pixel.count(), 1);
+//! assert!(pixel.mean().iter().all(|c| c.is_finite() && *c >= 0.0));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
 //! Sampling a free flight through the seed's medium with method A:
 //!
 //! ```
@@ -76,3 +96,11 @@ pub mod scene_file;
 pub mod shape;
 pub mod stats;
 pub mod tracking;
+
+// The common path at the crate root: read a scene, render it, read the film.
+pub use film::Film;
+pub use integrator::render::{
+    RenderControl, RenderError, RenderResult, RenderSettings, Renderer, render, render_with,
+};
+pub use scene::Scene;
+pub use scene_file::{LoadedScene, SceneDoc, SceneFileError, load as load_scene, read as read_scene};
