@@ -77,7 +77,7 @@ pub enum MediumError {
     /// The majorant structure.
     #[error(transparent)]
     Majorant(#[from] MajorantError),
-    /// The optical-depth framework: the family, or a field it cannot integrate.
+    /// The optical-depth framework's family.
     #[error(transparent)]
     OpticalDepth(#[from] super::OpticalDepthError),
     /// A chromatic medium so thick in its densest channel that the flights of the others
@@ -237,7 +237,6 @@ impl Medium {
     /// are then not used.
     pub fn with_family(self, family: Family) -> Result<Self, MediumError> {
         family.validate().map_err(super::OpticalDepthError::from)?;
-        super::optical_depth::check_field(&self.field)?;
         Ok(Self { family: Some(Arc::new(family)), ..self })
     }
 
