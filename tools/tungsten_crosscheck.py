@@ -196,6 +196,95 @@ OPTICAL_DEPTH_CASES = ["linear", "quadratic", "double_exponential", "pulse"]
 CASES["exponential_example"] = optical_depth_case(
     {"sigma_s": 0.5, "sigma_a": 0.0, "transmittance": {"type": "exponential"}})
 
+# A heterogeneous voxel medium (cases voxel_erlang, voxel_davis): an N³ grid of densities in
+# [0, 1] times VOXEL_SIGMA_T (σ_t, 1/length), filling VOXEL_BOX inside the index-matched gas box.
+# Tungsten reads grids only from OpenVDB files, and only when built with OpenVDB (its "vdb"
+# grid; without it the scene fails to load with an unknown grid type). Of its lookups only
+# `exact_nearest` is exact: its `exact_linear` integrates the trilinear field by the trapezoid
+# rule per voxel (exact only where σ_t is linear along the ray), so a per-pixel test of Kiri's
+# exact trilinear integration against it would test Tungsten's approximation. Its exact_nearest
+# field, in index space p (voxel i's centre at p = i), is voxel floor(p + 1/2) over the box
+# [0, N] of the active voxels (0 beyond, where voxel N is background): the first voxel's half
+# below p = 0 is cut off and half of the background voxel N is inside. Kiri gets exactly that
+# field as a nearest-lookup `.vol` grid of 2N half voxels per axis over the same box, half voxel
+# j holding voxel floor((j + 1)/2) (0 for j = 2N − 1).
+VOXEL_N = 16
+VOXEL_SIGMA_T = 8.0
+VOXEL_BOX = ([-0.9, -0.9, -0.9], [0.9, 0.9, 0.9])
+
+
+def voxel_densities():
+    """The grid, indexed [x, y, z]: two soft blobs over a thin haze with a ripple, some voxels
+    exactly 0 (inactive in the .vdb, 0 in both renderers); the corner voxels are non-zero so the
+    active box is the whole grid."""
+    i = (np.arange(VOXEL_N) + 0.5) / VOXEL_N
+    x, y, z = np.meshgrid(i, i, i, indexing="ij")
+    blob = lambda c, r: np.exp(-((x - c[0]) ** 2 + (y - c[1]) ** 2 + (z - c[2]) ** 2) / r ** 2)
+    g = 0.9 * blob([0.35, 0.4, 0.5], 0.22) + 0.6 * blob([0.7, 0.65, 0.4], 0.15)
+    g += 0.05 * (1 + np.sin(11 * x + 7 * y) * np.cos(5 * z))
+    g[g < 0.04] = 0.0
+    g = np.clip(g, 0.0, 1.0).astype(np.float32)
+    for c in [(0, 0, 0), (-1, -1, -1)]:
+        g[c] = max(g[c], 0.05)
+    return g
+
+
+def write_vdb(path, g):
+    """`g` ([x, y, z]) as the grid "density" of an OpenVDB file, index (i, j, k) ↦ world
+    VOXEL_BOX min + (i, j, k)·s, written by Debian's python3-openvdb: this interpreter's if it
+    has it, else that of the Python XCHECK_VDB_PYTHON names (default: python3 on PATH)."""
+    s = (VOXEL_BOX[1][0] - VOXEL_BOX[0][0]) / VOXEL_N
+    npy = path[:-4] + ".npy"
+    np.save(npy, g)
+    code = f"""
+import numpy as np, pyopenvdb as vdb
+g = np.load({npy!r})
+grid = vdb.FloatGrid()
+grid.copyFromArray(g)
+grid.name = "density"
+o = {VOXEL_BOX[0]!r}
+grid.transform = vdb.createLinearTransform([[{s!r}, 0, 0, 0], [0, {s!r}, 0, 0], [0, 0, {s!r}, 0], [o[0], o[1], o[2], 1]])
+acc = grid.getConstAccessor()
+assert abs(acc.getValue((1, 2, 3)) - float(g[1, 2, 3])) < 1e-7, "copyFromArray is not [x, y, z]"
+lo, hi = grid.evalActiveVoxelBoundingBox()
+assert tuple(lo) == (0, 0, 0) and tuple(hi) == ({VOXEL_N - 1},) * 3, (lo, hi)
+vdb.write({path!r}, grids=[grid])
+"""
+    for python in [sys.executable, os.environ.get("XCHECK_VDB_PYTHON", "python3")]:
+        r = subprocess.run([python, "-c", code], capture_output=True, text=True)
+        if r.returncode == 0:
+            return
+    sys.exit(f"writing {path} needs numpy and pyopenvdb (Debian's python3-openvdb) in this Python or "
+             f"in XCHECK_VDB_PYTHON's: {r.stderr.strip().splitlines()[-1] if r.stderr else r.returncode}")
+
+
+def write_half_voxel_vol(path, g):
+    """Tungsten's exact_nearest field of `g` as Kiri's nearest `.vol` grid (see above)."""
+    n = VOXEL_N
+    padded = np.zeros((n + 1,) * 3, dtype=np.float32)
+    padded[:n, :n, :n] = g
+    j = (np.arange(2 * n) + 1) // 2
+    half = padded[np.ix_(j, j, j)]  # [x, y, z]
+    data = np.ascontiguousarray(half.transpose(2, 1, 0))  # z slowest, x fastest
+    header = b"VOL" + bytes([3]) + np.array([1, 2 * n, 2 * n, 2 * n, 1], dtype="<i4").tobytes()
+    header += np.array(VOXEL_BOX[0] + VOXEL_BOX[1], dtype="<f4").tobytes()
+    with open(path, "wb") as f:
+        f.write(header + data.astype("<f4").tobytes())
+
+
+def voxel_case(transmittance):
+    """The voxel medium with Tungsten's `transmittance` against Kiri's optical-depth framework,
+    and, expected to fail, as an exponential medium of the same σ_t field."""
+    family = 'framework = "optical-depth"', "[medium.transmittance]\n" + toml_table(transmittance), None
+    exponential = 'first_flight = "reciprocal"', '[medium.model]\ntype = "exponential"', None
+    return dict(tungsten=transmittance, sigma_t=VOXEL_SIGMA_T, albedo=ALBEDO, grid=True,
+                kiri={"optical-depth": family, "as-exponential": exponential},
+                expected={"optical-depth": True, "as-exponential": False})
+
+
+CASES["voxel_erlang"] = voxel_case({"type": "erlang", "rate": ERLANG_RATE})
+CASES["voxel_davis"] = voxel_case({"type": "davis", "alpha": DAVIS_ALPHA})
+
 
 def tungsten_scene(case, out_pfm):
     c = CASES[case]
@@ -211,13 +300,20 @@ def tungsten_scene(case, out_pfm):
     lo, hi = np.array(MEDIUM_BOX[0]), np.array(MEDIUM_BOX[1])
     prims.append({"type": "cube", "bsdf": "pass", "int_medium": "gas",
                   "transform": {"position": ((lo + hi) / 2).tolist(), "scale": (hi - lo).tolist()}})
+    medium = {
+        "name": "gas", "type": "homogeneous", "density": 1.0,
+        "sigma_s": albedo * sigma_t, "sigma_a": (1.0 - albedo) * sigma_t,
+        "phase_function": {"type": "isotropic"}, "transmittance": transmittance,
+        "max_bounces": 1024,
+    }
+    if c.get("grid"):
+        del medium["density"]
+        medium["type"] = "voxel"
+        medium["grid"] = {"type": "vdb", "file": os.path.join(os.path.dirname(out_pfm), "voxels.vdb"),
+                          "density_name": "density", "normalize_size": False,
+                          "integration_method": "exact_nearest", "sampling_method": "exact_nearest"}
     return {
-        "media": [{
-            "name": "gas", "type": "homogeneous", "density": 1.0,
-            "sigma_s": albedo * sigma_t, "sigma_a": (1.0 - albedo) * sigma_t,
-            "phase_function": {"type": "isotropic"}, "transmittance": transmittance,
-            "max_bounces": 1024,
-        }],
+        "media": [medium],
         "bsdfs": bsdfs,
         "primitives": prims,
         "camera": {
@@ -257,10 +353,13 @@ def kiri_scene(case, variant, out_exr):
         if emission:
             lines.append(f"emission = {emission}")
     lines += ["[[shape]]", 'type = "box"', f"min = {MEDIUM_BOX[0]}", f"max = {MEDIUM_BOX[1]}", 'interior = "gas"',
-              "[[medium]]", 'name = "gas"', f"albedo = {c['albedo']!r}", key,
-              "[medium.density]", 'type = "constant"', f"value = {tau!r}",
-              "[medium.phase]", 'type = "isotropic"',
-              section]
+              "[[medium]]", 'name = "gas"', f"albedo = {c['albedo']!r}", key]
+    if c.get("grid"):
+        lines += [f"box_min = {VOXEL_BOX[0]}", f"box_max = {VOXEL_BOX[1]}", f"scale = {c['sigma_t']!r}",
+                  'lookup = "nearest"', "[medium.density]", 'type = "vol"', 'path = "voxels.vol"']
+    else:
+        lines += ["[medium.density]", 'type = "constant"', f"value = {tau!r}"]
+    lines += ["[medium.phase]", 'type = "isotropic"', section]
     return "\n".join(lines) + "\n"
 
 
@@ -475,6 +574,12 @@ def main():
     default = ",".join(["exponential", "erlang2", "davis"] + OPTICAL_DEPTH_CASES)
     cases = os.environ.get("XCHECK_CASES", default).split(",")
     print(f"{RES}x{RES}, {SPP} spp, {THREADS} threads; work dir {work}")
+    if any(CASES.get(case, {}).get("grid") for case in cases) and not REUSE:
+        g = voxel_densities()
+        write_vdb(os.path.join(work, "voxels.vdb"), g)
+        write_half_voxel_vol(os.path.join(work, "voxels.vol"), g)
+        print(f"voxel grid {VOXEL_N}³, mean density {g.mean():.3f}, max {g.max():.3f}, "
+              f"{int((g == 0).sum())} empty voxels")
     results = []
     for case in cases:
         tpfm = os.path.join(work, f"tungsten-{case}.pfm")

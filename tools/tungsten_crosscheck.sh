@@ -51,7 +51,7 @@ python3 -c 'import numpy, OpenEXR' 2>/dev/null || {
 }
 
 (cd "$repo" && cargo build --release --quiet)
-kiri="$repo/target/release/kiri"
+kiri="${CARGO_TARGET_DIR:-$repo/target}/release/kiri"
 
 echo "tungsten: $target"
 start=$(date +%s)

@@ -10,6 +10,8 @@ use crate::majorant::{MajorantKind, MajorantSpec};
 use crate::scene_file::{self, DensitySection, Resolution, SceneDoc};
 use crate::tracking::TrackingOptions;
 
+use super::frameworks::FrameworkVariant;
+
 /// A whole experiment file.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -21,6 +23,13 @@ pub struct ExperimentFile {
     pub description: String,
     /// The base scene file, relative to the experiment file.
     pub scene: PathBuf,
+    /// Further base scenes, measured one after another like `scene` (framework comparisons).
+    #[serde(default)]
+    pub scenes: Vec<PathBuf>,
+    /// `[[framework]]`: variants of every scene's media under the two frameworks (see
+    /// [`frameworks`](super::frameworks)); with them, each (variant, method) pair is measured.
+    #[serde(default)]
+    pub framework: Vec<FrameworkVariant>,
     /// `[run]`: the full-size run.
     pub run: RunConfig,
     /// `[quick]`: overrides for `--quick` (under two minutes).
@@ -91,6 +100,11 @@ pub enum PlotKind {
     /// (its last repeat) and the reference, side by side in one labelled PNG, EXRs beside it
     /// (needs `reference_spp`).
     ImageSheet,
+    /// The `[[framework]]` variants' images side by side with signed difference images, one PNG
+    /// per scene.
+    FrameworkSheet,
+    /// Mean radiance vs distance from the image centre, one curve per `[[framework]]` variant.
+    RadialProfile,
 }
 
 fn one() -> u32 {
@@ -229,6 +243,15 @@ impl ExperimentFile {
     pub fn base_scene(&self, experiment_path: &Path) -> Result<SceneDoc> {
         let dir = experiment_path.parent().unwrap_or(Path::new("."));
         scene_file::read(Some(&dir.join(&self.scene))).context("scene")
+    }
+
+    /// `scene` and then `scenes`, read as [`base_scene`](Self::base_scene) reads the first.
+    pub fn base_scenes(&self, experiment_path: &Path) -> Result<Vec<SceneDoc>> {
+        let dir = experiment_path.parent().unwrap_or(Path::new("."));
+        std::iter::once(&self.scene)
+            .chain(&self.scenes)
+            .map(|s| scene_file::read(Some(&dir.join(s))).with_context(|| format!("scene {}", s.display())))
+            .collect()
     }
 }
 

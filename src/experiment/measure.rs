@@ -92,18 +92,33 @@ pub fn measure_point(
     reference: Option<&Film>,
     bar: &ProgressBar,
 ) -> Result<PointResult> {
-    let scenes: Vec<Scene> = methods
+    let runs: Vec<(MethodSpec, Scene)> = methods
         .iter()
         .map(|m| {
             let s = scene.with_majorant(m.spec).map_err(|e| anyhow!("method {}: {e}", m.label))?;
-            Ok(s.with_tracking(m.tracking))
+            Ok((m.clone(), s.with_tracking(m.tracking)))
         })
         .collect::<Result<_>>()?;
+    measure_scenes(&runs, settings, cfg, reference, bar)
+}
+
+/// Measures each `(method, scene)` pair as [`measure_point`] measures its methods: scenes that
+/// may differ in more than the structure (the framework comparison's variants), labelled by
+/// their method spec.
+pub fn measure_scenes(
+    runs: &[(MethodSpec, Scene)],
+    settings: &RenderSettings,
+    cfg: &RunConfig,
+    reference: Option<&Film>,
+    bar: &ProgressBar,
+) -> Result<PointResult> {
+    let methods: Vec<&MethodSpec> = runs.iter().map(|(m, _)| m).collect();
+    let scenes: Vec<&Scene> = runs.iter().map(|(_, s)| s).collect();
     let mut results: Vec<MethodResult> = methods
         .iter()
         .zip(&scenes)
         .map(|(m, s)| MethodResult {
-            method: m.clone(),
+            method: (*m).clone(),
             slices: Vec::new(),
             rates: Vec::new(),
             stats: TrackStats::default(),

@@ -8,11 +8,13 @@
 //! - [`measure`]: methods measured side by side in one process, in short interleaved slices
 //!   whose order rotates, so machine drift cancels in the ratios.
 //! - [`report`]: the dated run folder — raw CSV, `summary.md`, machine and commit.
+//! - [`frameworks`]: the seed's and Bitterli's frameworks on the same scenes, side by side.
 //! - [`figures`] and [`plot`]: which plots a run draws, and drawing them (SVG and PNG, with a
 //!   bundled font).
 
 pub mod config;
 pub mod figures;
+pub mod frameworks;
 pub mod measure;
 pub mod plot;
 pub mod report;

@@ -15,6 +15,7 @@ use crate::tracking::{Medium, TrackedMedium};
 
 use super::config::{ExperimentFile, MethodSpec, PlotKind};
 use super::figures::draw_plots;
+use super::frameworks::{difference_table, run_frameworks};
 use super::measure::{PointResult, measure_point, slice_bar};
 use super::plot::{Panel, save_sheet};
 use super::report::{
@@ -59,6 +60,9 @@ pub fn run_experiment(path: &Path, quick: bool, out: &Path) -> Result<RunOutcome
     let base = exp.base_scene(path).with_context(what)?;
     let provenance = Provenance::collect();
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    if !exp.framework.is_empty() {
+        return run_framework_comparison(path, &exp, quick, out, provenance);
+    }
 
     let points = cfg.points();
     let mut sheets = Vec::new();
@@ -111,6 +115,51 @@ pub fn run_experiment(path: &Path, quick: bool, out: &Path) -> Result<RunOutcome
     };
     write_summary_md(&out.join("summary.md"), &doc)?;
     Ok(RunOutcome { out: out.to_path_buf(), table: summary_table(&rows), best, provenance, points: results })
+}
+
+/// A run with `[[framework]]` variants: every base scene under every variant and structure
+/// ([`run_frameworks`]), the same CSV and summary as any run, and the differences between
+/// matched variants in the summary.
+fn run_framework_comparison(
+    path: &Path,
+    exp: &ExperimentFile,
+    quick: bool,
+    out: &Path,
+    provenance: Provenance,
+) -> Result<RunOutcome> {
+    let what = || format!("experiment {}", path.display());
+    let cfg = exp.run_config(quick).with_context(what)?;
+    if !cfg.e.is_empty() {
+        anyhow::bail!("{}: [[framework]] variants run the scenes' own media: no E/K sweep", what());
+    }
+    let methods = cfg.methods().with_context(what)?;
+    let scenes = exp.base_scenes(path).with_context(what)?;
+    let outcome = run_frameworks(out, &scenes, &exp.framework, &cfg, &methods).with_context(what)?;
+    let rows = summary_rows(&outcome.points);
+    write_slices_csv(&out.join("slices.csv"), &outcome.points)?;
+    write_summary_csv(&out.join("summary.csv"), &rows)?;
+    let differences = difference_table(&outcome.differences);
+    std::fs::write(out.join("differences.md"), &differences)
+        .with_context(|| format!("cannot write {}", out.join("differences.md").display()))?;
+    let config = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let title = format!("{}{}", exp.name, if quick { " (quick)" } else { "" });
+    let description = format!(
+        "{}\n\n## Differences between matched variants\n\nThe first structure's image of each \
+         variant (its last repeat); z in the images' own standard errors.\n\n{differences}",
+        exp.description
+    );
+    let doc = SummaryDoc {
+        title: &title,
+        description: &description,
+        provenance: &provenance,
+        config: &config,
+        rows: &rows,
+        best: None,
+        plots: &outcome.plots,
+    };
+    write_summary_md(&out.join("summary.md"), &doc)?;
+    let table = format!("{}\n{differences}", summary_table(&rows));
+    Ok(RunOutcome { out: out.to_path_buf(), table, best: None, provenance, points: outcome.points })
 }
 
 /// The seed paper's Fig. 3 for one point: the scene without its medium, every method's image
