@@ -14,7 +14,9 @@
 #
 # XCHECK_RES (64), XCHECK_SPP (1024), XCHECK_THREADS (2) and XCHECK_CASES
 # (exponential,erlang2,davis,linear,quadratic,double_exponential,pulse; also
-# exponential_example, and example: Tungsten's non-exponential example scene itself) change the
+# exponential_example; example: Tungsten's non-exponential example scene itself; voxel_erlang
+# and voxel_davis: a heterogeneous voxel grid, which needs a Tungsten built with OpenVDB and
+# Python's pyopenvdb, XCHECK_VDB_PYTHON naming a Python that has it) change the
 # run, XCHECK_KIRI_RR=1 turns Kiri's Russian roulette on (for the speed comparison),
 # XCHECK_VARIANTS (e.g. optical-depth) renders only those of Kiri's variants, and
 # XCHECK_REUSE=1 compares the renders already in the work dir instead of rendering again; the
