@@ -227,7 +227,8 @@ fn compare(a: &Film, b: &Film) -> (f64, f64, f64, f64, f64) {
 }
 
 /// Signed difference a − b as a picture: red where a is brighter, blue where it is darker, at
-/// a gain that maps the 99th percentile of |a − b| (mean of channels) to 1; returns the gain.
+/// a gain that maps the 99th percentile of |a − b| (mean of channels) to 1, which the label
+/// states; returns the gain.
 fn difference_panel(label: &str, a: &Film, b: &Film) -> (Panel, f32) {
     let d: Vec<f32> = a
         .pixels
@@ -244,7 +245,7 @@ fn difference_panel(label: &str, a: &Film, b: &Film) -> (Panel, f32) {
     let gain = if p99 > 0.0 { 1.0 / p99 } else { 1.0 };
     let pixels = d.iter().map(|&x| Rgb::new((x * gain).max(0.0), 0.0, (-x * gain).max(0.0))).collect();
     let panel = Panel {
-        label: format!("{label} (×{gain:.3}; red: brighter)"),
+        label: format!("{label}, ×{gain:.2}"),
         width: a.width as usize,
         height: a.height as usize,
         pixels,
@@ -421,10 +422,11 @@ mod tests {
         let a = film(8, 8, |_, _| 1.1);
         let b = film(8, 8, |_, _| 1.0);
         let (ratio, z_mean, z_sd, rel_rms, prof) = compare(&a, &b);
-        assert!((ratio - 1.1).abs() < 1e-9);
+        // The film sums f32 samples in fixed point: equal to f32 precision.
+        assert!((ratio - 1.1).abs() < 1e-5, "{ratio}");
         // Per pixel: var of mean = 0.01 each, so z = 0.1 / sqrt(0.02) everywhere, sd 0.
-        assert!(z_mean > 0.0 && z_sd < 1e-9, "{z_mean} {z_sd}");
-        assert!((rel_rms - 0.1).abs() < 1e-9 && (prof - 0.1).abs() < 1e-9);
+        assert!(z_mean > 0.0 && z_sd < 1e-4, "{z_mean} {z_sd}");
+        assert!((rel_rms - 0.1).abs() < 1e-5 && (prof - 0.1).abs() < 1e-5, "{rel_rms} {prof}");
         let (same, z, _, rms, _) = compare(&b, &b);
         assert_eq!((same, z, rms), (1.0, 0.0, 0.0));
     }
@@ -449,5 +451,83 @@ mod tests {
             assert!(e.contains(want), "{text}: {e}");
         }
         assert!(toml::from_str::<FrameworkVariant>("label = \"c\"\nframework = \"age\"\nmodle = 1").is_err());
+    }
+
+    /// The claim the comparison rests on: in a homogeneous medium the seed's `gamma2` and
+    /// Bitterli's `erlang` at rate 1 (σ_t = τ) are one medium, so their images agree within
+    /// noise (|z of the means| < 4: two-sided false-alarm rate 6·10⁻⁵ at this fixed seed), while
+    /// erlang at rate 2 (medium mean free path halved) is told apart. Also: every structure ×
+    /// variant is measured and the sheet and profile are written.
+    #[test]
+    fn matched_families_agree_in_a_homogeneous_medium_and_mismatched_ones_do_not() {
+        let scene = r#"
+[render]
+spp = 1
+seed = 5
+[camera]
+type = "orthographic"
+origin = [0.0, 0.0, 3.0]
+target = [0.0, 0.0, 0.0]
+view_width = 1.4
+width = 8
+height = 8
+[medium]
+box_min = [-0.5, -0.5, -0.5]
+box_max = [0.5, 0.5, 0.5]
+albedo = 0.8
+[medium.density]
+type = "constant"
+value = 2.5
+[light]
+type = "constant"
+radiance = 1.0
+"#;
+        let doc = SceneDoc {
+            file: crate::scene_file::parse(scene, "test").unwrap(),
+            dir: ".".into(),
+            name: "homogeneous.toml".into(),
+        };
+        let exp = r#"
+name = "t"
+scene = "unused.toml"
+[run]
+width = 10
+height = 10
+methods = ["global", "auto"]
+slices = 2
+passes_per_slice = 32
+repeats = 1
+plots = ["framework-sheet", "radial-profile"]
+[[framework]]
+label = "age gamma2"
+framework = "age"
+model = { type = "gamma2" }
+[[framework]]
+label = "od erlang 1"
+framework = "optical-depth"
+transmittance = { type = "erlang", rate = 1.0 }
+against = "age gamma2"
+[[framework]]
+label = "od erlang 2"
+framework = "optical-depth"
+transmittance = { type = "erlang", rate = 2.0 }
+against = "age gamma2"
+"#;
+        let exp: super::super::ExperimentFile = toml::from_str(exp).unwrap();
+        let cfg = exp.run_config(false).unwrap();
+        let methods = cfg.methods().unwrap();
+        let out = std::env::temp_dir().join(format!("kiri-frameworks-{}", std::process::id()));
+        std::fs::create_dir_all(&out).unwrap();
+        let r = run_frameworks(&out, &[doc], &exp.framework, &cfg, &methods).unwrap();
+        assert_eq!(r.points.len(), 1);
+        assert_eq!(r.points[0].methods.len(), 3 * 2);
+        assert!(r.points[0].methods.iter().all(|m| m.paths == 10 * 10 * 64));
+        assert!(out.join("frameworks-homogeneous.png").is_file());
+        assert!(out.join("radial-profile-homogeneous.svg").is_file());
+        let (matched, mismatched) = (&r.differences[0], &r.differences[1]);
+        eprintln!("{}", difference_table(&r.differences));
+        assert!(matched.z_mean.abs() < 4.0, "{matched:?}");
+        assert!(mismatched.z_mean.abs() > 8.0, "{mismatched:?}");
+        std::fs::remove_dir_all(&out).unwrap();
     }
 }
