@@ -24,6 +24,11 @@ low sample counts). Kiri renders them under its `optical-depth` framework with t
 `[medium.transmittance]`, verbatim (τ = σ_t); and, expected to fail, as an exponential medium
 of the same σ_t (what a renderer without the framework would draw).
 
+Then (cases voxel_erlang, voxel_davis) a heterogeneous voxel medium: a 16³ grid written as an
+OpenVDB file for Tungsten's `voxel` medium read `exact_nearest`, and as the same field for Kiri
+(see VOXEL_N below for why Tungsten's trilinear `exact_linear` is not compared). These need a
+Tungsten built with OpenVDB and Debian's python3-openvdb.
+
 The mapping. Tungsten's homogeneous medium samples free paths in optical depth u = σ_t·d from
 its transmittance and divides by σ_t; a flight from a scattering point follows the "medium"
 survival, one from a surface (or the camera) the "surface" (uncorrelated) survival, whose
