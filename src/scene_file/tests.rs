@@ -372,16 +372,6 @@ fn optical_depth_media_read_their_family_and_refuse_the_other_frameworks_keys() 
             ),
             vec!["first_flight"],
         ),
-        (
-            with("lookup = \"trilinear\"\n")
-                .replacen(
-                    "type = \"constant\"\nvalue = 2.0",
-                    "type = \"noise\"\nK = 1.0\nE = 1.0\nres = 4",
-                    1,
-                )
-                .replacen(family, "[medium.transmittance]\ntype = \"davis\"\n[light]", 1),
-            vec!["[medium.transmittance]", "nearest"],
-        ),
     ];
     for (text, needles) in cases {
         let err = error_text(&parse_small(&text).expect_err(&text));
@@ -389,4 +379,11 @@ fn optical_depth_media_read_their_family_and_refuse_the_other_frameworks_keys() 
             assert!(err.contains(n), "expected '{n}' in: {err}\n{text}");
         }
     }
+    // A trilinear grid is integrated exactly under the optical-depth framework: it loads.
+    let trilinear = with("lookup = \"trilinear\"\n")
+        .replacen("type = \"constant\"\nvalue = 2.0", "type = \"noise\"\nK = 1.0\nE = 1.0\nres = 4", 1)
+        .replacen(family, "[medium.transmittance]\ntype = \"davis\"\n[light]", 1);
+    assert!(trilinear.contains("type = \"noise\""), "{trilinear}");
+    let loaded = parse_small(&trilinear).unwrap_or_else(|e| panic!("{e}\n{trilinear}"));
+    assert_eq!(loaded.scene.media[0].tracked.flights.family().map(|f| f.name()), Some("davis"));
 }
