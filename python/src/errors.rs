@@ -7,7 +7,7 @@
 
 use std::error::Error;
 
-use kiri::scene_file::{Problem, SceneFileError};
+use kiri::scene_file::{KeyError, Problem, SceneFileError};
 use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyPermissionError};
 use pyo3::prelude::*;
 
@@ -62,12 +62,20 @@ pub fn from_scene_file(e: SceneFileError) -> PyErr {
             _ => PyOSError::new_err(message),
         },
         SceneFileError::Parse { .. } => scene_error(message),
-        SceneFileError::Invalid { source, .. } => match &source.problem {
-            Problem::Field(_) | Problem::Vol(_) | Problem::Vdb(_) | Problem::Sparse(_) => {
-                volume_error(message)
-            }
-            _ => scene_error(message),
-        },
+        SceneFileError::Invalid { source, .. } => by_problem(&source.problem, message),
+    }
+}
+
+/// A value at one key that is wrong (`name` says in what: "the medium dict").
+pub fn from_key_error(name: &str, e: &KeyError) -> PyErr {
+    by_problem(&e.problem, format!("{name}: {}", chain(e)))
+}
+
+/// A `VolumeError` if a density is at fault, a `SceneError` otherwise.
+fn by_problem(problem: &Problem, message: String) -> PyErr {
+    match problem {
+        Problem::Field(_) | Problem::Vol(_) | Problem::Vdb(_) | Problem::Sparse(_) => volume_error(message),
+        _ => scene_error(message),
     }
 }
 

@@ -16,7 +16,7 @@ use rayon::prelude::*;
 use serde::Deserialize as _;
 
 use crate::convert::scene_value;
-use crate::errors::{chain, scene_error, volume_error};
+use crate::errors::{from_key_error, scene_error};
 use crate::stats::track_stats;
 
 /// Builds the flights' medium of one `[medium]` table (a numpy density included).
@@ -32,16 +32,7 @@ fn medium(py: Python<'_>, table: &Bound<'_, PyDict>, base_dir: Option<PathBuf>) 
         section.density = DensitySection::Array { grid: Some(Arc::new(grid)) };
     }
     let dir = base_dir.unwrap_or_else(|| PathBuf::from("."));
-    py.detach(|| section.build_flights(&dir)).map_err(|e| {
-        let message = format!("the medium dict: {}", chain(&e));
-        match e.problem {
-            kiri::scene_file::Problem::Field(_)
-            | kiri::scene_file::Problem::Vol(_)
-            | kiri::scene_file::Problem::Vdb(_)
-            | kiri::scene_file::Problem::Sparse(_) => volume_error(message),
-            _ => scene_error(message),
-        }
-    })
+    py.detach(|| section.build_flights(&dir)).map_err(|e| from_key_error("the medium dict", &e))
 }
 
 fn start(s0: f32, uncorrelated: bool) -> PyResult<FlightStart> {
