@@ -169,7 +169,7 @@ pub struct FrameworkOutcome {
 const PROFILE_BINS: usize = 24;
 
 /// Mean radiance (mean of the channels) against distance from the image centre over the
-/// half-diagonal, in [`PROFILE_BINS`] rings: (ring centre, mean) for rings holding pixels.
+/// half-diagonal, in `PROFILE_BINS` rings: (ring centre, mean) for rings holding pixels.
 pub fn radial_profile(film: &Film) -> Vec<(f64, f64)> {
     let (w, h) = (film.width as f64, film.height as f64);
     let half_diagonal = 0.5 * (w * w + h * h).sqrt();
