@@ -28,6 +28,17 @@ __version__: str = _kiri.__version__
 
 Scene = _kiri.Scene
 
+Renderer = _kiri.Renderer
+Renderer.__doc__ = """A render advanced pass by pass, for watching an image converge::
+
+    r = kiri.Renderer(scene, seed=3)   # render-time overrides: seed, threads, integrator, passes
+    for _ in range(8):
+        r.advance(4)                    # 4 more samples per pixel, GIL released
+        show(r.image())                 # float32 (height, width, 3); r.variance(), r.counters()
+    r.save("part.kfilm")                # a film file for kiri.merge, or to resume with kiri.render
+
+After n passes its image equals ``kiri.render(scene, spp=n)`` bit for bit."""
+
 PathLike = Union[str, "os.PathLike[str]"]
 
 
@@ -256,6 +267,7 @@ def transmittance(
 
 __all__ = [
     "Scene",
+    "Renderer",
     "load_file",
     "load_dict",
     "default_scene",

@@ -244,3 +244,94 @@ pub fn merge<'py>(
     details.set_item("bad_samples", bad_samples(py, &film.bad)?)?;
     Ok((image(py, film), details))
 }
+
+/// Lets a [`kiri::Renderer`] hold the built scene shared with the Python `Scene` object.
+struct SharedScene(std::sync::Arc<kiri::scene_file::LoadedScene>);
+
+impl std::borrow::Borrow<kiri::Scene> for SharedScene {
+    fn borrow(&self) -> &kiri::Scene {
+        &self.0.scene
+    }
+}
+
+/// A render advanced a few passes at a time from Python (a notebook showing the image as it
+/// converges): it shares the scene, so it outlives the call that made it.
+#[pyclass(module = "kiri")]
+pub struct Renderer {
+    inner: kiri::Renderer<SharedScene>,
+    settings: kiri::RenderSettings,
+    exposure: f32,
+    pool: Option<rayon::ThreadPool>,
+}
+
+#[pymethods]
+impl Renderer {
+    /// An empty render of `scene` with its settings and the render-time overrides (`seed`,
+    /// `threads`, `integrator`; `passes=(a, b)` starts at pass `a`).
+    #[new]
+    #[pyo3(signature = (scene, **overrides_kw))]
+    fn new(scene: &Scene, overrides_kw: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let o = overrides(overrides_kw, true)?;
+        let settings = scene.settings_with(&o)?;
+        let pool = match settings.threads {
+            0 => None,
+            n => Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(n)
+                    .build()
+                    .map_err(|e| kiri_error("RenderError", chain(&e)))?,
+            ),
+        };
+        let first_pass = o.passes.as_ref().map_or(0, |p| p.start);
+        let inner = kiri::Renderer::starting_at(SharedScene(scene.loaded.clone()), &settings, first_pass);
+        Ok(Self { inner, settings, exposure: scene.loaded.exposure, pool })
+    }
+
+    /// Renders `passes` more samples per pixel, with the GIL released; Ctrl-C stops after the
+    /// pass in progress and raises KeyboardInterrupt (the passes done are kept).
+    #[pyo3(signature = (passes = 1))]
+    fn advance(&mut self, py: Python<'_>, passes: u32) -> PyResult<()> {
+        for _ in 0..passes {
+            let (inner, pool) = (&mut self.inner, &self.pool);
+            py.detach(|| match pool {
+                Some(pool) => pool.install(|| inner.pass()),
+                None => inner.pass(),
+            });
+            py.check_signals()?;
+        }
+        Ok(())
+    }
+
+    /// Samples per pixel so far.
+    #[getter]
+    fn spp(&self) -> u32 {
+        self.inner.spp()
+    }
+
+    /// The image so far: float32 (height, width, 3).
+    fn image<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        image(py, self.inner.film())
+    }
+
+    /// The variance of each pixel's mean so far, shaped as the image.
+    fn variance<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        variance(py, self.inner.film())
+    }
+
+    /// The tracking counters of the passes so far.
+    fn counters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let c = track_stats(py, self.inner.stats())?;
+        c.set_item("paths", self.inner.paths())?;
+        c.set_item("bad_samples", bad_samples(py, &self.inner.film().bad)?)?;
+        Ok(c)
+    }
+
+    /// Saves the film (exact sums, pass range, scene identity) as a film file, for
+    /// `kiri.merge` or for `kiri.render(..., checkpoint=path, resume=True)` to continue.
+    fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+        let (inner, settings, exposure) = (&self.inner, &self.settings, self.exposure);
+        py.detach(|| provenance(inner.scene(), settings, exposure).save_atomically(inner.film(), &path))
+            .map(drop)
+            .map_err(|e| kiri_error("FilmError", chain(&e)))
+    }
+}

@@ -77,3 +77,19 @@ def test_partial_renders_merge_to_the_whole_render(tmp_path):
     assert info["gaps"] == [(1, 3)] and info["spp"] == 5
     with pytest.raises(kiri.RenderError, match="overlap"):
         kiri.merge(parts + [parts[2]])
+
+
+def test_a_renderer_advanced_pass_by_pass_equals_one_render(tmp_path):
+    whole, wi = kiri.render(scene(), spp=5, seed=3, info=True, progress=False)
+    r = kiri.Renderer(scene(), seed=3, threads=2)
+    r.advance(3)
+    assert r.spp == 3 and r.counters()["paths"] == 24 * 16 * 3
+    r.advance(2)
+    assert np.array_equal(r.image(), whole) and np.array_equal(r.variance(), wi["variance"])
+    # Its film continues through kiri.render's resume, and merges.
+    ck = tmp_path / "r.kfilm"
+    r.save(ck)
+    more = kiri.render(scene(), spp=7, seed=3, checkpoint=ck, resume=True, progress=False)
+    assert np.array_equal(more, kiri.render(scene(), spp=7, seed=3, progress=False))
+    merged, info = kiri.merge([ck])
+    assert info["passes"] == (0, 7) and np.array_equal(merged, more)
