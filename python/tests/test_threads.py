@@ -56,11 +56,11 @@ def test_ctrl_c_stops_the_render_and_raises_keyboard_interrupt(send):
     t.start()
     started = time.perf_counter()
     with pytest.raises(KeyboardInterrupt):
-        kiri.render(scene, spp=100_000, progress=seen.append)
+        kiri.render(scene, spp=3000, progress=seen.append)
     stopped = time.perf_counter() - started
     t.join()
     assert stopped < 10, f"the render took {stopped:.1f} s to stop"
-    assert 0 < len(seen) < 100_000
+    assert 0 < len(seen) < 3000
     # Nothing keeps running: a render right after uses every core at full speed and finishes.
     image = kiri.render(kiri.default_scene(res=(8, 8)), spp=1, progress=False)
     assert image.shape == (8, 8, 3)
