@@ -8,7 +8,7 @@ use std::sync::Arc;
 use kiri::geometry::{Ray, Vec3};
 use kiri::sampler::Sampler;
 use kiri::scene_file::{DensitySection, MediumSection};
-use kiri::tracking::{FlightEvent, FlightStart, Medium, TrackStats};
+use kiri::tracking::{FlightStart, Medium, TrackStats};
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -73,31 +73,7 @@ pub fn sample_free_paths<'py>(
     let start = start(s0, uncorrelated)?;
     let ray = Ray::new(Vec3::from(origin), direction(direction_, "direction")?);
     let medium = medium(py, medium_table, base_dir)?;
-    let (distances, stats) = py.detach(|| {
-        (0..n)
-            .into_par_iter()
-            .fold(
-                || (Vec::new(), TrackStats::default()),
-                |(mut out, mut stats), i| {
-                    let mut sampler = Sampler::new(seed, i, 0);
-                    out.push(
-                        match medium.sample_flight(&ray, f32::INFINITY, start, &mut sampler, &mut stats) {
-                            FlightEvent::Collision { t, .. } => t,
-                            FlightEvent::Escaped => f32::INFINITY,
-                        },
-                    );
-                    (out, stats)
-                },
-            )
-            .reduce(
-                || (Vec::new(), TrackStats::default()),
-                |(mut a, mut sa), (b, sb)| {
-                    a.extend(b);
-                    sa += sb;
-                    (a, sa)
-                },
-            )
-    });
+    let (distances, stats) = py.detach(|| medium.sample_free_paths(&ray, start, n, seed));
     Ok((distances.into_pyarray(py).into_any(), track_stats(py, &stats)?))
 }
 

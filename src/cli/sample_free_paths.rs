@@ -7,11 +7,9 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use rayon::prelude::*;
 
 use crate::geometry::{Ray, Vec3};
-use crate::sampler::Sampler;
-use crate::tracking::{FlightEvent, FlightStart, TrackStats};
+use crate::tracking::FlightStart;
 
 use super::args::{MediumArgs, parse_vec3};
 
@@ -65,28 +63,7 @@ pub fn run(args: SampleFreePathsArgs) -> Result<()> {
     };
 
     // Each flight has its own stream, so the file is identical at any thread count.
-    let (distances, stats): (Vec<f32>, TrackStats) = (0..args.count)
-        .into_par_iter()
-        .fold(
-            || (Vec::new(), TrackStats::default()),
-            |(mut out, mut stats), i| {
-                let mut sampler = Sampler::new(args.seed, i, 0);
-                let t = match medium.sample_flight(&ray, f32::INFINITY, start, &mut sampler, &mut stats) {
-                    FlightEvent::Collision { t, .. } => t,
-                    FlightEvent::Escaped => f32::INFINITY,
-                };
-                out.push(t);
-                (out, stats)
-            },
-        )
-        .reduce(
-            || (Vec::new(), TrackStats::default()),
-            |(mut a, mut sa), (b, sb)| {
-                a.extend(b);
-                sa += sb;
-                (a, sa)
-            },
-        );
+    let (distances, stats) = medium.sample_free_paths(&ray, start, args.count, args.seed);
 
     let file =
         File::create(&args.output).with_context(|| format!("cannot create {}", args.output.display()))?;

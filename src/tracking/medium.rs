@@ -610,3 +610,40 @@ impl Medium {
         })))
     }
 }
+
+impl Medium {
+    /// `count` free flights along `ray` from `start`: each one's distance (infinity for an
+    /// escape) and the counters over all of them. Flight `i` draws from stream `(seed, i)`, so
+    /// the distances are the same at any thread count; the CLI's `sample-free-paths` and the
+    /// Python package both sample through here.
+    pub fn sample_free_paths(
+        &self,
+        ray: &Ray,
+        start: FlightStart,
+        count: u64,
+        seed: u64,
+    ) -> (Vec<f32>, TrackStats) {
+        use rayon::prelude::*;
+        (0..count)
+            .into_par_iter()
+            .fold(
+                || (Vec::new(), TrackStats::default()),
+                |(mut out, mut stats), i| {
+                    let mut sampler = Sampler::new(seed, i, 0);
+                    out.push(match self.sample_flight(ray, f32::INFINITY, start, &mut sampler, &mut stats) {
+                        FlightEvent::Collision { t, .. } => t,
+                        FlightEvent::Escaped => f32::INFINITY,
+                    });
+                    (out, stats)
+                },
+            )
+            .reduce(
+                || (Vec::new(), TrackStats::default()),
+                |(mut a, mut sa), (b, sb)| {
+                    a.extend(b);
+                    sa += sb;
+                    (a, sa)
+                },
+            )
+    }
+}
